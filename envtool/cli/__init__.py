@@ -1,0 +1,1 @@
+"""Thin click CLI: parse, read, call the core, write, report."""

@@ -1,0 +1,65 @@
+"""The ``envtool`` command group and the one place errors become exit codes.
+
+Exit codes: 0 success, 1 failed check or bad input, 2 usage error (click's own
+and :class:`envtool.errors.UsageError`). An :class:`envtool.errors.EnvtoolError`
+prints one line ``envtool: error: <file>: <problem>`` on stderr, no traceback;
+any other exception is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import click
+
+from ..errors import EnvtoolError
+
+#: subcommand name -> "module:attribute", imported only when the command runs
+COMMANDS = {
+    "convert": "envtool.cli.convert:convert",
+    "check": "envtool.cli.check:check",
+    "bake-normals": "envtool.cli.bake_normals:bake_normals",
+    "tangents": "envtool.cli.tangents:tangents",
+    "preview": "envtool.cli.preview:preview",
+}
+
+
+class LazyGroup(click.Group):
+    """A group whose subcommands are imported on first use (fast start-up)."""
+
+    def list_commands(self, ctx):
+        return sorted(name for name in COMMANDS if _module_exists(COMMANDS[name]))
+
+    def get_command(self, ctx, name):
+        target = COMMANDS.get(name)
+        if target is None or not _module_exists(target):
+            return None
+        module, attr = target.split(":")
+        return getattr(importlib.import_module(module), attr)
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except EnvtoolError as exc:
+            click.echo(f"envtool: error: {exc}", err=True)
+            ctx.exit(exc.exit_code)
+
+
+def _module_exists(target: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(target.split(":")[0]) is not None
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="envtool")
+def cli():
+    """envtool: environment maps, normal maps and tangents for real-time engines.
+
+    Exit codes: 0 ok, 1 failed check or bad input, 2 usage error.
+    """
+
+
+def main():  # pragma: no cover - console entry for ``python -m envtool``
+    sys.exit(cli())

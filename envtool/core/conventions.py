@@ -1,0 +1,516 @@
+"""Every convention of envtool, written once.
+
+All other modules import their axes, face order, texel centres and projection
+formulas from here; ``docs/conventions.md`` is the same content with pictures.
+
+Image coordinates
+-----------------
+An image is a ``(H, W, C)`` array, row 0 at the top. Its normalised coordinates
+are ``(u, v)`` in ``[0, 1]``: ``u`` grows to the right, ``v`` grows *down*.
+The centre of pixel ``(row i, column j)`` is at ``u = (j + 1/2) / W``,
+``v = (i + 1/2) / H``. Continuous *pixel coordinates* are ``x = u W - 1/2``,
+``y = v H - 1/2``, so that pixel centres sit on integers.
+
+World directions
+----------------
+Right-handed, +Y up, unit vectors ``(x, y, z)`` in the last axis of an array.
+
+Cube maps
+---------
+Faces follow the OpenGL 4.6 cube-map face-selection table (section 8.13,
+table 8.19), identical in Vulkan (section 16.5.4), Direct3D and KTX2: face order
++X, -X, +Y, -Y, +Z, -Z (file tokens ``px nx py ny pz nz``). For a direction
+``r`` whose major axis is ``ma``::
+
+    face  sc    tc    ma
+    +X    -rz   -ry   rx
+    -X    +rz   -ry   rx
+    +Y    +rx   +rz   ry
+    -Y    +rx   -rz   ry
+    +Z    +rx   -ry   rz
+    -Z    -rx   -ry   rz
+
+    s = (sc / |ma| + 1) / 2,    t = (tc / |ma| + 1) / 2
+
+with ``t = 0`` on the first (top) row of the face image and ``s = 0`` on its
+first column. Texel centres are at ``(i + 1/2) / N``.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "FACE_TOKENS",
+    "FACE_NAMES",
+    "FACE_TOKEN_ALIASES",
+    "FACE_AXES",
+    "texel_centres",
+    "face_directions",
+    "face_texel_solid_angles",
+    "directions_to_cube",
+    "LatLongConvention",
+    "LATLONG_CONVENTIONS",
+    "DEFAULT_LATLONG_CONVENTION",
+    "get_latlong_convention",
+    "latlong_directions",
+    "directions_to_latlong",
+    "latlong_pixel_solid_angles",
+    "sphere_directions",
+    "directions_to_sphere",
+    "angular_directions",
+    "directions_to_angular",
+]
+
+# --------------------------------------------------------------------------- cube
+
+FACE_TOKENS: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
+FACE_NAMES: tuple[str, ...] = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
+#: Other spellings of the face tokens found in the wild, mapped to the face index.
+FACE_TOKEN_ALIASES: dict[str, int] = {
+    **{t: i for i, t in enumerate(FACE_TOKENS)},
+    **{t: i for i, t in enumerate(("posx", "negx", "posy", "negy", "posz", "negz"))},
+    **{t: i for i, t in enumerate(("right", "left", "top", "bottom", "front", "back"))},
+}
+
+
+def _axes() -> np.ndarray:
+    # rows: major axis, s axis, t axis; direction = major + sc * s_axis + tc * t_axis
+    axes = np.array(
+        [
+            [[1, 0, 0], [0, 0, -1], [0, -1, 0]],  # +X: sc = -rz, tc = -ry
+            [[-1, 0, 0], [0, 0, 1], [0, -1, 0]],  # -X: sc = +rz, tc = -ry
+            [[0, 1, 0], [1, 0, 0], [0, 0, 1]],  # +Y: sc = +rx, tc = +rz
+            [[0, -1, 0], [1, 0, 0], [0, 0, -1]],  # -Y: sc = +rx, tc = -rz
+            [[0, 0, 1], [1, 0, 0], [0, -1, 0]],  # +Z: sc = +rx, tc = -ry
+            [[0, 0, -1], [-1, 0, 0], [0, -1, 0]],  # -Z: sc = -rx, tc = -ry
+        ],
+        dtype=np.float64,
+    )
+    axes.setflags(write=False)
+    return axes
+
+
+#: ``(6, 3, 3)``: for face ``f``, ``FACE_AXES[f] = (major, s_axis, t_axis)``; the
+#: direction of face coordinates ``(sc, tc)`` in ``[-1, 1]`` is
+#: ``major + sc * s_axis + tc * t_axis`` (not normalised).
+FACE_AXES: np.ndarray = _axes()
+
+
+def texel_centres(size: int) -> np.ndarray:
+    """Face-plane coordinates ``2 (i + 1/2) / size - 1`` of texel centres.
+
+    Returns
+    -------
+    ndarray, shape ``(size,)``, float64, in ``(-1, 1)``, read-only.
+    """
+    return _texel_centres(int(size))
+
+
+@functools.lru_cache(maxsize=16)
+def _texel_centres(size: int) -> np.ndarray:
+    c = (np.arange(size, dtype=np.float64) + 0.5) * (2.0 / size) - 1.0
+    c.setflags(write=False)
+    return c
+
+
+def face_directions(size: int, *, dtype=np.float32) -> np.ndarray:
+    """Unit directions of every texel centre of a cube map.
+
+    Parameters
+    ----------
+    size : int
+        Face edge length ``N`` in texels.
+    dtype : numpy dtype
+        float32 (default) or float64.
+
+    Returns
+    -------
+    ndarray, shape ``(6, N, N, 3)``, read-only
+        ``dirs[f, i, j]`` is the direction through the centre of row ``i``
+        (``t = (i + 1/2) / N``), column ``j`` of face ``f``.
+    """
+    return _face_directions(int(size), np.dtype(dtype).str)
+
+
+@functools.lru_cache(maxsize=4)
+def _face_directions(size: int, dtype: str) -> np.ndarray:
+    c = texel_centres(size)
+    tc, sc = np.meshgrid(c, c, indexing="ij")
+    d = (
+        FACE_AXES[:, None, None, 0, :]
+        + sc[None, :, :, None] * FACE_AXES[:, None, None, 1, :]
+        + tc[None, :, :, None] * FACE_AXES[:, None, None, 2, :]
+    )
+    d /= np.sqrt(1.0 + sc * sc + tc * tc)[None, :, :, None]
+    d = d.astype(dtype)
+    d.setflags(write=False)
+    return d
+
+
+def _face_area_primitive(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # Solid angle of the face-plane rectangle [0, a] x [0, b] at distance 1.
+    return np.arctan2(a * b, np.sqrt(a * a + b * b + 1.0))
+
+
+def face_texel_solid_angles(size: int) -> np.ndarray:
+    """Exact solid angle of each texel of one cube face, in steradians.
+
+    Returns
+    -------
+    ndarray, shape ``(N, N)``, float64, read-only; sums to ``4 pi / 6``.
+
+    Notes
+    -----
+    The face-plane rectangle ``[a0, a1] x [b0, b1]`` at unit distance subtends
+    ``F(a1, b1) - F(a0, b1) - F(a1, b0) + F(a0, b0)`` with
+    ``F(a, b) = atan2(a b, sqrt(a^2 + b^2 + 1))``.
+    """
+    return _face_texel_solid_angles(int(size))
+
+
+@functools.lru_cache(maxsize=8)
+def _face_texel_solid_angles(size: int) -> np.ndarray:
+    e = np.linspace(-1.0, 1.0, size + 1)
+    a, b = np.meshgrid(e, e, indexing="ij")
+    f = _face_area_primitive(a, b)
+    omega = f[1:, 1:] - f[:-1, 1:] - f[1:, :-1] + f[:-1, :-1]
+    omega.setflags(write=False)
+    return omega
+
+
+def directions_to_cube(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Face, ``s`` and ``t`` of directions, by the face-selection table.
+
+    Parameters
+    ----------
+    dirs : array_like, shape ``(..., 3)``
+        Directions, not necessarily unit. A zero vector selects +X at its centre.
+
+    Returns
+    -------
+    face : ndarray of int8, shape ``(...)``
+        Face index 0..5 (order +X -X +Y -Y +Z -Z).
+    s, t : ndarray, shape ``(...)``
+        Face coordinates in ``[0, 1]`` (``t = 0`` at the top row).
+
+    Notes
+    -----
+    Ties between axes of equal magnitude go to X before Y before Z, so every
+    direction has exactly one face.
+    """
+    d = np.asarray(dirs)
+    if not np.issubdtype(d.dtype, np.floating):
+        d = d.astype(np.float64)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    is_x = (ax >= ay) & (ax >= az)
+    is_y = ~is_x & (ay >= az)
+    is_z = ~is_x & ~is_y
+    face = np.where(is_x, np.where(x >= 0, 0, 1), np.where(is_y, np.where(y >= 0, 2, 3), 0))
+    face = np.where(is_z, np.where(z >= 0, 4, 5), face).astype(np.int8)
+    ma = np.where(is_x, ax, np.where(is_y, ay, az))
+    ma = np.where(ma > 0, ma, 1)
+    # sc, tc per face from FACE_AXES: sc = dot(d, s_axis), tc = dot(d, t_axis)
+    s_axis = FACE_AXES[face.astype(np.intp), 1].astype(d.dtype)
+    t_axis = FACE_AXES[face.astype(np.intp), 2].astype(d.dtype)
+    sc = np.einsum("...k,...k->...", d, s_axis) / ma
+    tc = np.einsum("...k,...k->...", d, t_axis) / ma
+    return face, np.clip((sc + 1) * 0.5, 0, 1), np.clip((tc + 1) * 0.5, 0, 1)
+
+
+# ----------------------------------------------------------------------- lat-long
+
+
+@dataclass(frozen=True)
+class LatLongConvention:
+    """How a lat-long (equirectangular) image maps to world directions.
+
+    Every convention is the canonical one applied to a rotated (or mirrored)
+    direction: ``d_canonical = to_canonical @ d_world``. In the canonical frame
+    (cmft, Filament's cmgen, py360convert)::
+
+        u = atan2(x, z) / (2 pi) + 1/2        v = 1/2 - asin(y) / pi
+
+    so +Y is the top row, +Z the image centre, +X at ``u = 3/4``, -X at
+    ``u = 1/4`` and the seam at -Z.
+
+    Attributes
+    ----------
+    name : str
+    to_canonical : ndarray, shape ``(3, 3)``
+        Orthogonal matrix (determinant +1 or -1).
+    edge_inclusive : bool
+        False: pixel centres at ``(j + 1/2) / W`` (the seam between columns).
+        True: pixel ``j`` at ``u = j / (W - 1)``, rows likewise, so the first
+        and last column both lie on the seam and the first and last rows on
+        the poles (OpenEXR's ``LatLongMap``).
+    description : str
+    """
+
+    name: str
+    to_canonical: np.ndarray
+    edge_inclusive: bool = False
+    description: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        m = np.asarray(self.to_canonical, dtype=np.float64)
+        m.setflags(write=False)
+        object.__setattr__(self, "to_canonical", m)
+
+
+LATLONG_CONVENTIONS: dict[str, LatLongConvention] = {
+    c.name: c
+    for c in (
+        LatLongConvention(
+            "cmft",
+            np.eye(3),
+            description="+Y up, +Z at the centre, +X at u = 3/4, seam at -Z "
+            "(cmft, Filament cmgen, py360convert)",
+        ),
+        LatLongConvention(
+            "gltf",
+            np.array([[0, 0, 1], [0, 1, 0], [1, 0, 0]]),
+            description="+Y up, +X at the centre, +Z at u = 3/4, seam at -X "
+            "(three.js / glTF viewers: u = atan2(z, x) / 2pi + 1/2)",
+        ),
+        LatLongConvention(
+            "blender",
+            np.array([[0, -1, 0], [0, 0, 1], [1, 0, 0]]),
+            description="Blender's world, Z up: +X at the centre, -Y at u = 3/4, "
+            "seam at -X; cube faces are in Blender's axes (+Z face = sky)",
+        ),
+        LatLongConvention(
+            "openexr",
+            np.diag([-1.0, 1.0, 1.0]),
+            edge_inclusive=True,
+            description="OpenEXR LatLongMap (ImfEnvmap): +Y up, +Z at the centre, "
+            "-X at u = 3/4, first and last column on the seam, rows on the poles",
+        ),
+    )
+}
+LATLONG_CONVENTIONS["cmgen"] = LATLONG_CONVENTIONS["cmft"]
+LATLONG_CONVENTIONS["py360convert"] = LATLONG_CONVENTIONS["cmft"]
+LATLONG_CONVENTIONS["threejs"] = LATLONG_CONVENTIONS["gltf"]
+DEFAULT_LATLONG_CONVENTION = "cmft"
+
+
+def get_latlong_convention(convention: str | LatLongConvention) -> LatLongConvention:
+    """Look up a lat-long convention by name (or pass one through)."""
+    if isinstance(convention, LatLongConvention):
+        return convention
+    try:
+        return LATLONG_CONVENTIONS[convention]
+    except KeyError:
+        from ..errors import UsageError
+
+        names = ", ".join(sorted(LATLONG_CONVENTIONS))
+        raise UsageError(f"unknown lat-long convention {convention!r}; use one of {names}") from None
+
+
+def _latlong_pixel_uv(n: int, inclusive: bool) -> np.ndarray:
+    if inclusive:
+        return np.arange(n, dtype=np.float64) / max(n - 1, 1)
+    return (np.arange(n, dtype=np.float64) + 0.5) / n
+
+
+def latlong_directions(
+    height: int, width: int, convention: str | LatLongConvention = DEFAULT_LATLONG_CONVENTION
+) -> np.ndarray:
+    """Unit world direction of every pixel centre of a lat-long image.
+
+    Returns
+    -------
+    ndarray, shape ``(height, width, 3)``, float64
+    """
+    conv = get_latlong_convention(convention)
+    u = _latlong_pixel_uv(width, conv.edge_inclusive)
+    v = _latlong_pixel_uv(height, conv.edge_inclusive)
+    phi = (u - 0.5) * (2 * np.pi)
+    lat = (0.5 - v) * np.pi
+    cl = np.cos(lat)[:, None]
+    d = np.empty((height, width, 3))
+    d[..., 0] = cl * np.sin(phi)[None, :]
+    d[..., 1] = np.sin(lat)[:, None]
+    d[..., 2] = cl * np.cos(phi)[None, :]
+    # world = to_canonical^T @ canonical (orthogonal)
+    return d @ conv.to_canonical
+
+
+def directions_to_latlong(
+    dirs: np.ndarray, convention: str | LatLongConvention = DEFAULT_LATLONG_CONVENTION
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lat-long ``(u, v)`` of world directions.
+
+    Parameters
+    ----------
+    dirs : array_like, shape ``(..., 3)``
+        Directions, not necessarily unit; a zero vector maps to the image centre.
+
+    Returns
+    -------
+    u : ndarray, shape ``(...)``, in ``[0, 1]``
+        ``u = atan2(x, z) / 2pi + 1/2`` in the canonical frame (0 and 1 are the seam).
+    v : ndarray, shape ``(...)``, in ``[0, 1]``
+        ``v = 1/2 - atan2(y, hypot(x, z)) / pi``; 0 at the +Y pole (top row).
+    """
+    conv = get_latlong_convention(convention)
+    d = np.asarray(dirs)
+    if not np.array_equal(conv.to_canonical, np.eye(3)):
+        d = d @ conv.to_canonical.T.astype(d.dtype)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    u = np.arctan2(x, z) * (0.5 / np.pi) + 0.5
+    v = 0.5 - np.arctan2(y, np.hypot(x, z)) * (1 / np.pi)
+    return u, v
+
+
+def latlong_pixel_solid_angles(
+    height: int, width: int, convention: str | LatLongConvention = DEFAULT_LATLONG_CONVENTION
+) -> np.ndarray:
+    """Solid angle of each pixel row of a lat-long image, in steradians.
+
+    Returns
+    -------
+    ndarray, shape ``(height,)``, float64
+        Every pixel of row ``i`` subtends ``omega[i]``; ``width * omega.sum()``
+        is ``4 pi``. For an edge-inclusive convention the first and last
+        columns and rows cover half a pixel (their area counts half).
+
+    Notes
+    -----
+    A row between latitudes ``lat1 > lat0`` subtends
+    ``(2 pi / W) (sin lat1 - sin lat0)`` per pixel.
+    """
+    conv = get_latlong_convention(convention)
+    if conv.edge_inclusive:
+        edges = np.concatenate([[0.0], (np.arange(height - 1) + 0.5) / max(height - 1, 1), [1.0]])
+        dphi = 2 * np.pi / max(width - 1, 1)
+    else:
+        edges = np.arange(height + 1, dtype=np.float64) / height
+        dphi = 2 * np.pi / width
+    lat = (0.5 - edges) * np.pi
+    return dphi * (np.sin(lat[:-1]) - np.sin(lat[1:]))
+
+
+# ---------------------------------------------------------------- sphere, angular
+
+
+def _disc_coordinates(size: int) -> tuple[np.ndarray, np.ndarray]:
+    # p grows right, q grows up; both in (-1, 1) at pixel centres.
+    c = texel_centres(size)
+    q, p = np.meshgrid(-c, c, indexing="ij")
+    return p, q
+
+
+def sphere_directions(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """World direction seen at every pixel centre of a GL sphere map.
+
+    A GL sphere map (``GL_SPHERE_MAP``) is the image of a mirror ball seen from
+    +Z: its centre shows +Z (towards the viewer), its rim -Z, row 0 shows +Y.
+
+    Returns
+    -------
+    dirs : ndarray, shape ``(size, size, 3)``, float64
+        Unit reflection directions; pixels outside the disc get the direction
+        of the nearest rim point (-Z).
+    inside : ndarray of bool, shape ``(size, size)``
+        Whether the pixel centre lies inside the unit disc.
+
+    Notes
+    -----
+    With ``p = 2 s - 1``, ``q = 2 t - 1`` (``t`` up) the ball normal is
+    ``n = (p, q, sqrt(1 - p^2 - q^2))`` and the reflection of the view vector
+    ``v = (0, 0, 1)`` is ``r = 2 (n . v) n - v = (2 n_z p, 2 n_z q, 2 n_z^2 - 1)``.
+    """
+    p, q = _disc_coordinates(size)
+    r2 = p * p + q * q
+    inside = r2 <= 1.0
+    nz = np.sqrt(np.clip(1.0 - r2, 0.0, 1.0))
+    d = np.stack([2 * nz * p, 2 * nz * q, 2 * nz * nz - 1], axis=-1)
+    return d, inside
+
+
+def directions_to_sphere(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sphere-map image coordinates ``(u, v)`` of world directions.
+
+    Parameters
+    ----------
+    dirs : array_like, shape ``(..., 3)``
+        Unit directions.
+
+    Returns
+    -------
+    u, v : ndarray, shape ``(...)``, in ``[0, 1]``
+        ``u = s = r_x / m + 1/2`` and ``v = 1 - t = 1/2 - r_y / m`` with
+        ``m = 2 sqrt(r_x^2 + r_y^2 + (r_z + 1)^2)``. At the singular point
+        ``r = -Z`` (the whole rim) the bottom rim point ``(1/2, 1)`` is
+        returned instead of 0/0.
+    """
+    d = np.asarray(dirs)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    m = 2.0 * np.sqrt(x * x + y * y + (z + 1.0) ** 2)
+    singular = m <= 1e-12
+    m = np.where(singular, 1.0, m)
+    u = np.where(singular, 0.5, x / m + 0.5)
+    v = np.where(singular, 1.0, 0.5 - y / m)
+    return np.clip(u, 0, 1), np.clip(v, 0, 1)
+
+
+def angular_directions(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """World direction of every pixel centre of a Debevec angular map.
+
+    The angular (light-probe) map's centre looks forward along -Z, its rim is
+    backward (+Z), +X is to the right and +Y up; the angle from -Z grows
+    linearly with the distance ``rho`` from the centre: ``theta = pi rho``.
+
+    Returns
+    -------
+    dirs : ndarray, shape ``(size, size, 3)``, float64
+        Unit directions; pixels outside the disc get the direction at ``rho = 1``.
+    inside : ndarray of bool, shape ``(size, size)``
+
+    Notes
+    -----
+    ``d = (sin(theta) p / rho, sin(theta) q / rho, -cos(theta))``; the 0/0 at the
+    centre is avoided by ``sin(pi rho) / rho = pi sinc(rho)``.
+    """
+    p, q = _disc_coordinates(size)
+    rho = np.sqrt(p * p + q * q)
+    inside = rho <= 1.0
+    rho_c = np.minimum(rho, 1.0)
+    scale = np.pi * np.sinc(rho_c) * np.where(rho > 1.0, 1.0 / np.maximum(rho, 1e-300), 1.0)
+    d = np.stack([scale * p, scale * q, -np.cos(np.pi * rho_c)], axis=-1)
+    return d, inside
+
+
+def directions_to_angular(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angular-map image coordinates ``(u, v)`` of world directions.
+
+    Parameters
+    ----------
+    dirs : array_like, shape ``(..., 3)``
+        Unit directions.
+
+    Returns
+    -------
+    u, v : ndarray, shape ``(...)``, in ``[0, 1]``
+        ``theta = atan2(hypot(x, y), -z)``, ``rho = theta / pi``,
+        ``(p, q) = rho (x, y) / hypot(x, y)``, ``u = (p + 1) / 2``,
+        ``v = (1 - q) / 2``. At the singular point ``+Z`` (the whole rim) the
+        bottom rim point ``(1/2, 1)`` is returned; at ``-Z`` the centre.
+    """
+    d = np.asarray(dirs)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    h = np.hypot(x, y)
+    theta = np.arctan2(h, -z)
+    singular = h <= 1e-12
+    # rho / h = theta / (pi h); near -Z (theta -> 0) theta / h -> 1 / |z|.
+    k = np.where(singular, 0.0, theta / (np.pi * np.where(singular, 1.0, h)))
+    p = x * k
+    q = y * k
+    rim = singular & (z > 0)
+    q = np.where(rim, -1.0, q)
+    return np.clip((p + 1) * 0.5, 0, 1), np.clip((1 - q) * 0.5, 0, 1)
