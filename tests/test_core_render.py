@@ -1,0 +1,220 @@
+"""Tests of the software renderer: camera, mirror sphere, tone mapping, sheets, text."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from envtool.core import render
+from envtool.core.conventions import directions_to_cube, face_directions
+from envtool.core.render_sheet import contact_sheet, error_heat, label_panel
+from envtool.core.text import CELL_WIDTH, text_mask, text_width
+
+
+def direction_colour(d):
+    """An environment whose radiance is its own direction: the render shows what it looked up."""
+    return np.asarray(d, dtype=np.float32)
+
+
+def nearest_cube_lookup(faces):
+    """A test-local nearest-texel cube lookup through the face table."""
+
+    def lookup(d):
+        f, s, t = directions_to_cube(d)
+        n = faces.shape[1]
+        i = np.minimum((t * n).astype(int), n - 1)
+        j = np.minimum((s * n).astype(int), n - 1)
+        return faces[f.astype(int), i, j]
+
+    return lookup
+
+
+# --------------------------------------------------------------------- camera
+
+
+def test_look_at_is_orthonormal_right_handed_and_looks_at_target():
+    rot = render.look_at((1.0, 2.0, 3.0), (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
+    np.testing.assert_allclose(-rot[:, 2], -np.array([1, 2, 3]) / np.sqrt(14), atol=1e-12)
+    assert rot[1, 1] > 0  # camera up has a positive world-Y component
+
+
+@pytest.mark.parametrize("target", [(0.0, 5.0, 0.0), (0.0, -5.0, 0.0)])
+def test_look_at_straight_up_or_down_is_still_defined(target):
+    rot = render.look_at((0.0, 0.0, 0.0), target)
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    assert np.all(np.isfinite(rot))
+    with pytest.raises(ValueError, match="same point"):
+        render.look_at((1, 1, 1), (1, 1, 1))
+
+
+def test_camera_rays_centre_corners_and_fov():
+    cam = render.Camera(eye=(0.0, 0.0, 5.0), width=3, height=3, vertical_fov=np.radians(90))
+    rays = render.camera_rays(cam)
+    assert rays.shape == (3, 3, 3) and rays.dtype == np.float32
+    np.testing.assert_allclose(rays[1, 1], [0, 0, -1], atol=1e-7)
+    # pixel centres of a 3-pixel row at +-2/3 of the half-width tan(45 deg) = 1
+    np.testing.assert_allclose(rays[0, 2], np.array([2 / 3, 2 / 3, -1]) / np.sqrt(17 / 9), rtol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(rays, axis=-1), 1, rtol=1e-6)
+    one = render.camera_rays(render.Camera(eye=(0.0, 0.0, 1.0), width=1, height=1))
+    np.testing.assert_allclose(one[0, 0], [0, 0, -1], atol=1e-7)
+    with pytest.raises(ValueError):
+        render.camera_rays(render.Camera(eye=(0.0, 0.0, 1.0), vertical_fov=np.pi))
+
+
+# ----------------------------------------------------------- sphere, reflect
+
+
+def test_intersect_sphere_hit_miss_and_inside():
+    d = np.array([[0, 0, -1], [0, 1, 0], [0, 0, 1]], dtype=np.float64)
+    t, hit = render.intersect_sphere((0, 0, 3), d, (0, 0, 0), 1.0)
+    assert hit.tolist() == [True, False, False]
+    assert t[0] == pytest.approx(2.0) and np.isinf(t[1])
+    t, hit = render.intersect_sphere((0, 0, 0), d, (0, 0, 0), 2.0)  # from inside
+    assert hit.all() and t == pytest.approx([2.0, 2.0, 2.0])
+    # grazing ray: tangent to the sphere at (1, 0, 0)
+    t, hit = render.intersect_sphere((1, 0, 3), np.array([0, 0, -1.0]), (0, 0, 0), 1.0)
+    assert hit and t == pytest.approx(3.0)
+
+
+def test_reflect_is_the_lecture_formula():
+    n = np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(render.reflect([1.0, -1.0, 0.0], n), [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(render.reflect([0.0, -1.0, 0.0], n), [0.0, 1.0, 0.0])  # head-on
+    rng = np.random.default_rng(4)
+    i = rng.normal(size=(100, 3))
+    i /= np.linalg.norm(i, axis=1, keepdims=True)
+    nn = rng.normal(size=(100, 3))
+    nn /= np.linalg.norm(nn, axis=1, keepdims=True)
+    r = render.reflect(i, nn)
+    np.testing.assert_allclose(np.linalg.norm(r, axis=1), 1, rtol=1e-12)
+    np.testing.assert_allclose(np.sum(r * nn, 1), -np.sum(i * nn, 1), atol=1e-12)  # equal angles
+    v = -i
+    np.testing.assert_allclose(r, 2 * np.sum(nn * v, 1, keepdims=True) * nn - v, atol=1e-12)
+
+
+def test_mirror_sphere_centre_reflects_back_and_background_shows_forward():
+    view = render.PreviewView("corner", (1.0, 1.0, 1.0))
+    out = render.render_mirror_sphere(direction_colour, render.view_camera(view, size=33))
+    f = np.ones(3) / np.sqrt(3)
+    np.testing.assert_allclose(out.radiance[16, 16], -f, atol=1e-6)  # sphere centre
+    assert out.sphere_mask[16, 16] and not out.sphere_mask[0, 0]
+    # with a 75 degree field of view the corner pixel is ~ 47 degrees from forward
+    assert np.degrees(np.arccos(out.radiance[0, 0] @ f)) == pytest.approx(46.9, abs=0.5)
+
+
+def test_mirror_sphere_covers_the_analytic_fraction_of_the_image():
+    # a unit sphere at distance 3 projects to a disc of radius tan(asin(1/3)) = 1/sqrt(8)
+    out = render.render_mirror_sphere(
+        direction_colour, render.view_camera(render.PREVIEW_VIEWS[0], size=256)
+    )
+    half = np.tan(np.radians(37.5))
+    expected = np.pi * (1 / np.sqrt(8) / half) ** 2 / 4
+    assert out.sphere_mask.mean() == pytest.approx(expected, rel=0.01)
+    # the rim reflects directions at grazing incidence: nearly the forward direction
+    assert np.all(np.isfinite(out.radiance))
+
+
+def test_constant_environment_gives_a_constant_image_and_same_bytes_every_run():
+    faces = np.full((6, 4, 4, 3), 0.25, np.float32)
+    cam = render.view_camera(render.PREVIEW_VIEWS[2], size=64)
+    a = render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance
+    assert np.all(a == np.float32(0.25))
+    faces = np.abs(face_directions(16)).astype(np.float32)
+    b1 = render.display_to_srgb8(render.tone_map(
+        render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance))
+    b2 = render.display_to_srgb8(render.tone_map(
+        render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance))
+    assert b1.tobytes() == b2.tobytes()
+
+
+def test_preview_views_look_at_faces_edges_and_corners():
+    kinds = {int(np.count_nonzero(v.forward)) for v in render.PREVIEW_VIEWS}
+    assert kinds == {1, 2, 3} and len(render.PREVIEW_VIEWS) >= 4
+    # the edge view's central pixel lies exactly on the +X / +Z face edge
+    cam = render.view_camera(render.PREVIEW_VIEWS[1], size=2)
+    rays = render.camera_rays(cam)
+    faces = {int(directions_to_cube(rays[i, j])[0]) for i in range(2) for j in range(2)}
+    assert faces == {0, 4}
+
+
+# ------------------------------------------------------------ tone, metrics
+
+
+def test_tone_map_exposure_clip_and_extremes():
+    x = np.array([0.0, 0.125, 0.25, 1.0, 4.0, np.nan, np.inf, -np.inf, -1.0], np.float32)
+    out = render.tone_map(x, exposure_ev=2.0)
+    assert out.tolist() == [0.0, 0.5, 1.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
+    aces = render.tone_map(np.array([0, 0.1, 1, 10, 1e30], np.float32), operator="aces")
+    assert np.all(np.diff(aces) >= 0) and aces[0] == 0 and aces[-1] == 1
+    assert aces[2] == pytest.approx(2.54 / 3.16, rel=1e-5)  # the fit at x = 1
+    with pytest.raises(ValueError, match="operator"):
+        render.tone_map(x, operator="reinhard")
+
+
+def test_display_to_srgb8_reference_values():
+    # sRGB(0.5) = 1.055 * 0.5 ** (1 / 2.4) - 0.055 = 0.735357 -> 187.5 -> 188
+    out = render.display_to_srgb8(np.array([0.0, 0.5, 1.0, 2.0, np.nan, 0.0031308]))
+    assert out.tolist() == [0, 188, 255, 255, 0, 10]
+
+
+def test_psnr_db_analytic():
+    a = np.zeros((8, 8, 3))
+    assert render.psnr_db(a, a + 0.1) == pytest.approx(20.0)
+    assert render.psnr_db(a, a) == float("inf")
+    with pytest.raises(ValueError, match="shapes"):
+        render.psnr_db(a, a[:4])
+
+
+# ------------------------------------------------------------- sheets, text
+
+
+def test_text_mask_sizes_and_glyphs():
+    assert text_width("AB") == 2 * CELL_WIDTH - 1
+    m = text_mask("1", scale=2)
+    assert m.shape == (14, 10)
+    assert m[:, 4:6].sum() == 7 * 4  # the stem of "1" is one font column, all 7 rows
+    assert np.array_equal(text_mask("a"), text_mask("A"))
+    assert text_mask("~").sum() == 5 + 5 + 2 * 5  # missing glyph: hollow box
+    assert text_mask("").shape == (7, 0)
+
+
+def test_label_is_composited_with_over():
+    panel = np.full((40, 80, 3), 0.5, np.float32)
+    out = label_panel(panel, "I")
+    # behind the label: black at alpha 0.6 over grey 0.5 = 0.4 * 0.5
+    assert out[0, 0] == pytest.approx([0.2, 0.2, 0.2])
+    # ink: white at alpha 1 over the strip
+    assert out[1, 2].tolist() == [1.0, 1.0, 1.0]
+    assert out[30, 50].tolist() == [0.5, 0.5, 0.5]  # untouched
+    assert label_panel(np.zeros((1, 1)), "TOO LONG").shape == (1, 1, 3)  # 1x1 panel
+
+
+def test_contact_sheet_layout():
+    panels = [np.full((10, 20, 3), v, np.float32) for v in (0.1, 0.2, 0.3)]
+    sheet = contact_sheet(panels, columns=2, gap=2)
+    assert sheet.shape == (2 + 2 * 12, 2 + 2 * 22, 3)
+    assert sheet[2, 2].tolist() == pytest.approx([0.1] * 3)
+    assert sheet[14, 24].tolist() == pytest.approx([0.18] * 3)  # empty fourth cell
+    with pytest.raises(ValueError):
+        contact_sheet([])
+
+
+def test_error_heat_ramp_and_nan():
+    out = error_heat(np.array([[0.0, 1 / 3, 2 / 3, 1.0, 5.0, np.nan]]))
+    np.testing.assert_allclose(
+        out[0], [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 1, 1], [1, 0, 1]], atol=1e-6
+    )
+
+
+def test_core_render_does_not_import_click():
+    # (OpenImageIO is not checked: colour-science's colour.io imports it when installed)
+    import subprocess
+
+    code = (
+        "import sys, envtool.core.render, envtool.core.render_sheet, envtool.core.blend;"
+        "print('click' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False"]
