@@ -1,0 +1,209 @@
+"""``envtool preview``: render assets on the CPU and turn each render into a verdict.
+
+Subcommands:
+
+``preview cube CUBE [--against SOURCE]``
+    A skybox and a mirror sphere from six views (a face, cube edges and cube
+    corners). With ``--against``, the same views rendered straight from the
+    source lat-long / sphere / angular map, a FLIP error map, and per view
+    PSNR and FLIP (OpenImageIO's ``ImageBufAlgo.FLIP_diff``); ``--max-flip``
+    makes it a gate.
+
+Exit codes: 0 ok, 1 a failed gate or bad input, 2 usage error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import click
+import numpy as np
+
+from ..errors import InvalidInputError, UsageError
+
+__all__ = ["preview", "flip_error"]
+
+
+def flip_error(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """LDR FLIP between two display-linear images, by OpenImageIO.
+
+    Parameters
+    ----------
+    reference, test : ndarray, shape ``(H, W, 3)``, float32, display-linear ``[0, 1]``
+        OpenImageIO's FLIP takes linear values and applies the sRGB curve itself
+        (measured: a 0.01 step near black scores higher than one near white).
+
+    Returns
+    -------
+    mean, max : float
+        Mean and largest per-pixel FLIP error, in ``[0, 1]`` (0 is identical).
+    error_map : ndarray, shape ``(H, W)``, float32
+
+    Notes
+    -----
+    ``ImageBufAlgo.FLIP_diff(ref, test, hdr=0)`` with OpenImageIO's default
+    viewing condition (pixels per degree) and no tone mapping (the inputs are
+    already tone mapped by :func:`envtool.core.render.tone_map`).
+    """
+    import OpenImageIO as oiio
+
+    ref_buf = oiio.ImageBuf(np.ascontiguousarray(reference, dtype=np.float32))
+    test_buf = oiio.ImageBuf(np.ascontiguousarray(test, dtype=np.float32))
+    result = oiio.ImageBufAlgo.FLIP_diff(ref_buf, test_buf, hdr=0)
+    if result.has_error:  # pragma: no cover - OpenImageIO failure
+        raise InvalidInputError(f"FLIP failed: {result.geterror()}")
+    error_map = np.asarray(result.get_pixels(oiio.FLOAT))[..., 0].astype(np.float32)
+    return float(error_map.mean()), float(error_map.max()), error_map
+
+
+def _json_number(x: float):
+    return None if not math.isfinite(x) else round(float(x), 6)
+
+
+def _write_sheet(path: str, sheet: np.ndarray) -> None:
+    from ..io.images import write_image
+
+    if not str(path).lower().endswith(".png"):
+        raise UsageError(f"-o {path!r}: the contact sheet is a PNG; give a name ending in .png")
+    write_image(path, sheet, bits=8, colorspace="srgb")
+
+
+def _source_projection(shape, projection: str, path: str) -> str:
+    height, width = shape[:2]
+    if projection != "auto":
+        if projection in ("sphere", "angular") and height != width:
+            raise InvalidInputError(
+                f"a {projection} map must be square, this one is {width}x{height}", path=path
+            )
+        return projection
+    if width == 2 * height:
+        return "latlong"
+    if width == height:
+        raise UsageError(
+            f"--against {path}: a square image may be a sphere map or an angular map; "
+            "pass --source-projection sphere or --source-projection angular"
+        )
+    raise InvalidInputError(
+        f"cannot tell the projection of a {width}x{height} image (a lat-long map is 2:1); "
+        "pass --source-projection",
+        path=path,
+    )
+
+
+@click.group("preview")
+def preview():
+    """Render assets on the CPU (deterministic) and report how right they look."""
+
+
+@preview.command("cube")
+@click.argument("cube")
+@click.option("--against", "source", default=None, metavar="SOURCE",
+              help="Source lat-long / sphere / angular map the cube was made from.")
+@click.option("--source-projection", type=click.Choice(["auto", "latlong", "sphere", "angular"]),
+              default="auto", show_default=True,
+              help="Projection of SOURCE (auto: 2:1 is lat-long).")
+@click.option("--convention", default="cmft", show_default=True,
+              help="Lat-long convention of SOURCE (see docs/conventions.md).")
+@click.option("--max-flip", type=click.FloatRange(0, 1), default=None,
+              help="Exit 1 when the mean FLIP of any view is above this (needs --against).")
+@click.option("--exposure", type=float, default=0.0, show_default=True,
+              help="Exposure in EV (stops) before tone mapping.")
+@click.option("--tone", type=click.Choice(["clip", "aces"]), default="clip", show_default=True,
+              help="Tone mapping to display: clip, or the ACES filmic fit.")
+@click.option("--size", type=click.IntRange(16, 4096), default=512, show_default=True,
+              help="Width and height of each view in pixels.")
+@click.option("-o", "--output", default=None, metavar="SHEET.png",
+              help="Write the contact sheet here (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
+def preview_cube(cube, source, source_projection, convention, max_flip, exposure, tone, size,
+                 output, as_json):
+    """Skybox + mirror sphere of CUBE from six views (faces, edges, corners).
+
+    CUBE is anything `envtool convert` writes or reads as a cube map. With
+    --against SOURCE the views are also rendered from SOURCE directly and
+    compared (PSNR on display values, FLIP by OpenImageIO).
+    """
+    from ..core import render, render_sheet
+    from ..core.conventions import get_latlong_convention
+    from ..core.sampling import pad_cube, sample_cube, sample_projection
+    from ..io.cubes import read_cube
+
+    if max_flip is not None and source is None:
+        raise UsageError("--max-flip needs --against SOURCE (there is nothing to compare with)")
+    if output is not None and not str(output).lower().endswith(".png"):
+        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    if not math.isfinite(exposure):
+        raise UsageError(f"--exposure {exposure}: give a finite number of stops")
+    faces = np.asarray(read_cube(cube).faces, dtype=np.float32)[..., :3]
+    if faces.shape[-1] == 1:
+        faces = np.repeat(faces, 3, axis=-1)
+    padded = pad_cube(faces, 2)
+
+    def cube_lookup(d):
+        return sample_cube(faces, d, padded=padded)
+
+    source_lookup = None
+    if source is not None:
+        from ..io.images import read_image
+
+        image = read_image(source).pixels[..., :3]
+        if image.shape[-1] == 1:
+            image = np.repeat(image, 3, axis=-1)
+        projection = _source_projection(image.shape, source_projection, source)
+        conv = get_latlong_convention(convention)
+
+        def source_lookup(d):
+            return sample_projection(image, projection, d, convention=conv)
+
+    views, panels, labels = [], [], []
+    for view in render.PREVIEW_VIEWS:
+        camera = render.view_camera(view, size=size)
+        shown = render.tone_map(
+            render.render_mirror_sphere(cube_lookup, camera).radiance,
+            exposure_ev=exposure, operator=tone,
+        )
+        record = {"view": view.name, "forward": list(view.forward)}
+        panels.append(shown)
+        labels.append(f"{view.name} cube")
+        if source_lookup is not None:
+            reference = render.tone_map(
+                render.render_mirror_sphere(source_lookup, camera).radiance,
+                exposure_ev=exposure, operator=tone,
+            )
+            flip_mean, flip_max, flip_map = flip_error(reference, shown)
+            psnr = render.psnr_db(reference, shown)
+            record.update(psnr_db=_json_number(psnr), flip_mean=_json_number(flip_mean),
+                          flip_max=_json_number(flip_max))
+            panels += [reference, render_sheet.error_heat(flip_map)]
+            labels += [f"{view.name} source", f"FLIP {flip_mean:.4f} PSNR {psnr:.1f}"]
+        views.append(record)
+
+    worst = max((v["flip_mean"] for v in views), default=None) if source else None
+    passed = max_flip is None or (worst is not None and worst <= max_flip)
+    if output is not None:
+        per_view = 3 if source_lookup is not None else 1
+        # one column per view: cube render, source render, FLIP map underneath each other
+        order = [i * per_view + k for k in range(per_view) for i in range(len(views))]
+        sheet = render_sheet.contact_sheet(
+            [panels[i] for i in order], [labels[i] for i in order],
+            columns=len(views) if per_view > 1 else 3, label_scale=max(1, size // 256),
+            title=f"envtool preview cube {cube}" + (f" against {source}" if source else ""),
+        )
+        _write_sheet(output, sheet)
+    summary = {
+        "cube": str(cube), "against": source, "size": size, "exposure_ev": exposure,
+        "tone": tone, "views": views, "worst_flip_mean": worst, "max_flip": max_flip,
+        "passed": passed, "sheet": output,
+    }
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        for v in views:
+            figures = (f"  PSNR {v['psnr_db']} dB  FLIP mean {v['flip_mean']}  max {v['flip_max']}"
+                       if source else "")
+            click.echo(f"{v['view']:<16}{figures}")
+    if not passed:
+        click.echo(f"envtool: error: {cube}: mean FLIP {worst:.4f} is above --max-flip "
+                   f"{max_flip}; look at the sheet for the view that fails", err=True)
+        click.get_current_context().exit(1)

@@ -1,0 +1,166 @@
+"""Tests of `envtool preview`: verdicts on real HDRIs, gates, sheets, bad input."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from envtool.cli.main import cli
+from envtool.cli.preview import flip_error
+from envtool.core import render
+from envtool.core.conventions import FACE_TOKENS, face_directions
+
+ASSETS = Path(__file__).resolve().parents[1] / ".." / "shared" / "assets"
+VENICE = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
+
+needs_assets = pytest.mark.skipif(not VENICE.exists(), reason=f"test asset missing: {VENICE}")
+
+
+@pytest.fixture(scope="module")
+def venice():
+    from envtool.io.images import read_image
+
+    return read_image(VENICE).pixels
+
+
+@pytest.fixture(scope="module")
+def venice_cube(venice):
+    """A correct cube of a real HDRI: the lat-long sampled at every texel centre."""
+    from envtool.core.sampling import sample_projection
+
+    return sample_projection(venice, "latlong", face_directions(256))
+
+
+def with_rotated_face(faces, face=4):
+    bad = faces.copy()
+    bad[face] = np.rot90(faces[face])
+    return bad
+
+
+def view_flips(source, faces, size=96):
+    from envtool.core.sampling import sample_cube, sample_projection
+
+    flips = []
+    for view in render.PREVIEW_VIEWS:
+        cam = render.view_camera(view, size=size)
+        ref = render.render_mirror_sphere(lambda d: sample_projection(source, "latlong", d), cam)
+        got = render.render_mirror_sphere(lambda d: sample_cube(faces, d), cam)
+        flips.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance))[0])
+    return np.array(flips)
+
+
+def test_flip_error_is_zero_for_identical_images_and_grows_with_difference():
+    rng = np.random.default_rng(5)
+    a = rng.random((32, 32, 3)).astype(np.float32)
+    mean, peak, error_map = flip_error(a, a)
+    assert mean == 0.0 and peak == 0.0 and error_map.shape == (32, 32)
+    small = flip_error(a, np.clip(a + 0.02, 0, 1))[0]
+    large = flip_error(a, np.clip(a + 0.2, 0, 1))[0]
+    assert 0 < small < large <= 1
+
+
+@needs_assets
+def test_correct_cube_scores_high_and_a_rotated_face_clearly_worse(venice, venice_cube):
+    good = view_flips(venice, venice_cube)
+    bad = view_flips(venice, with_rotated_face(venice_cube))
+    assert good.max() < 0.03  # measured ~0.015 at 96 px
+    assert bad.max() > 0.2  # the view facing +Z sees the turned face head-on
+    assert np.all(bad > good)  # every view sees it (the spheres show every face)
+    assert bad.max() > 10 * good.max()
+
+
+# ------------------------------------------------------------------- the CLI
+
+def write_cube(folder: Path, faces: np.ndarray, name="cube") -> str:
+    from envtool.io.images import write_image
+
+    for token, face in zip(FACE_TOKENS, faces):
+        write_image(folder / f"{name}_{token}.exr", face, float_type="float")
+    return str(folder / f"{name}_{{face}}.exr")
+
+
+@pytest.fixture()
+def cli_cubes(tmp_path, venice_cube):
+    pytest.importorskip("envtool.io.cubes", reason="envtool.io.cubes (read_cube) has not landed")
+    good = write_cube(tmp_path, venice_cube, "good")
+    bad = write_cube(tmp_path, with_rotated_face(venice_cube), "bad")
+    return good, bad
+
+
+@needs_assets
+def test_cli_gate_passes_a_correct_cube_and_fails_a_rotated_face(tmp_path, cli_cubes):
+    good, bad = cli_cubes
+    runner = CliRunner()
+    args = ["preview", "cube", "--against", str(VENICE), "--size", "64", "--json"]
+    ok = runner.invoke(cli, [*args, good, "--max-flip", "0.05"])
+    assert ok.exit_code == 0, ok.output
+    report = json.loads(ok.stdout)
+    assert report["passed"] and len(report["views"]) == len(render.PREVIEW_VIEWS)
+    assert all(v["flip_mean"] < 0.05 and v["psnr_db"] > 30 for v in report["views"])
+    sheet = tmp_path / "bad.png"
+    fail = runner.invoke(cli, [*args, bad, "--max-flip", "0.05", "-o", str(sheet)])
+    assert fail.exit_code == 1
+    assert "above --max-flip" in fail.stderr and len(fail.stderr.splitlines()) == 1
+    report = json.loads(fail.stdout)
+    assert not report["passed"] and report["worst_flip_mean"] > 0.2
+    assert sheet.exists()  # the sheet is written so that the failure can be looked at
+
+
+def test_cli_sheet_is_a_png_of_the_expected_size_and_byte_identical(tmp_path, cli_cubes):
+    from envtool.io.images import read_image
+
+    good, _ = cli_cubes
+    runner = CliRunner()
+    outputs = []
+    for name in ("a.png", "b.png"):
+        out = tmp_path / name
+        result = runner.invoke(cli, ["preview", "cube", good, "--size", "32", "-o", str(out)])
+        assert result.exit_code == 0, result.output
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1]
+    sheet = read_image(tmp_path / "a.png")
+    # 6 views in a 3 x 2 grid of 32 px panels, 4 px gaps, one title line of 8 px + gap
+    assert (sheet.height, sheet.width) == (4 + 12 + 2 * 36, 4 + 3 * 36)
+
+
+@pytest.mark.parametrize(
+    "extra, code, message",
+    [
+        (["--max-flip", "0.1"], 2, "--max-flip needs --against"),
+        (["-o", "sheet.jpg"], 2, "PNG"),
+        (["--exposure", "nan"], 2, "--exposure"),
+    ],
+)
+def test_cli_usage_errors_are_one_line(tmp_path, cli_cubes, extra, code, message):
+    good, _ = cli_cubes
+    result = CliRunner().invoke(cli, ["preview", "cube", good, *extra])
+    assert result.exit_code == code
+    assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in result.output
+
+
+def test_cli_bad_source_and_missing_files(tmp_path, cli_cubes):
+    from envtool.io.images import write_image
+
+    good, _ = cli_cubes
+    square = tmp_path / "square.exr"
+    write_image(square, np.ones((16, 16, 3), np.float32))
+    odd = tmp_path / "odd.exr"
+    write_image(odd, np.ones((10, 16, 3), np.float32))
+    runner = CliRunner()
+    sheet = tmp_path / "out.png"
+    for source, code, message in (
+        (square, 2, "--source-projection sphere"),
+        (odd, 1, "cannot tell the projection"),
+        (tmp_path / "missing.hdr", 1, "missing.hdr"),
+    ):
+        result = runner.invoke(
+            cli, ["preview", "cube", good, "--against", str(source), "-o", str(sheet)]
+        )
+        assert result.exit_code == code, result.output
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+        assert not sheet.exists()  # no partial output
+    result = runner.invoke(cli, ["preview", "cube", str(tmp_path / "nothing_{face}.exr")])
+    assert result.exit_code == 1 and "Traceback" not in result.output
