@@ -200,8 +200,11 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         click.echo(json.dumps(summary, indent=2))
     else:
         for v in views:
-            figures = (f"  PSNR {v['psnr_db']} dB  FLIP mean {v['flip_mean']}  max {v['flip_max']}"
-                       if source else "")
+            figures = ""
+            if source:
+                psnr = "inf" if v["psnr_db"] is None else f"{v['psnr_db']:.2f}"
+                figures = (f"  PSNR {psnr:>6} dB  FLIP mean {v['flip_mean']:.4f}"
+                           f"  max {v['flip_max']:.4f}")
             click.echo(f"{v['view']:<16}{figures}")
     if not passed:
         click.echo(f"envtool: error: {cube}: mean FLIP {worst:.4f} is above --max-flip "

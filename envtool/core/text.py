@@ -78,7 +78,10 @@ _GLYPHS: dict[str, str] = {
     "<": "...#.|..#..|.#...|#....|.#...|..#..|...#.",
     ">": ".#...|..#..|...#.|....#|...#.|..#..|.#...",
     "*": ".....|..#..|#.#.#|.###.|#.#.#|..#..|.....",
-    "x": ".....|.....|#...#|.#.#.|..#..|.#.#.|#...#",
+    "{": "...##|..#..|..#..|.#...|..#..|..#..|...##",
+    "}": "##...|..#..|..#..|...#.|..#..|..#..|##...",
+    "@": ".###.|#...#|#.###|#.#.#|#.###|#....|.###.",
+    "&": ".##..|#..#.|#.#..|.#...|#.#.#|#..#.|.##.#",
 }
 _MISSING = "#####|#...#|#...#|#...#|#...#|#...#|#####"
 
@@ -103,8 +106,7 @@ def text_mask(text: str, *, scale: int = 1) -> np.ndarray:
     Parameters
     ----------
     text : str
-        One line; lower-case letters are drawn as capitals (except ``x``,
-        which has its own small glyph for sizes such as ``512x512``).
+        One line; lower-case letters are drawn as capitals.
     scale : int, >= 1
         Every font pixel becomes a ``scale x scale`` block.
 
