@@ -1,0 +1,127 @@
+"""Benchmark of `envtool preview`'s renderer; writes docs/_perf_preview.md.
+
+Run once (the machine is shared): ``python benchmarks/bench_preview.py``.
+
+Measured per view at 512 x 512 (best of ``--repeat`` runs, wall clock, one process):
+
+* skybox + mirror sphere from a 512 cube (bilinear, seamless), tone map, sRGB
+  encoding: the ``preview cube`` render (target <= 0.5 s per view);
+* the same view rendered straight from the 1024 x 512 lat-long source;
+* OpenImageIO's FLIP of the two;
+* a lit torus of about 20,000 triangles through the z-buffer rasteriser, when
+  ``envtool.core.render_raster`` exists (target <= 2 s per view).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+ASSETS = ROOT / ".." / "shared" / "assets"
+HDRI = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
+OUTPUT = ROOT / "docs" / "_perf_preview.md"
+
+
+def best_of(function, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=512)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--output", type=Path, default=OUTPUT)
+    args = parser.parse_args()
+
+    from envtool.cli.preview import flip_error
+    from envtool.core import render
+    from envtool.core.conventions import face_directions
+    from envtool.core.sampling import pad_cube, sample_cube, sample_projection
+    from envtool.io.images import read_image
+
+    source = read_image(HDRI).pixels[..., :3]
+    faces = sample_projection(source, "latlong", face_directions(512))
+    padded = pad_cube(faces, 2)
+    rows = []
+
+    for view in render.PREVIEW_VIEWS[:3]:
+        camera = render.view_camera(view, size=args.size)
+
+        def cube_view(camera=camera):
+            out = render.render_mirror_sphere(
+                lambda d: sample_cube(faces, d, padded=padded), camera
+            )
+            return render.display_to_srgb8(render.tone_map(out.radiance))
+
+        def source_view(camera=camera):
+            out = render.render_mirror_sphere(
+                lambda d: sample_projection(source, "latlong", d), camera
+            )
+            return render.display_to_srgb8(render.tone_map(out.radiance))
+
+        a = render.tone_map(render.render_mirror_sphere(lambda d: sample_cube(faces, d), camera)
+                            .radiance)
+        b = render.tone_map(render.render_mirror_sphere(
+            lambda d: sample_projection(source, "latlong", d), camera).radiance)
+        rows.append((
+            f"skybox + mirror sphere, cube 512, {view.name}",
+            best_of(cube_view, args.repeat), 0.5,
+        ))
+        rows.append((f"skybox + mirror sphere, lat-long 1024x512, {view.name}",
+                     best_of(source_view, args.repeat), None))
+        rows.append((f"FLIP (OpenImageIO), {view.name}",
+                     best_of(lambda a=a, b=b: flip_error(a, b), args.repeat), None))
+
+    try:
+        from envtool.core import render_raster
+    except ImportError:
+        render_raster = None
+    if render_raster is not None and hasattr(render_raster, "benchmark_torus"):
+        seconds, triangles = render_raster.benchmark_torus(size=args.size, repeat=args.repeat)
+        rows.append((f"lit torus, {triangles} triangles, z-buffer", seconds, 2.0))
+
+    lines = [
+        "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",
+        f"### `envtool preview` renderer ({args.size} x {args.size} per view)",
+        "",
+        f"Machine: {machine()}. Date: {datetime.date.today().isoformat()}. "
+        f"Best of {args.repeat} runs, wall clock, one process.",
+        "",
+        "| render | seconds per view | target | met |",
+        "|---|---:|---:|:---:|",
+    ]
+    for name, seconds, target in rows:
+        met = "" if target is None else ("yes" if seconds <= target else "**no**")
+        target_text = "" if target is None else f"<= {target:g}"
+        lines.append(f"| {name} | {seconds:.3f} | {target_text} | {met} |")
+    text = "\n".join(lines) + "\n"
+    args.output.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
