@@ -77,6 +77,8 @@ WRITE_EXTENSIONS = {
 _BITS = {"exr": (16, 32), "hdr": (32,), "png": (8, 16), "tiff": (16, 8, 32), "jpeg": (8,)}
 #: the largest finite half-float value
 HALF_MAX = 65504.0
+#: the largest value Radiance RGBE holds (exponent byte 255: just below 2**127)
+RGBE_MAX = float(np.nextafter(np.float32(2.0**127), np.float32(0)))
 
 
 @dataclass
@@ -425,8 +427,11 @@ def write_image(
     Float output: negatives, values above 1 and NaN pass through. In a half
     EXR finite values beyond +-65504 saturate to +-65504 (they would otherwise
     become inf); +-inf stay +-inf. ``.hdr`` (RGBE) stores 3 channels with an
-    8-bit mantissa (relative error <= 2**-8) and cannot hold negatives (they
-    become 0, the format's limit); a 4-channel input loses its alpha (the
+    8-bit mantissa shared by the pixel (each channel is truncated to a
+    multiple of ``2**(e - 8)`` where ``2**(e - 1) <= max(r, g, b) < 2**e``, so
+    the error is below ``max(r, g, b) / 128``); it cannot hold negatives, NaN or
+    inf: negatives and NaN become 0, ``+inf`` and values from ``2**127`` up
+    saturate just below ``2**127``. A 4-channel input loses its alpha (the
     premultiplied colour is kept, i.e. composited over black); 1, 2 or more
     than 4 channels are refused. JPEG is 8-bit, 1 or 3 channels (quality 100,
     4:4:4 chroma); alpha is dropped the same way.
@@ -544,6 +549,11 @@ def _float_storage(values: np.ndarray, kind: str, bits: int):
             finite = np.isfinite(values)
             saturated = np.where(finite, np.clip(values, -HALF_MAX, HALF_MAX), values)
         return saturated.astype(np.float16), "half"
+    if kind == "hdr":
+        # RGBE holds neither negatives, NaN nor inf, and nothing from 2**127 up:
+        # make that explicit instead of letting the encoder produce garbage
+        clean = np.nan_to_num(values, nan=0.0, posinf=RGBE_MAX, neginf=0.0)
+        return np.clip(clean, 0.0, RGBE_MAX).astype(np.float32), "float"
     return np.ascontiguousarray(values, dtype=np.float32), "float"
 
 
