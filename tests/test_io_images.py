@@ -424,13 +424,19 @@ def _write_and_return(path, pixels, **options):
 
 def test_data_files_carry_no_srgb_tag(tmp_path):
     values = np.full((2, 2, 3), 0.5, dtype=np.float32)
-    for name, options in [("d.exr", {}), ("d.tif", {}), ("d.tif", {"bits": 32})]:
+    for name, options in [("d.exr", {}), ("d.tif", {}), ("d.tif", {"bits": 32}), ("d.jpg", {})]:
         write_image(tmp_path / name, values, colorspace="data", **options)
         _, attributes = _read_raw(tmp_path / name)
-        tags = [str(attributes.get(key, "")) for key in ("oiio:ColorSpace", "colorInteropID")]
-        assert not any("srgb" in tag.lower() for tag in tags), (name, attributes)
-    exr_attributes = _read_raw(tmp_path / "d.exr")[1]
-    assert exr_attributes.get("oiio:ColorSpace") == "data"
+        # OpenImageIO's JPEG reader reports its sRGB guess for every JPEG; the
+        # file's own tags are Exif ColorSpace (1 = sRGB) and the EXR header
+        tags = [str(attributes.get(key, "")) for key in ("colorInteropID", "Exif:ColorSpace")]
+        if not name.endswith(".jpg"):
+            tags.append(str(attributes.get("oiio:ColorSpace", "")))
+        assert not any("srgb" in tag.lower() or tag == "1" for tag in tags), (name, attributes)
+    assert _read_raw(tmp_path / "d.exr")[1].get("oiio:ColorSpace") == "data"
+    # a colour TIFF/JPEG does say sRGB, so the check above can fail
+    write_image(tmp_path / "c.jpg", values)
+    assert _read_raw(tmp_path / "c.jpg")[1].get("Exif:ColorSpace") == 1
 
 
 # ============================================================================ alpha
@@ -812,3 +818,22 @@ def test_reading_a_6000x3000_jpeg_peaks_below_three_times_its_float32_size():
     grown, result_bytes = map(int, result.stdout.split())
     assert result_bytes == 3000 * 6000 * 3 * 4
     assert grown <= 3 * result_bytes, f"peak grew by {grown / 2**20:.0f} MiB"
+
+
+@pytest.mark.parametrize("name", ["b.png", "b.exr", "b.tif"])
+def test_block_wise_conversion_gives_the_same_bytes(tmp_path, monkeypatch, name):
+    pixels = _smooth_rgb(37, 41, 4) * 1.2 - 0.1
+    write_image(tmp_path / ("whole_" + name), pixels)
+    monkeypatch.setattr(images, "_BLOCK_PIXELS", 50)  # one row per block, uneven
+    write_image(tmp_path / ("blocks_" + name), pixels)
+    assert _sha256(tmp_path / ("whole_" + name)) == _sha256(tmp_path / ("blocks_" + name))
+
+
+@pytest.mark.parametrize("colorspace", images.COLORSPACES)
+@pytest.mark.parametrize("name", ["c.png", "c.exr", "c.hdr", "c.jpg"])
+def test_writing_never_changes_the_callers_array(tmp_path, colorspace, name):
+    pixels = _smooth_rgb(5, 6, 4) * 2 - 0.5
+    pixels[0, 0, 0] = np.nan
+    kept = pixels.copy()
+    write_image(tmp_path / name, pixels, colorspace=colorspace)
+    np.testing.assert_array_equal(pixels, kept)

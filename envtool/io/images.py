@@ -543,38 +543,55 @@ def _fit_channels(values, alpha, kind, extension, name):
     return values, alpha
 
 
+#: pixels converted per block when preparing samples for a file (bounds the
+#: temporary float32 copies to a few MiB whatever the image size)
+_BLOCK_PIXELS = 1 << 18
+
+
+def _row_blocks(height: int, width: int):
+    rows = max(1, _BLOCK_PIXELS // max(1, width))
+    for start in range(0, height, rows):
+        yield slice(start, min(height, start + rows))
+
+
 def _float_storage(values: np.ndarray, kind: str, bits: int):
     if kind == "exr" and bits == 16:
-        with np.errstate(invalid="ignore", over="ignore"):
-            finite = np.isfinite(values)
-            saturated = np.where(finite, np.clip(values, -HALF_MAX, HALF_MAX), values)
-        return saturated.astype(np.float16), "half"
+        storage = np.empty(values.shape, dtype=np.float16)
+        for rows in _row_blocks(*values.shape[:2]):
+            block = values[rows]
+            # finite values saturate at +-65504; inf and NaN stay what they are
+            storage[rows] = np.where(np.isfinite(block), np.clip(block, -HALF_MAX, HALF_MAX), block)
+        return storage, "half"
     if kind == "hdr":
         # RGBE holds neither negatives, NaN nor inf, and nothing from 2**127 up:
         # make that explicit instead of letting the encoder produce garbage
         clean = np.nan_to_num(values, nan=0.0, posinf=RGBE_MAX, neginf=0.0)
-        return np.clip(clean, 0.0, RGBE_MAX).astype(np.float32), "float"
+        return np.clip(clean, 0.0, RGBE_MAX, out=clean).astype(np.float32, copy=False), "float"
     return np.ascontiguousarray(values, dtype=np.float32), "float"
 
 
 def _quantise(values: np.ndarray, bits: int, colorspace: str, alpha) -> np.ndarray:
-    top = float(2**bits - 1)
-    if colorspace in ("auto", "srgb"):
-        if alpha is not None:
-            values = unpremultiply(values, alpha)
-        colour = [c for c in range(values.shape[2]) if c != alpha]
-        if len(colour) == values.shape[2]:
-            values = linear_to_srgb(values)
-        else:
-            values = values.copy()
-            values[..., colour] = linear_to_srgb(values[..., colour])
-    elif colorspace == "linear" and alpha is not None:
-        values = unpremultiply(values, alpha)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        scaled = np.nan_to_num(np.clip(values, 0.0, 1.0), nan=0.0) * np.float32(top)
-    np.rint(scaled, out=scaled)
-    return scaled.astype(np.uint8 if bits == 8 else np.uint16)
+    """Float pixels -> straight, encoded, clipped, rounded integer codes."""
+    top = np.float32(2**bits - 1)
+    storage = np.empty(values.shape, dtype=np.uint8 if bits == 8 else np.uint16)
+    colour = [c for c in range(values.shape[2]) if c != alpha]
+    straighten = alpha is not None and colorspace != "data"
+    encode = colorspace in ("auto", "srgb")
+    for rows in _row_blocks(*values.shape[:2]):
+        block = np.array(values[rows], dtype=np.float32)  # a copy: never touch the caller's
+        if straighten:
+            block = unpremultiply(block, alpha)
+        if encode:
+            if len(colour) == block.shape[2]:
+                block = linear_to_srgb(block)
+            else:
+                block[..., colour] = linear_to_srgb(block[..., colour])
+        np.nan_to_num(block, copy=False, nan=0.0)
+        np.clip(block, 0.0, 1.0, out=block)
+        block *= top
+        np.rint(block, out=block)
+        storage[rows] = block
+    return storage
 
 
 def _write_with_oiio(target: Path, storage: np.ndarray, oiio_format: str, *, kind: str,
