@@ -1,0 +1,580 @@
+"""Triangle meshes in and out: OBJ, PLY, OFF and glTF 2.0 (.gltf/.glb).
+
+Reading
+-------
+OBJ, PLY and OFF go through trimesh's format loaders (``trimesh.exchange``),
+called directly so that none of trimesh's gaps get in the way:
+
+* ``trimesh.load(..., process=False)`` builds a ``Trimesh`` whose cache forgets
+  the file's vertex normals, and ``maintain_order=True`` merges OBJ corners by
+  position index and so loses UV seams; the loader's own output keeps both.
+* glTF: trimesh reads ``TEXCOORD_0`` only when the primitive has a material and
+  drops ``TANGENT``. envtool reads glTF primitives itself (:func:`read_gltf`):
+  every triangle primitive of the default scene, with node transforms applied,
+  ``TEXCOORD_0`` whether or not there is a material.
+
+UVs are returned with ``v`` up, trimesh's and MikkTSpace's convention: a glTF
+``TEXCOORD_0`` ``(u, v)`` becomes ``(u, 1 - v)``; OBJ ``vt`` is already ``v`` up.
+Triangle order and winding are those of the file.
+
+Writing
+-------
+:func:`write_gltf` writes glTF 2.0 itself (trimesh can only write ``_TANGENT``):
+one mesh, one primitive with ``POSITION``, ``NORMAL``, ``TANGENT`` (VEC4 float,
+unit ``xyz``, ``w = +-1``), ``TEXCOORD_0`` and ``uint32`` indices, atomically and
+byte for byte the same on every run.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshIOError
+from .atomic import atomic_path
+
+__all__ = [
+    "MESH_EXTENSIONS",
+    "GLTF_EXTENSIONS",
+    "MeshData",
+    "load_mesh",
+    "unwrap_uvs",
+    "read_gltf",
+    "GltfPrimitive",
+    "write_gltf",
+    "split_corners",
+]
+
+MESH_EXTENSIONS = (".obj", ".ply", ".off", ".gltf", ".glb")
+GLTF_EXTENSIONS = (".gltf", ".glb")
+
+
+@dataclass
+class MeshData:
+    """A triangle mesh as envtool uses it.
+
+    Attributes
+    ----------
+    positions : ndarray, shape ``(V, 3)``, float64
+    normals : ndarray, shape ``(V, 3)``, float64, or None
+        From the file; None when the file has none.
+    uvs : ndarray, shape ``(V, 2)``, float64, or None
+        ``v`` up. None when the file has none.
+    faces : ndarray, shape ``(F, 3)``, int64
+        Counter-clockwise triangles, in file order.
+    path : str
+    normals_source, uvs_source : str
+        ``"file"``, ``"computed"`` (angle-weighted smooth normals),
+        ``"xatlas"`` (generated UVs) or ``"none"``.
+    """
+
+    positions: np.ndarray
+    normals: np.ndarray | None
+    uvs: np.ndarray | None
+    faces: np.ndarray
+    path: str
+    normals_source: str = "file"
+    uvs_source: str = "file"
+
+
+# ------------------------------------------------------------------------ reading
+
+
+def load_mesh(path: str | os.PathLike) -> MeshData:
+    """Read a triangle mesh: OBJ, PLY, OFF, glTF or GLB (chosen by extension).
+
+    Raises
+    ------
+    MeshIOError
+        Missing or unreadable file, unknown extension, no vertices, malformed
+        content.
+    """
+    path = Path(os.fspath(path))
+    ext = path.suffix.lower()
+    if ext not in MESH_EXTENSIONS:
+        raise MeshIOError(
+            f"unknown mesh extension {ext or '(none)'!r}; use one of "
+            + ", ".join(MESH_EXTENSIONS),
+            path=str(path),
+        )
+    if not path.is_file():
+        raise MeshIOError("no such file; check the path", path=str(path))
+    try:
+        if ext in GLTF_EXTENSIONS:
+            mesh = _load_gltf_mesh(path)
+        else:
+            mesh = _load_trimesh(path, ext[1:])
+    except MeshIOError:
+        raise
+    except Exception as exc:  # malformed files raise anything from the parsers
+        raise MeshIOError(
+            f"could not read the mesh ({type(exc).__name__}: {exc}); is it a valid "
+            f"{ext[1:].upper()} file?",
+            path=str(path),
+        ) from exc
+    if mesh.positions.shape[0] == 0 and mesh.faces.shape[0] == 0:
+        raise MeshIOError("the file holds no vertices", path=str(path))
+    if mesh.faces.size and (mesh.faces.min() < 0 or mesh.faces.max() >= len(mesh.positions)):
+        raise MeshIOError("a face refers to a vertex that does not exist", path=str(path))
+    return mesh
+
+
+def _load_trimesh(path: Path, file_type: str) -> MeshData:
+    from trimesh.exchange.load import mesh_loaders
+
+    with open(path, "rb") as handle:
+        loaded = mesh_loaders[file_type](handle, file_type=file_type, resolver=None)
+    if "geometry" in loaded:  # OBJ: one entry per object/group, in file order
+        parts = list(loaded["geometry"].values())
+    else:
+        parts = [loaded]
+    positions, normals, uvs, faces = [], [], [], []
+    offset = 0
+    for part in parts:
+        v = np.asarray(part.get("vertices", np.zeros((0, 3))), dtype=np.float64).reshape(-1, 3)
+        f = np.asarray(part.get("faces", np.zeros((0, 3))), dtype=np.int64)
+        if f.size and f.shape[1] != 3:
+            raise MeshIOError("faces are not triangles after loading", path=str(path))
+        f = f.reshape(-1, 3)
+        vn = part.get("vertex_normals")
+        visual = part.get("visual")
+        uv = getattr(visual, "uv", None) if visual is not None else None
+        if uv is None and "metadata" in part:
+            uv = None
+        positions.append(v)
+        normals.append(None if vn is None else np.asarray(vn, dtype=np.float64).reshape(-1, 3))
+        uvs.append(None if uv is None else np.asarray(uv, dtype=np.float64).reshape(-1, 2))
+        faces.append(f + offset)
+        offset += len(v)
+    return _combine(path, positions, normals, uvs, faces)
+
+
+def _combine(path, positions, normals, uvs, faces) -> MeshData:
+    has_normals = all(n is not None and len(n) == len(p) for n, p in zip(normals, positions))
+    has_uvs = all(u is not None and len(u) == len(p) for u, p in zip(uvs, positions))
+    return MeshData(
+        positions=np.concatenate(positions) if positions else np.zeros((0, 3)),
+        normals=np.concatenate(normals) if has_normals and normals else None,
+        uvs=np.concatenate(uvs) if has_uvs and uvs else None,
+        faces=np.concatenate(faces) if faces else np.zeros((0, 3), np.int64),
+        path=str(path),
+        normals_source="file" if has_normals and normals else "none",
+        uvs_source="file" if has_uvs and uvs else "none",
+    )
+
+
+# ------------------------------------------------------------------- glTF reader
+
+_COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
+              5126: np.float32}
+_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+
+
+@dataclass
+class GltfPrimitive:
+    """One triangle primitive of a glTF file, in world space.
+
+    Attributes
+    ----------
+    attributes : dict of str to ndarray
+        ``POSITION`` ``(V, 3)``, ``NORMAL``, ``TANGENT`` ``(V, 4)``, ``TEXCOORD_0``
+        ``(V, 2)`` as stored (glTF ``v`` down), float64; normalised integer
+        texture coordinates are scaled to ``[0, 1]``. Positions, normals and
+        tangents have the node's world transform applied.
+    faces : ndarray, shape ``(F, 3)``, int64
+    has_material : bool
+    """
+
+    attributes: dict
+    faces: np.ndarray
+    has_material: bool
+
+
+def _gltf_document(path: Path) -> tuple[dict, list[bytes]]:
+    data = path.read_bytes()
+    chunk_bin = None
+    if data[:4] == b"glTF":
+        if len(data) < 20:
+            raise MeshIOError("truncated GLB header", path=str(path))
+        _, _, length = struct.unpack_from("<III", data, 0)
+        pos = 12
+        doc = None
+        while pos + 8 <= min(length, len(data)):
+            chunk_len, chunk_type = struct.unpack_from("<II", data, pos)
+            body = data[pos + 8 : pos + 8 + chunk_len]
+            if chunk_type == 0x4E4F534A:
+                doc = json.loads(body.decode("utf-8"))
+            elif chunk_type == 0x004E4942:
+                chunk_bin = body
+            pos += 8 + chunk_len
+        if doc is None:
+            raise MeshIOError("the GLB has no JSON chunk", path=str(path))
+    else:
+        doc = json.loads(data.decode("utf-8"))
+    buffers = []
+    for i, buf in enumerate(doc.get("buffers", [])):
+        uri = buf.get("uri")
+        if uri is None:
+            if chunk_bin is None:
+                raise MeshIOError(f"buffer {i} has no uri and there is no GLB chunk",
+                                  path=str(path))
+            buffers.append(chunk_bin)
+        elif uri.startswith("data:"):
+            buffers.append(base64.b64decode(uri.split(",", 1)[1]))
+        else:
+            from urllib.parse import unquote
+
+            target = path.parent / unquote(uri)
+            if not target.is_file():
+                raise MeshIOError(f"the buffer file {uri!r} it refers to is missing",
+                                  path=str(path))
+            buffers.append(target.read_bytes())
+    return doc, buffers
+
+
+def _accessor(doc, buffers, index: int, path: Path) -> np.ndarray:
+    acc = doc["accessors"][index]
+    if "sparse" in acc:
+        raise MeshIOError(f"accessor {index} is sparse, which is not supported",
+                          path=str(path))
+    dtype = np.dtype(_COMPONENT[acc["componentType"]])
+    width = _WIDTH[acc["type"]]
+    count = acc["count"]
+    if "bufferView" not in acc:
+        return np.zeros((count, width), dtype=np.float64)
+    view = doc["bufferViews"][acc["bufferView"]]
+    buf = buffers[view["buffer"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    element = dtype.itemsize * width
+    stride = view.get("byteStride") or element
+    need = start + stride * (count - 1) + element if count else start
+    if need > len(buf):
+        raise MeshIOError(f"accessor {index} runs past the end of its buffer", path=str(path))
+    raw = np.ndarray(shape=(count, width), dtype=dtype.newbyteorder("<"), buffer=buf,
+                     offset=start, strides=(stride, dtype.itemsize))
+    out = raw.astype(np.float64)
+    if acc.get("normalized") and dtype.kind in "iu":
+        info = np.iinfo(dtype)
+        out = np.maximum(out / info.max, -1.0)
+    return out
+
+
+def _node_matrix(node: dict) -> np.ndarray:
+    if "matrix" in node:
+        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
+    t = np.asarray(node.get("translation", [0, 0, 0]), dtype=np.float64)
+    x, y, z, w = node.get("rotation", [0, 0, 0, 1])
+    s = np.asarray(node.get("scale", [1, 1, 1]), dtype=np.float64)
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    m = np.eye(4)
+    m[:3, :3] = r * s[None, :]
+    m[:3, 3] = t
+    return m
+
+
+def read_gltf(path: str | os.PathLike) -> list[GltfPrimitive]:
+    """Every triangle primitive of a glTF 2.0 file's default scene, in world space.
+
+    Nodes are visited depth first in the order the scene lists them; a node's
+    world matrix is applied to ``POSITION``, its inverse transpose to ``NORMAL``
+    and its linear part to ``TANGENT`` ``xyz``; a mirroring matrix reverses the
+    winding back to counter-clockwise. Primitives with another ``mode`` than
+    triangles (4) are skipped.
+
+    Raises
+    ------
+    MeshIOError
+    """
+    path = Path(os.fspath(path))
+    try:
+        doc, buffers = _gltf_document(path)
+    except MeshIOError:
+        raise
+    except (ValueError, KeyError, UnicodeDecodeError, struct.error) as exc:
+        raise MeshIOError(f"not a valid glTF file ({exc})", path=str(path)) from exc
+    nodes = doc.get("nodes", [])
+    scenes = doc.get("scenes", [])
+    if scenes:
+        roots = scenes[doc.get("scene", 0)].get("nodes", [])
+    else:
+        roots = list(range(len(nodes)))
+    out: list[GltfPrimitive] = []
+
+    def visit(index: int, parent: np.ndarray, depth: int) -> None:
+        if depth > 64:
+            raise MeshIOError("the node hierarchy is deeper than 64 (a cycle?)", path=str(path))
+        node = nodes[index]
+        world = parent @ _node_matrix(node)
+        if "mesh" in node:
+            for prim in doc["meshes"][node["mesh"]].get("primitives", []):
+                if prim.get("mode", 4) != 4:
+                    continue
+                attrs = {}
+                for name in ("POSITION", "NORMAL", "TANGENT", "TEXCOORD_0"):
+                    if name in prim["attributes"]:
+                        attrs[name] = _accessor(doc, buffers, prim["attributes"][name], path)
+                if "POSITION" not in attrs:
+                    continue
+                n_vertices = len(attrs["POSITION"])
+                if "indices" in prim:
+                    faces = _accessor(doc, buffers, prim["indices"], path).astype(np.int64)
+                else:
+                    faces = np.arange(n_vertices, dtype=np.int64)
+                faces = faces.reshape(-1)
+                faces = faces[: len(faces) // 3 * 3].reshape(-1, 3)
+                linear = world[:3, :3]
+                if not np.allclose(world, np.eye(4)):
+                    attrs["POSITION"] = attrs["POSITION"] @ linear.T + world[:3, 3]
+                    if "NORMAL" in attrs:
+                        nrm = attrs["NORMAL"] @ np.linalg.inv(linear)
+                        attrs["NORMAL"] = nrm / np.maximum(
+                            np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+                    if "TANGENT" in attrs:
+                        t = attrs["TANGENT"][:, :3] @ linear.T
+                        t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+                        attrs["TANGENT"] = np.concatenate([t, attrs["TANGENT"][:, 3:]], axis=1)
+                    if np.linalg.det(linear) < 0:
+                        faces = faces[:, ::-1].copy()
+                out.append(GltfPrimitive(attrs, faces, "material" in prim))
+        for child in node.get("children", []):
+            visit(child, world, depth + 1)
+
+    try:
+        for root in roots:
+            visit(root, np.eye(4), 0)
+    except (KeyError, IndexError, TypeError, ValueError) as exc:
+        if isinstance(exc, MeshIOError):
+            raise
+        raise MeshIOError(f"malformed glTF ({type(exc).__name__}: {exc})",
+                          path=str(path)) from exc
+    return out
+
+
+def _load_gltf_mesh(path: Path) -> MeshData:
+    prims = read_gltf(path)
+    if not prims:
+        raise MeshIOError("the file has no triangle primitives", path=str(path))
+    positions, normals, uvs, faces = [], [], [], []
+    offset = 0
+    for prim in prims:
+        p = prim.attributes["POSITION"]
+        positions.append(p)
+        normals.append(prim.attributes.get("NORMAL"))
+        uv = prim.attributes.get("TEXCOORD_0")
+        if uv is not None:
+            uv = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1)  # glTF v down -> v up
+        uvs.append(uv)
+        faces.append(prim.faces + offset)
+        offset += len(p)
+    return _combine(path, positions, normals, uvs, faces)
+
+
+# -------------------------------------------------------------------------- xatlas
+
+
+def unwrap_uvs(mesh: MeshData) -> MeshData:
+    """Generate UVs with xatlas; vertices are split along the new chart seams.
+
+    Triangle order and winding are kept (checked). Normals follow their
+    vertices. Returns a new :class:`MeshData` with ``uvs_source="xatlas"``.
+    """
+    import xatlas
+
+    if mesh.faces.shape[0] == 0:
+        return mesh
+    vmapping, indices, uvs = xatlas.parametrize(
+        mesh.positions.astype(np.float32), mesh.faces.astype(np.uint32)
+    )
+    indices = indices.astype(np.int64)
+    vmapping = vmapping.astype(np.int64)
+    if indices.shape != mesh.faces.shape or not np.array_equal(vmapping[indices], mesh.faces):
+        raise MeshIOError(
+            "xatlas changed the triangle order; cannot unwrap this mesh", path=mesh.path
+        )
+    return MeshData(
+        positions=mesh.positions[vmapping],
+        normals=None if mesh.normals is None else mesh.normals[vmapping],
+        uvs=np.asarray(uvs, dtype=np.float64),
+        faces=indices,
+        path=mesh.path,
+        normals_source=mesh.normals_source,
+        uvs_source="xatlas",
+    )
+
+
+# ------------------------------------------------------------------------ writing
+
+
+def split_corners(*corner_arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices of a per-corner mesh: corners with equal attributes welded.
+
+    Parameters
+    ----------
+    *corner_arrays : ndarray, shape ``(3 F, k_i)``
+        Per-corner attributes, compared exactly (as the values to be written).
+
+    Returns
+    -------
+    first_corner : ndarray of int64, shape ``(V,)``
+        For each output vertex, the first corner that has its attributes (output
+        vertices are in order of first appearance).
+    faces : ndarray of int64, shape ``(F, 3)``
+        Output vertex of every corner.
+    """
+    from ..core.tangents import weld_rows
+
+    table = np.concatenate([np.asarray(a, dtype=np.float64) for a in corner_arrays], axis=1)
+    ids, count = weld_rows(table)
+    first = np.zeros(count, dtype=np.int64)
+    first[ids[::-1]] = np.arange(len(ids) - 1, -1, -1)
+    return first, ids.reshape(-1, 3)
+
+
+def _local_origin(positions: np.ndarray) -> np.ndarray:
+    """A node translation that keeps float32 positions precise far from 0."""
+    if positions.size == 0:
+        return np.zeros(3)
+    lo, hi = positions.min(axis=0), positions.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    extent = float(np.max(hi - lo))
+    if float(np.max(np.abs(centre))) <= 16.0 * max(extent, 1e-30):
+        return np.zeros(3)
+    return np.round(centre)  # whole units: exact in the JSON and in float64
+
+
+def write_gltf(
+    path: str | os.PathLike,
+    positions: np.ndarray,
+    normals: np.ndarray,
+    uvs: np.ndarray,
+    tangents: np.ndarray,
+    faces: np.ndarray,
+    *,
+    generator: str = "envtool",
+) -> dict:
+    """Write one triangle mesh as glTF 2.0 with a real ``TANGENT`` attribute.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.glb`` (binary) or ``.gltf`` (JSON with the buffer embedded as a
+        base64 data URI, so that the result is one file).
+    positions : ndarray, shape ``(V, 3)``, float
+        Object space. Far from the origin (centre beyond 16 extents) the
+        rounded centre goes into the node's ``translation`` and the stored
+        float32 positions are relative to it, so that millimetre features at
+        1e5 survive.
+    normals : ndarray, shape ``(V, 3)``
+        Unit normals (normalised again in float32).
+    uvs : ndarray, shape ``(V, 2)``
+        ``v`` up; written as glTF ``TEXCOORD_0 = (u, 1 - v)``.
+    tangents : ndarray, shape ``(V, 4)``
+        Unit ``xyz`` and ``w = +-1``, written as they are (glTF's convention with
+        ``v`` up UVs, as Blender's exporter writes them).
+    faces : ndarray of int, shape ``(F, 3)``
+
+    Returns
+    -------
+    dict
+        The glTF JSON document written.
+
+    Raises
+    ------
+    MeshIOError
+        Unknown extension, folder missing or not writable.
+    """
+    path = Path(os.fspath(path))
+    ext = path.suffix.lower()
+    if ext not in GLTF_EXTENSIONS:
+        raise MeshIOError(
+            f"the output must be .glb or .gltf; got {ext or '(no extension)'!r}",
+            path=str(path),
+        )
+    positions = np.asarray(positions, dtype=np.float64)
+    origin = _local_origin(positions)
+    pos32 = (positions - origin).astype(np.float32)
+    nrm32 = _unit32(normals)
+    tan = np.asarray(tangents, dtype=np.float64)
+    tan32 = np.concatenate(
+        [_unit32(tan[:, :3]), np.where(tan[:, 3:] < 0, -1.0, 1.0).astype(np.float32)], axis=1
+    )
+    uv = np.asarray(uvs, dtype=np.float64)
+    uv32 = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1).astype(np.float32)
+    idx = np.ascontiguousarray(np.asarray(faces, dtype=np.uint32).reshape(-1))
+
+    blobs = [("POSITION", pos32, "VEC3", 34962), ("NORMAL", nrm32, "VEC3", 34962),
+             ("TANGENT", tan32, "VEC4", 34962), ("TEXCOORD_0", uv32, "VEC2", 34962)]
+    binary = bytearray()
+    views, accessors, attributes = [], [], {}
+    for name, array, kind, target in blobs:
+        data = np.ascontiguousarray(array, dtype="<f4").tobytes()
+        views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data),
+                      "byteStride": array.shape[1] * 4, "target": target})
+        acc = {"bufferView": len(views) - 1, "componentType": 5126,
+               "count": int(array.shape[0]), "type": kind}
+        if name == "POSITION" and array.shape[0]:
+            acc["min"] = [float(x) for x in array.min(axis=0)]
+            acc["max"] = [float(x) for x in array.max(axis=0)]
+        accessors.append(acc)
+        attributes[name] = len(accessors) - 1
+        binary += data
+    data = idx.astype("<u4").tobytes()
+    views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data),
+                  "target": 34963})
+    accessors.append({"bufferView": len(views) - 1, "componentType": 5125,
+                      "count": int(idx.size), "type": "SCALAR"})
+    binary += data
+    node: dict = {"mesh": 0}
+    if np.any(origin != 0):
+        node["translation"] = [float(x) for x in origin]
+    doc = {
+        "asset": {"version": "2.0", "generator": generator},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [node],
+        "meshes": [{"primitives": [{"attributes": attributes, "indices": len(accessors) - 1,
+                                    "mode": 4}]}],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [{"byteLength": len(binary)}],
+    }
+    if ext == ".gltf":
+        doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
+            bytes(binary)).decode("ascii")
+        content = (json.dumps(doc, indent=1) + "\n").encode("utf-8")
+    else:
+        text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+        text += b" " * (-len(text) % 4)
+        binary += b"\0" * (-len(binary) % 4)
+        total = 12 + 8 + len(text) + 8 + len(binary)
+        content = (struct.pack("<III", 0x46546C67, 2, total)
+                   + struct.pack("<II", len(text), 0x4E4F534A) + text
+                   + struct.pack("<II", len(binary), 0x004E4942) + bytes(binary))
+    with atomic_path(path, error_class=MeshIOError) as tmp:
+        try:
+            with open(tmp, "wb") as handle:
+                handle.write(content)
+        except OSError as exc:
+            raise MeshIOError(f"could not write the file ({exc.strerror})",
+                              path=str(path)) from exc
+    return doc
+
+
+def _unit32(v) -> np.ndarray:
+    """Unit vectors in float32 whose float32 length is 1 to within 1e-6."""
+    v = np.asarray(v, dtype=np.float64)
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    unit = np.where(length > 0, v / np.where(length > 0, length, 1.0), [[1.0, 0.0, 0.0]])
+    return unit.astype(np.float32)
