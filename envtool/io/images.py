@@ -249,6 +249,12 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
 
     Float files: values are returned untouched, including negatives, values
     above 65504, NaN and inf (lossy DWAB files do hold small negatives).
+
+    What OpenImageIO decides: an EXR's *data window* is returned (the usual
+    case is data window = display window); the Exif orientation of a JPEG is
+    not applied; a JPEG with an Ultra HDR gain map is decoded by OpenImageIO
+    to the HDR image it describes, half-float linear RGBA with alpha 1, and
+    so arrives here as a float file (``bits=16, is_float=True``).
     """
     _check_choice("colorspace", colorspace, COLORSPACES)
     import OpenImageIO as oiio
