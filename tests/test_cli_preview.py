@@ -164,3 +164,74 @@ def test_cli_bad_source_and_missing_files(tmp_path, cli_cubes):
         assert not sheet.exists()  # no partial output
     result = runner.invoke(cli, ["preview", "cube", str(tmp_path / "nothing_{face}.exr")])
     assert result.exit_code == 1 and "Traceback" not in result.output
+
+
+# ------------------------------------------------------------ preview normals
+
+CHIP = ASSETS / "height_normal" / "ambientcg_Chip005" / "Chip005_1K"
+
+
+@pytest.fixture(scope="module")
+def chip_crops(tmp_path_factory):
+    """384 x 384 crops of a real height map and its author's OpenGL and DirectX normal maps."""
+    if not CHIP.with_name("Chip005_1K_NormalGL.jpg").exists():
+        pytest.skip(f"test asset missing: {CHIP}")
+    from envtool.io.images import read_image, write_image
+
+    folder = tmp_path_factory.mktemp("chip")
+    paths = {}
+    for name in ("Displacement", "NormalGL", "NormalDX"):
+        pixels = read_image(f"{CHIP}_{name}.jpg", colorspace="data").pixels[:384, :384]
+        paths[name] = folder / f"{name}.png"
+        write_image(paths[name], pixels, colorspace="data")  # 8-bit in, 8-bit out: exact
+    return paths
+
+
+def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
+    runner = CliRunner()
+    base = ["preview", "normals", "--height", str(chip_crops["Displacement"]), "--json"]
+    right = runner.invoke(cli, [*base, str(chip_crops["NormalGL"]), "-o", str(tmp_path / "n.png")])
+    assert right.exit_code == 0, right.output
+    right = json.loads(right.stdout)
+    wrong = runner.invoke(cli, [*base, str(chip_crops["NormalDX"])])  # DirectX read as OpenGL
+    assert wrong.exit_code == 0
+    assert "looks like a directx map" in wrong.stderr
+    wrong = json.loads(wrong.stdout)
+    assert not right["green_looks_flipped"] and wrong["green_looks_flipped"]
+    assert wrong["strengths"][0]["mean_rmse"] > 1.4 * right["strengths"][0]["mean_rmse"]
+    assert len(right["strengths"][0]["lights"]) == 4
+    assert min(li["elevation_deg"] for li in right["strengths"][0]["lights"]) <= 5
+    # told the right convention, the DirectX map scores like the OpenGL one
+    fixed = runner.invoke(cli, [*base, str(chip_crops["NormalDX"]), "--convention", "directx"])
+    fixed = json.loads(fixed.stdout)
+    assert fixed["strengths"][0]["mean_rmse"] == pytest.approx(
+        right["strengths"][0]["mean_rmse"], rel=0.05
+    )
+    assert (tmp_path / "n.png").exists()
+
+
+def test_cli_normals_several_strengths_pick_the_best(chip_crops):
+    result = CliRunner().invoke(cli, [
+        "preview", "normals", str(chip_crops["NormalGL"]), "--height",
+        str(chip_crops["Displacement"]), "--strength", "0.5", "--strength", "4", "--json",
+    ])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert [s["strength"] for s in report["strengths"]] == [0.5, 4.0]
+    assert report["best_strength"] == 4.0  # the fitted k of this map is about 4.3
+
+
+def test_cli_normals_bad_input(chip_crops, tmp_path):
+    from envtool.io.images import write_image
+
+    small = tmp_path / "small.png"
+    write_image(small, np.zeros((8, 8, 1), np.float32), colorspace="data")
+    runner = CliRunner()
+    result = runner.invoke(cli, ["preview", "normals", str(chip_crops["NormalGL"]),
+                                 "--height", str(small)])
+    assert result.exit_code == 1 and "same size" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    result = runner.invoke(cli, ["preview", "normals", str(small), "--height", str(small)])
+    assert result.exit_code == 1 and "3 channels" in result.stderr
+    result = runner.invoke(cli, ["preview", "normals", str(chip_crops["NormalGL"])])
+    assert result.exit_code == 2  # --height is required

@@ -1,14 +1,18 @@
 """Tests of the software renderer: camera, mirror sphere, tone mapping, sheets, text."""
 
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from envtool.core import render
+from envtool.core import render_normals as rn
 from envtool.core.conventions import directions_to_cube, face_directions
-from envtool.core.render_sheet import contact_sheet, error_heat, label_panel
+from envtool.core.render_sheet import contact_sheet, downsample_to, error_heat, label_panel
 from envtool.core.text import CELL_WIDTH, text_mask, text_width
+
+ASSETS = Path(__file__).resolve().parents[1] / ".." / "shared" / "assets"
 
 
 def direction_colour(d):
@@ -218,3 +222,80 @@ def test_core_render_does_not_import_click():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False"]
+
+
+# ------------------------------------------------------- normal-map shading
+
+CHIP = ASSETS / "height_normal" / "ambientcg_Chip005" / "Chip005_1K"
+
+
+def test_triangle_normals_of_a_plane_are_its_normal():
+    i, j = np.mgrid[0:12, 0:10].astype(np.float64)
+    h = 0.3 * j - 0.2 * (-i)  # dh/dx = 0.3, dh/dy = -0.2 (y = -i)
+    upper, lower = rn.triangle_normals(h, strength=2.0)
+    expected = np.array([-0.6, 0.4, 1.0]) / np.sqrt(0.36 + 0.16 + 1)
+    np.testing.assert_allclose(upper[:-1, :-1], np.broadcast_to(expected, (11, 9, 3)), atol=1e-12)
+    np.testing.assert_allclose(lower[:-1, :-1], np.broadcast_to(expected, (11, 9, 3)), atol=1e-12)
+
+
+def test_displaced_shading_of_flat_and_tilted_geometry_is_analytic():
+    lights = rn.DEFAULT_LIGHTS
+    flat = rn.displaced_shading(np.full((5, 7), 0.7), lights, strength=100.0)
+    for index, light in enumerate(lights):
+        np.testing.assert_allclose(flat[index], np.sin(light.elevation), rtol=1e-6)
+    # a plane: interior texels (away from the wrap-around) see the plane's normal exactly
+    i, j = np.mgrid[0:16, 0:16].astype(np.float64)
+    h = 0.25 * j + 0.1 * i
+    from envtool.core.normals import height_to_normals
+
+    got = rn.displaced_shading(h, lights, strength=1.5)
+    want = rn.normal_map_shading(height_to_normals(h, strength=1.5, kernel="central"), lights)
+    np.testing.assert_allclose(got[:, 2:-2, 2:-2], want[:, 2:-2, 2:-2], atol=1e-6)
+    one = rn.displaced_shading(np.zeros((1, 1)), lights)  # 1x1 tiles onto itself: flat
+    assert one.shape == (4, 1, 1) and np.all(np.isfinite(one))
+
+
+def test_fit_strength_recovers_k_and_sees_a_green_flip():
+    from envtool.core.normals import height_to_normals
+
+    i, j = np.mgrid[0:64, 0:64].astype(np.float64)
+    h = np.sin(2 * np.pi * j / 16) * np.cos(2 * np.pi * i / 32)
+    gl = height_to_normals(h, strength=3.0, kernel="central")
+    dx = height_to_normals(h, strength=3.0, kernel="central", convention="directx")
+    assert rn.fit_strength(h, gl) == pytest.approx((3.0, 3.0), rel=1e-4)
+    assert rn.fit_strength(h, dx) == pytest.approx((3.0, -3.0), rel=1e-4)
+    assert rn.fit_strength(np.zeros((4, 4)), gl[:4, :4]) == (1.0, 1.0)  # no slope
+
+
+def test_shading_error_and_normal_map_shading_extremes():
+    a = np.zeros((2, 3, 3))
+    e = rn.shading_error(a, a + 0.1)
+    assert e.rmse == pytest.approx([0.1, 0.1]) and e.psnr_db == pytest.approx([20.0, 20.0])
+    assert np.all(np.isinf(rn.shading_error(a, a).psnr_db))
+    down = rn.normal_map_shading(np.broadcast_to([0.0, 0.0, -1.0], (2, 2, 3)), rn.DEFAULT_LIGHTS)
+    assert np.all(down == 0)  # facing away from every light: black, not negative
+
+
+@pytest.mark.skipif(not CHIP.with_name("Chip005_1K_NormalGL.jpg").exists(),
+                    reason=f"test asset missing: {CHIP}")
+def test_real_normal_map_scores_clearly_better_than_its_green_flip():
+    from envtool.core.normals import decode_normals
+    from envtool.io.images import read_image
+
+    h = read_image(f"{CHIP}_Displacement.jpg", colorspace="data").pixels[:384, :384, 0]
+    gl = decode_normals(read_image(f"{CHIP}_NormalGL.jpg", colorspace="data").pixels)[:384, :384]
+    flipped = gl * np.array([1.0, -1.0, 1.0])
+    k = rn.fit_strength(h, gl).kx
+    reference = rn.displaced_shading(h, rn.DEFAULT_LIGHTS, strength=k)
+    right = rn.shading_error(reference, rn.normal_map_shading(gl, rn.DEFAULT_LIGHTS)).rmse
+    wrong = rn.shading_error(reference, rn.normal_map_shading(flipped, rn.DEFAULT_LIGHTS)).rmse
+    assert np.all(wrong > 1.3 * right)  # every light has a y component
+    assert wrong.mean() > 1.6 * right.mean()  # measured 0.117 against 0.064 on the full map
+    assert rn.fit_strength(h, flipped).ky < 0 < rn.fit_strength(h, gl).ky
+
+
+def test_downsample_to_box_filters_by_an_integer_factor():
+    p = np.arange(16, dtype=np.float32).reshape(4, 4)
+    assert downsample_to(p, 2).tolist() == [[2.5, 4.5], [10.5, 12.5]]
+    assert downsample_to(p, 3).shape == (2, 2)
+    assert downsample_to(p, 8) is not None and downsample_to(p, 8).shape == (4, 4)

@@ -210,3 +210,124 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         click.echo(f"envtool: error: {cube}: mean FLIP {worst:.4f} is above --max-flip "
                    f"{max_flip}; look at the sheet for the view that fails", err=True)
         click.get_current_context().exit(1)
+
+
+def _read_single_channel(path: str, what: str) -> np.ndarray:
+    from ..io.images import read_image
+
+    image = read_image(path, colorspace="data")
+    return image.pixels[..., 0]
+
+
+@preview.command("normals")
+@click.argument("normal_map", metavar="NORMALMAP")
+@click.option("--height", "height_path", required=True, metavar="HEIGHT",
+              help="The height (displacement) map the normal map stands for.")
+@click.option("--strength", "strengths", type=float, multiple=True, metavar="K",
+              help="Height scale k (z = k h, one texel = 1 unit); repeat to compare several. "
+                   "Default: fitted to the normal map's red channel.")
+@click.option("--convention", type=click.Choice(["opengl", "directx"]), default="opengl",
+              show_default=True, help="Green channel of NORMALMAP: up (OpenGL) or down (DirectX).")
+@click.option("--size", type=click.IntRange(16, 4096), default=256, show_default=True,
+              help="Largest panel size in the sheet (maps are box-filtered down to fit).")
+@click.option("-o", "--output", default=None, metavar="SHEET.png",
+              help="Write the contact sheet here (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
+def preview_normals(normal_map, height_path, strengths, convention, size, output, as_json):
+    """Shade HEIGHT as real displaced geometry beside a flat surface wearing NORMALMAP.
+
+    Both are lit by the same four directional lights (45, 30, 15 and a grazing 5
+    degrees of elevation, from four sides); the difference is the normal map's
+    error, reported per light as RMSE and PSNR of the shading and FLIP.
+    """
+    from ..core import render_normals as rn
+    from ..core import render_sheet
+    from ..core.normals import decode_normals
+    from ..io.images import read_image
+
+    if output is not None and not str(output).lower().endswith(".png"):
+        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    for k in strengths:
+        if not math.isfinite(k):
+            raise UsageError(f"--strength {k}: give a finite number")
+    encoded = read_image(normal_map, colorspace="data").pixels
+    if encoded.shape[2] < 3:
+        raise InvalidInputError(
+            f"a normal map needs 3 channels (RGB), this one has {encoded.shape[2]}",
+            path=normal_map,
+        )
+    height = _read_single_channel(height_path, "height")
+    if height.shape != encoded.shape[:2]:
+        raise InvalidInputError(
+            f"the height map is {height.shape[1]}x{height.shape[0]} but the normal map "
+            f"{normal_map} is {encoded.shape[1]}x{encoded.shape[0]}; give maps of the same size",
+            path=height_path,
+        )
+    if not np.all(np.isfinite(height)):
+        raise InvalidInputError("the height map holds NaN or infinite values", path=height_path)
+    normals = decode_normals(encoded)
+    if convention == "directx":
+        normals = normals * np.array([1.0, -1.0, 1.0])
+    fit = rn.fit_strength(height, normals)
+    if not strengths:
+        strengths = (fit.kx,)
+    lights = rn.DEFAULT_LIGHTS
+    flat = rn.normal_map_shading(normals, lights)
+    records, shadings = [], []
+    for k in strengths:
+        geometry = rn.displaced_shading(height, lights, strength=k)
+        err = rn.shading_error(geometry, flat)
+        per_light = []
+        for index, light in enumerate(lights):
+            grey_ref = np.repeat(geometry[index][..., None], 3, axis=-1)
+            grey_test = np.repeat(flat[index][..., None], 3, axis=-1)
+            flip_mean = flip_error(grey_ref, grey_test)[0]
+            per_light.append({
+                "light": light.name,
+                "azimuth_deg": round(math.degrees(light.azimuth), 3),
+                "elevation_deg": round(math.degrees(light.elevation), 3),
+                "rmse": _json_number(err.rmse[index]),
+                "psnr_db": _json_number(err.psnr_db[index]),
+                "flip_mean": _json_number(flip_mean),
+            })
+        records.append({"strength": _json_number(k), "lights": per_light,
+                        "mean_rmse": _json_number(float(np.mean(err.rmse)))})
+        shadings.append(geometry)
+    best = int(np.argmin([r["mean_rmse"] for r in records]))
+    green_flipped = fit.ky < 0 < fit.kx
+    if output is not None:
+        geometry = shadings[best]
+        panels, labels = [], []
+        for index, light in enumerate(lights):
+            diff = np.abs(geometry[index] - flat[index])
+            panels += [render_sheet.downsample_to(geometry[index], size),
+                       render_sheet.downsample_to(flat[index], size),
+                       render_sheet.error_heat(render_sheet.downsample_to(diff, size), vmax=0.25)]
+            rmse = records[best]["lights"][index]["rmse"]
+            labels += [f"{light.name}: geometry k={strengths[best]:.3g}",
+                       f"{light.name}: normal map", f"error x4  RMSE {rmse:.4f}"]
+        sheet = render_sheet.contact_sheet(
+            panels, labels, columns=3, label_scale=max(1, size // 256),
+            title=f"envtool preview normals {normal_map} --height {height_path}",
+        )
+        _write_sheet(output, sheet)
+    summary = {
+        "normal_map": str(normal_map), "height": str(height_path), "convention": convention,
+        "fitted_strength": {"kx": _json_number(fit.kx), "ky": _json_number(fit.ky)},
+        "green_looks_flipped": bool(green_flipped), "strengths": records,
+        "best_strength": records[best]["strength"], "sheet": output,
+    }
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        click.echo(f"fitted strength: kx {fit.kx:.4g} (red), ky {fit.ky:.4g} (green)")
+        for record in records:
+            for light in record["lights"]:
+                click.echo(f"k={record['strength']:<10g} {light['light']:<14} RMSE "
+                           f"{light['rmse']:.4f}  PSNR {light['psnr_db']:6.2f} dB  "
+                           f"FLIP {light['flip_mean']:.4f}")
+    if green_flipped:
+        other = "directx" if convention == "opengl" else "opengl"
+        click.echo(f"envtool: warning: {normal_map}: the green channel runs against the height "
+                   f"map (ky {fit.ky:.3g} < 0); it looks like a {other} map: try "
+                   f"--convention {other}", err=True)

@@ -14,7 +14,7 @@ import numpy as np
 from .blend import over
 from .text import CELL_HEIGHT, text_mask
 
-__all__ = ["label_panel", "contact_sheet", "error_heat"]
+__all__ = ["label_panel", "contact_sheet", "error_heat", "downsample_to"]
 
 #: straight-alpha RGBA of the strip behind a label and of the label text
 LABEL_BACKING = (0.0, 0.0, 0.0, 0.6)
@@ -157,3 +157,29 @@ def error_heat(error, *, vmax: float = 1.0) -> np.ndarray:
     )
     rgb[nan] = (1.0, 0.0, 1.0)
     return rgb.astype(np.float32)
+
+
+def downsample_to(panel, size: int) -> np.ndarray:
+    """Shrink a panel by an integer box filter until it fits in ``size x size``.
+
+    Parameters
+    ----------
+    panel : array_like, shape ``(H, W)`` or ``(H, W, C)``, float
+    size : int, >= 1
+
+    Returns
+    -------
+    ndarray, float32
+        The mean of each ``f x f`` block with ``f = ceil(max(H, W) / size)``
+        (rows and columns beyond a multiple of ``f`` are dropped); the panel
+        itself (as float32) when it already fits.
+    """
+    p = np.asarray(panel, dtype=np.float32)
+    f = max(1, -(-max(p.shape[0], p.shape[1]) // int(size)))
+    if f == 1:
+        return p
+    h, w = (p.shape[0] // f) * f, (p.shape[1] // f) * f
+    p = p[:h, :w]
+    return p.reshape(h // f, f, w // f, f, *p.shape[2:]).mean(axis=(1, 3), dtype=np.float64).astype(
+        np.float32
+    )
