@@ -121,8 +121,8 @@ def _select_channel(image, channel: str | None, path: str):
 
 
 @click.command("bake-normals")
-@click.argument("height", metavar="HEIGHT", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+@click.argument("height", metavar="HEIGHT")
+@click.option("-o", "--output", required=True, metavar="OUTPUT",
               help="Normal map to write (.png, .tif, .exr, .jpg).")
 @click.option("--strength", metavar="K", default=None,
               help="Height scale: 1 (default) makes a rise of 1.0 over one texel 45 degrees; inf allowed.")
@@ -133,16 +133,16 @@ def _select_channel(image, channel: str | None, path: str):
 @click.option("--surface-size", metavar="WxH", default=None,
               help="World size of the whole map (with --height-range).")
 @click.option("--invert", is_flag=True, help="Flip the height (dents become bumps).")
-@click.option("--kernel", default="central", show_default=True,
+@click.option("--kernel", metavar="NAME", default="central", show_default=True,
               help="central, sobel, scharr or prewitt (all with unit ramp response).")
-@click.option("--wrap", default="repeat", show_default=True, help="repeat, clamp or mirror.")
-@click.option("--convention", default="opengl", show_default=True,
+@click.option("--wrap", metavar="MODE", default="repeat", show_default=True, help="repeat, clamp or mirror.")
+@click.option("--convention", metavar="NAME", default="opengl", show_default=True,
               help="opengl (green up: glTF, Blender, Unity) or directx (Unreal, 3ds Max).")
-@click.option("--channel", default=None,
+@click.option("--channel", metavar="C", default=None,
               help="r, g, b, a or luma (default: grey channel, or luma of a colour image).")
 @click.option("--prefilter", metavar="SIGMA", default=None,
               help="Gaussian blur of SIGMA texels before differentiation (cures 8-bit terracing).")
-@click.option("--bits", default=None,
+@click.option("--bits", metavar="N", default=None,
               help="8 or 16 for PNG/TIFF (default 8); 16 (half) or 32 (default) for EXR.")
 @click.option("--raw", is_flag=True, help="Float outputs only: store n in [-1, 1], not (n + 1) / 2.")
 @click.option("--fix-nonfinite", is_flag=True,
