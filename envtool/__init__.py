@@ -1,0 +1,53 @@
+"""envtool: environment maps, normal maps and tangents for real-time engines.
+
+The Python API works on arrays (channels last, float32 images):
+
+- ``latlong_to_cube``, ``sphere_to_cube``, ``angular_to_cube``,
+  ``projection_to_cube``, ``cube_to_latlong``, ``cube_to_projection``
+  (``envtool.core.projections``)
+- ``check_cube_seams`` (``envtool.core.seams``)
+- ``pack_layout``, ``unpack_layout`` (``envtool.core.layouts``)
+- ``height_to_normals`` (``envtool.core.normals``)
+- ``vertex_tangents`` (``envtool.core.tangents``)
+- ``over`` (``envtool.core.blend``)
+
+Files are read and written by ``envtool.io``; conventions live in
+``envtool.core.conventions``. Names are imported on first use, so
+``import envtool`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+_API = {
+    "latlong_to_cube": "envtool.core.projections",
+    "sphere_to_cube": "envtool.core.projections",
+    "angular_to_cube": "envtool.core.projections",
+    "projection_to_cube": "envtool.core.projections",
+    "cube_to_latlong": "envtool.core.projections",
+    "cube_to_projection": "envtool.core.projections",
+    "check_cube_seams": "envtool.core.seams",
+    "pack_layout": "envtool.core.layouts",
+    "unpack_layout": "envtool.core.layouts",
+    "height_to_normals": "envtool.core.normals",
+    "vertex_tangents": "envtool.core.tangents",
+    "over": "envtool.core.blend",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'envtool' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))
