@@ -208,32 +208,41 @@ def weld_rows(rows: np.ndarray) -> tuple[np.ndarray, int]:
     ws = words[order]
     same_hash = hs[1:] == hs[:-1]
     same_row = np.all(ws[1:] == ws[:-1], axis=1)
+    nan_rows = np.isnan(a).any(axis=1)
     if np.any(same_hash & ~same_row):  # a collision: fall back to an exact sort
         view = a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).ravel()
-        _, inverse = np.unique(view, return_inverse=True)
-        sorted_ids = None
-        group = inverse.reshape(-1)
+        _, first, group = np.unique(view, return_index=True, return_inverse=True)
+        group = group.reshape(-1)
     else:
         new = np.ones(n, dtype=bool)
         new[1:] = ~(same_hash & same_row)
         sorted_ids = np.cumsum(new) - 1
         group = np.empty(n, np.int64)
         group[order] = sorted_ids
-    nan_rows = np.isnan(a).any(axis=1)
+        first = order[new]  # the sort is stable: the first row of each run is the earliest
     if nan_rows.any():
-        top = int(group.max()) + 1 if group.size else 0
-        group = group.copy()
-        group[nan_rows] = top + np.arange(int(nan_rows.sum()))
+        top = int(first.size)
+        nan_index = np.flatnonzero(nan_rows)
+        group[nan_index] = top + np.arange(nan_index.size)
+        first = np.concatenate([first, nan_index])
+        present = np.zeros(first.size, dtype=bool)
+        present[group] = True
+        first = np.where(present, first, n)
     # renumber in order of first appearance (deterministic, layout-independent)
-    count = int(group.max()) + 1
-    first = np.full(count, n, dtype=np.int64)
-    np.minimum.at(first, group, np.arange(n, dtype=np.int64))
-    used = first < n
-    rank = np.full(count, -1, dtype=np.int64)
-    order_first = np.argsort(first[used], kind="stable")
-    rank[np.flatnonzero(used)[order_first]] = np.arange(order_first.size)
-    ids = rank[group]
-    return ids, int(order_first.size)
+    rank_order = np.argsort(first, kind="stable")
+    count = int(np.count_nonzero(first < n))
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[rank_order] = np.arange(first.size)
+    return rank[group], count
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``cross(a, b)`` over the last axis (faster than np.cross for (n, 3))."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def _normalize(v: np.ndarray, *, tiny: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -295,7 +304,7 @@ def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarr
     finite = np.isfinite(positions).all(axis=1)
     position_ids, n_ids = weld_rows(np.where(finite[:, None], positions, np.nan))
     p = positions[faces]
-    fn, ok = _normalize(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
+    fn, ok = _normalize(_cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]))
     ok &= np.isfinite(fn).all(axis=1)
     with np.errstate(invalid="ignore"):
         angles = _corner_angles(p, None)
@@ -487,9 +496,12 @@ def _prepare(positions, normals, uvs, faces) -> _Mesh:
         top = int(weld.max()) + 1
         weld = weld.copy()
         weld[invalid_corner] = top + np.arange(int(invalid_corner.sum()))
-    n_welded = int(np.unique(weld).size) if weld.size else 0
-    p = np.where(finite[:, None], pos64, 0.0)[faces]
-    uv = np.where(finite[:, None], uv64, 0.0)[faces]
+    n_welded = int(np.count_nonzero(np.bincount(weld.reshape(-1)))) if weld.size else 0
+    if finite.all():
+        p, uv = pos64[faces], uv64[faces]
+    else:
+        p = np.where(finite[:, None], pos64, 0.0)[faces]
+        uv = np.where(finite[:, None], uv64, 0.0)[faces]
     return _Mesh(
         p=p,
         n=unit[faces],
@@ -865,7 +877,7 @@ def _lengyel(mesh: _Mesh) -> TangentResult:
     st1 = uv[:, 1] - uv[:, 0]
     st2 = uv[:, 2] - uv[:, 0]
     det = st1[:, 0] * st2[:, 1] - st1[:, 1] * st2[:, 0]
-    position_area = np.sqrt(np.einsum("ij,ij->i", *(2 * [np.cross(e1, e2)])))
+    position_area = np.sqrt(np.einsum("ij,ij->i", *(2 * [_cross(e1, e2)])))
     usable = (np.abs(det) > _FLT_MIN) & (position_area > 0) & ~mesh.invalid
     r = np.where(usable, 1.0 / np.where(usable, det, 1.0), 0.0)[:, None]
     sdir = (st2[:, 1:2] * e1 - st1[:, 1:2] * e2) * r
@@ -874,20 +886,25 @@ def _lengyel(mesh: _Mesh) -> TangentResult:
     n_ids = int(ids.max()) + 1
     tan1 = np.zeros((n_ids, 3))
     tan2 = np.zeros((n_ids, 3))
+    sdir_c = np.repeat(sdir, 3, axis=0)
+    tdir_c = np.repeat(tdir, 3, axis=0)
     for k in range(3):
-        tan1[:, k] = np.bincount(ids, weights=np.repeat(sdir[:, k], 3), minlength=n_ids)
-        tan2[:, k] = np.bincount(ids, weights=np.repeat(tdir[:, k], 3), minlength=n_ids)
-    n = mesh.n.reshape(-1, 3)
-    t_acc = tan1[ids]
-    b_acc = tan2[ids]
-    t_perp = t_acc - np.einsum("ij,ij->i", n, t_acc)[:, None] * n
-    scale = np.maximum(np.sqrt(np.einsum("ij,ij->i", t_acc, t_acc)), 1e-300)
+        tan1[:, k] = np.bincount(ids, weights=sdir_c[:, k], minlength=n_ids)
+        tan2[:, k] = np.bincount(ids, weights=tdir_c[:, k], minlength=n_ids)
+    # one normal per welded vertex (the weld includes the normal): work per vertex
+    n = np.zeros((n_ids, 3))
+    n[ids] = mesh.n.reshape(-1, 3)
+    t_perp = tan1 - np.einsum("ij,ij->i", n, tan1)[:, None] * n
+    scale = np.sqrt(np.einsum("ij,ij->i", tan1, tan1))
     t_unit, ok = _normalize(t_perp, tiny=0.0)
     # a tangent parallel to the normal (or no usable triangle) gets the default
     ok &= np.sqrt(np.einsum("ij,ij->i", t_perp, t_perp)) > 1e-12 * scale
-    handed = np.einsum("ij,ij->i", np.cross(n, t_unit), b_acc)
-    tangents[ok, :3] = t_unit[ok]
-    tangents[ok, 3] = np.where(handed[ok] < 0, -1.0, 1.0)
+    handed = np.einsum("ij,ij->i", _cross(n, t_unit), tan2)
+    per_vertex = np.tile(np.array(DEFAULT_TANGENT), (n_ids, 1))
+    per_vertex[ok, :3] = t_unit[ok]
+    per_vertex[ok, 3] = np.where(handed[ok] < 0, -1.0, 1.0)
+    tangents = per_vertex[ids]
+    ok = ok[ids]
     degenerate = ~usable
     return _finish(
         tangents,
