@@ -331,3 +331,147 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
         click.echo(f"envtool: warning: {normal_map}: the green channel runs against the height "
                    f"map (ky {fit.ky:.3g} < 0); it looks like a {other} map: try "
                    f"--convention {other}", err=True)
+
+
+#: viewing directions of ``preview tangents`` (front, three-quarter from above, back)
+MESH_VIEWS = (("front", (0.0, 0.0, -1.0)), ("above", (-0.6, -0.7, -0.5)),
+              ("back", (0.0, -0.2, 1.0)))
+
+
+def _mesh_with_tangents(path: str):
+    """Positions, faces, per-vertex normals and UVs, and the file's TANGENT (or None)."""
+    from ..core.tangents import angle_weighted_normals
+    from ..errors import MeshIOError
+    from ..io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
+
+    mesh = load_mesh(path)
+    file_tangents = None
+    if str(path).lower().endswith(GLTF_EXTENSIONS):
+        prims = read_gltf(path)
+        if all("TANGENT" in p.attributes for p in prims):
+            file_tangents = np.concatenate([p.attributes["TANGENT"] for p in prims])
+    if mesh.uvs is None:
+        raise MeshIOError("the mesh has no UVs, so it cannot wear a normal map; give it UVs "
+                          "(envtool tangents can unwrap it)", path=str(path))
+    if mesh.faces.shape[0] == 0:
+        raise MeshIOError("the mesh has no triangles", path=str(path))
+    normals = mesh.normals
+    if normals is None:
+        normals = angle_weighted_normals(mesh.positions, mesh.faces)
+    return mesh.positions, mesh.faces, normals, mesh.uvs, file_tangents
+
+
+def _read_normal_map(path: str, convention: str) -> np.ndarray:
+    from ..core.normals import decode_normals
+    from ..io.images import read_image
+
+    encoded = read_image(path, colorspace="data").pixels
+    if encoded.shape[2] < 3:
+        raise InvalidInputError(
+            f"a normal map needs 3 channels (RGB), this one has {encoded.shape[2]}", path=path
+        )
+    normals = decode_normals(encoded)
+    if convention == "directx":
+        normals = normals * np.array([1.0, -1.0, 1.0])
+    return normals
+
+
+@preview.command("tangents")
+@click.argument("mesh")
+@click.option("--normal-map", default=None, metavar="MAP",
+              help="Tangent-space normal map (default: a procedural pattern of round bumps).")
+@click.option("--convention", type=click.Choice(["opengl", "directx"]), default="opengl",
+              show_default=True, help="Green channel of MAP: up (OpenGL) or down (DirectX).")
+@click.option("--tangents", "source", type=click.Choice(["auto", "file", "mikktspace", "lengyel"]),
+              default="auto", show_default=True,
+              help="Frames to shade with: the file's TANGENT (auto: when there is one) or "
+                   "envtool's own.")
+@click.option("--size", type=click.IntRange(16, 4096), default=512, show_default=True,
+              help="Width and height of each view in pixels.")
+@click.option("-o", "--output", default=None, metavar="SHEET.png",
+              help="Write the contact sheet here (PNG).")
+@click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
+def preview_tangents(mesh, normal_map, convention, source, size, output, as_json):
+    """Shade MESH through its tangent frames and draw the frames (T red, B green, N blue).
+
+    Mirror seams with wrong tangents show as lighting breaks. When the frames
+    are not envtool's MikkTSpace ones, the same views are rendered with
+    envtool's MikkTSpace frames too and compared (FLIP per view).
+    """
+    from ..core import render_mesh, render_sheet
+    from ..core.render import psnr_db
+    from ..core.render_mesh import procedural_bump_normals
+    from ..core.tangents import vertex_tangents
+
+    if output is not None and not str(output).lower().endswith(".png"):
+        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    positions, faces, normals, uvs, file_tangents = _mesh_with_tangents(mesh)
+    if source == "file" and file_tangents is None:
+        raise UsageError(f"--tangents file: {mesh} has no TANGENT attribute; use --tangents "
+                         "mikktspace")
+    texture = (_read_normal_map(normal_map, convention) if normal_map is not None
+               else procedural_bump_normals())
+    reference = vertex_tangents(positions, normals, uvs, faces, method="mikktspace")
+    if source in ("auto", "file") and file_tangents is not None:
+        used = "file"
+        corner_tangents = file_tangents[faces].reshape(-1, 4)
+        corner_normals = normals[faces].reshape(-1, 3)
+    elif source == "lengyel":
+        used = "lengyel"
+        result = vertex_tangents(positions, normals, uvs, faces, method="lengyel")
+        corner_tangents, corner_normals = result.tangents, result.normals
+    else:
+        used = "mikktspace"
+        corner_tangents, corner_normals = reference.tangents, reference.normals
+    corner_uvs = uvs[faces]
+    corner_positions = positions[faces].reshape(-1, 3)
+    extent = np.ptp(positions, axis=0).max() if positions.size else 1.0
+    segments = render_mesh.frame_segments(corner_positions, corner_normals, corner_tangents,
+                                          length=0.04 * float(extent or 1.0))
+    compare = used != "mikktspace"
+    views, panels, labels = [], [], []
+    for name, forward in MESH_VIEWS:
+        camera = render_mesh.frame_camera(positions, forward, size=size)
+        shaded = render_mesh.render_normal_mapped(
+            positions, faces, corner_normals.reshape(-1, 3, 3),
+            corner_tangents.reshape(-1, 3, 4), corner_uvs, texture, camera)
+        picture = np.where(shaded.mask[..., None], shaded.shading[..., None], 0.18) * np.ones(3)
+        picture = picture.astype(np.float32)
+        with_frames = render_mesh.draw_frames(picture, *segments, camera, shaded.buffer)
+        record = {"view": name, "coverage": _json_number(float(shaded.mask.mean()))}
+        panels += [picture, with_frames]
+        labels += [f"{name}: {used} frames", f"{name}: T red B green N blue"]
+        if compare:
+            ref = render_mesh.render_normal_mapped(
+                positions, faces, reference.normals.reshape(-1, 3, 3),
+                reference.tangents.reshape(-1, 3, 4), corner_uvs, texture, camera)
+            ref_picture = (np.where(ref.mask[..., None], ref.shading[..., None], 0.18)
+                           * np.ones(3)).astype(np.float32)
+            flip_mean, flip_max, flip_map = flip_error(ref_picture, picture)
+            record.update(flip_mean_vs_mikktspace=_json_number(flip_mean),
+                          flip_max_vs_mikktspace=_json_number(flip_max),
+                          psnr_db_vs_mikktspace=_json_number(psnr_db(ref_picture, picture)))
+            panels += [ref_picture, render_sheet.error_heat(flip_map)]
+            labels += [f"{name}: envtool mikktspace", f"FLIP {flip_mean:.4f}"]
+        views.append(record)
+    if output is not None:
+        per_view = 4 if compare else 2
+        sheet = render_sheet.contact_sheet(
+            panels, labels, columns=per_view, label_scale=max(1, size // 256),
+            title=f"envtool preview tangents {mesh}"
+            + (f" --normal-map {normal_map}" if normal_map else " (procedural bumps)"),
+        )
+        _write_sheet(output, sheet)
+    summary = {
+        "mesh": str(mesh), "triangles": int(faces.shape[0]), "tangents": used,
+        "normal_map": normal_map, "views": views,
+        "mirrored_triangles": int(reference.report.mirrored_triangles), "sheet": output,
+    }
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
+    else:
+        click.echo(f"{mesh}: {faces.shape[0]} triangles, {used} tangent frames")
+        for v in views:
+            extra = (f"  FLIP vs envtool mikktspace {v['flip_mean_vs_mikktspace']:.4f}"
+                     if compare else "")
+            click.echo(f"{v['view']:<8} coverage {v['coverage']:.3f}{extra}")
