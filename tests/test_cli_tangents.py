@@ -1,0 +1,148 @@
+"""Tests of ``envtool tangents`` through click's CliRunner."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from envtool.cli.main import cli
+from envtool.io.meshes import read_gltf
+
+TESTS = Path(__file__).resolve().parent
+MESHES = TESTS.parents[0] / ".." / "shared" / "assets" / "meshes"
+MIRROR_TEST = MESHES / "NormalTangentMirrorTest" / "NormalTangentMirrorTest.gltf"
+
+
+def need(path: Path) -> Path:
+    if not path.exists():
+        pytest.skip(f"asset missing: {path}")
+    return path
+
+
+def run(*args):
+    return CliRunner().invoke(cli, ["tangents", *map(str, args)], catch_exceptions=False)
+
+
+def validator_errors(path: Path) -> int:
+    if shutil.which("node") is None:
+        pytest.skip("node is not installed: cannot run the Khronos glTF validator")
+    if not (TESTS / "node_modules" / "gltf-validator").is_dir():
+        pytest.fail("tests/node_modules/gltf-validator is missing: run `npm ci --prefix tests`")
+    out = subprocess.run(["node", str(TESTS / "gltf_validate.cjs"), str(path)],
+                         capture_output=True, text=True, timeout=120)
+    return json.loads(out.stdout)["issues"]["numErrors"]
+
+
+def test_mirror_test_asset_reproduces_blenders_tangents(tmp_path):
+    src = need(MIRROR_TEST)
+    out = tmp_path / "out.glb"
+    result = run(src, "-o", out, "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["triangles"] == 5240 and summary["corners"] == 15720
+    assert summary["vertices_in"] == 2770
+    assert summary["vertices_out"] == 2770  # Blender split exactly where MikkTSpace does
+    assert summary["mirrored_triangles"] > 0 and summary["degenerate_triangles"] == 0
+    assert summary["max_abs_tangent_dot_normal"] < 1e-6
+    assert validator_errors(out) == 0
+    # per corner: the written TANGENT against the one Blender's exporter wrote
+    (theirs,) = read_gltf(src)
+    (ours,) = read_gltf(out)
+    t_theirs = theirs.attributes["TANGENT"][theirs.faces.reshape(-1)]
+    t_ours = ours.attributes["TANGENT"][ours.faces.reshape(-1)]
+    cos = np.einsum("ij,ij->i", t_theirs[:, :3], t_ours[:, :3])
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.05
+    np.testing.assert_array_equal(t_ours[:, 3], t_theirs[:, 3])
+    np.testing.assert_allclose(ours.attributes["TEXCOORD_0"][ours.faces],
+                               theirs.attributes["TEXCOORD_0"][theirs.faces], atol=1e-7)
+
+
+def test_output_is_byte_identical_and_input_unchanged(tmp_path):
+    src = need(MESHES / "spot" / "spot_triangulated.obj")
+    before = src.read_bytes()
+    a, b = tmp_path / "a.gltf", tmp_path / "b.gltf"
+    assert run(src, "-o", a).exit_code == 0
+    assert run(src, "-o", b).exit_code == 0
+    assert a.read_bytes() == b.read_bytes()
+    assert src.read_bytes() == before
+    assert validator_errors(a) == 0
+
+
+def test_report_lines(tmp_path):
+    src = need(MESHES / "icosphere" / "icosphere3_smart_uv.obj")
+    result = run(src, "-o", tmp_path / "ico.glb", "--report", "--method", "lengyel")
+    assert result.exit_code == 0
+    text = result.output
+    for figure in ("corners", "vertices in", "vertices out", "degenerate triangles",
+                   "zero uv area triangles", "mirrored triangles", "max abs tangent dot normal"):
+        assert figure in text
+    assert "lengyel" in text
+
+
+def test_no_uvs_needs_unwrap(tmp_path):
+    import trimesh
+
+    src = tmp_path / "ball.off"
+    trimesh.creation.icosphere(2).export(src)
+    out = tmp_path / "ball.glb"
+    result = run(src, "-o", out)
+    assert result.exit_code == 1
+    assert "--unwrap" in result.output and "ball.off" in result.output
+    assert "Traceback" not in result.output
+    assert not out.exists()
+    result = run(src, "-o", out, "--unwrap", "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["uvs"] == "xatlas" and summary["normals"] == "computed"
+    assert validator_errors(out) == 0
+
+
+def test_degenerate_and_nan_mesh_is_written_without_nan(tmp_path):
+    src = tmp_path / "bad.obj"
+    src.write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+        "vn 0 0 1\nvn nan nan nan\n"
+        "f 1/1/1 2/2/1 3/3/2\nf 1/1/1 3/3/2 4/4/1\nf 1/1/1 1/1/1 2/2/1\n"
+    )
+    out = tmp_path / "bad.glb"
+    result = run(src, "-o", out, "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["degenerate_triangles"] == 1
+    assert summary["repaired_normals"] >= 1
+    assert summary["problems"]
+    (prim,) = read_gltf(out)
+    for values in prim.attributes.values():
+        assert np.isfinite(values).all()
+    assert validator_errors(out) == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "code", "message"),
+    [(["-o", "{tmp}/x.obj"], 2, ".glb or .gltf"),
+     (["-o", "{src}"], 2, "input"),
+     (["--method", "fast", "-o", "{tmp}/x.glb"], 2, "fast")],
+)
+def test_usage_errors(tmp_path, args, code, message):
+    src = tmp_path / "in.gltf"
+    shutil.copy(need(MIRROR_TEST), src)
+    shutil.copy(MIRROR_TEST.with_suffix(".bin"), tmp_path)
+    before = src.read_bytes()
+    args = [a.format(tmp=tmp_path, src=src) for a in args]
+    result = run(src, *args)
+    assert result.exit_code == code
+    assert message in result.output
+    assert src.read_bytes() == before
+
+
+def test_missing_input(tmp_path):
+    result = run(tmp_path / "nothing.obj", "-o", tmp_path / "x.glb")
+    assert result.exit_code == 1
+    assert "nothing.obj" in result.output and "no such file" in result.output
