@@ -197,25 +197,28 @@ def _canonical_face_uv(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """Canonical lat-long ``(u, v)`` of every texel centre, per face, by symmetry.
 
     The four side faces share ``v`` and differ in ``u`` by quarter turns; on
-    them ``u`` depends on the column only. -Y is +Y flipped. So six faces cost
-    two faces' worth of trigonometry.
+    them ``u`` depends on the column only (returned as a broadcast view). -Y is
+    +Y flipped. So six faces cost two faces' worth of trigonometry, done in
+    float32 (``u W`` is then exact to 3e-4 pixel for W = 4096).
     """
-    c = conventions.texel_centres(n)
-    u_col = np.arctan(c) / (2 * np.pi) + 0.5
-    v_side = 0.5 - np.arctan2(-c[:, None], np.sqrt(1.0 + c[None, :] ** 2)) / np.pi
+    c = conventions.texel_centres(n).astype(np.float32)
+    two_pi = np.float32(2 * np.pi)
+    half = np.float32(0.5)
+    u_col = np.arctan(c) / two_pi + half
     tc, sc = c[:, None], c[None, :]
-    u_top = np.arctan2(sc, tc) / (2 * np.pi) + 0.5
-    v_top = 0.5 - np.arctan2(1.0, np.hypot(sc, tc)) / np.pi
+    v_side = half - np.arctan2(-tc, np.sqrt(np.float32(1.0) + sc * sc)) / np.float32(np.pi)
+    u_top = np.arctan2(sc, tc) / two_pi + half
+    v_top = half - np.arctan2(np.float32(1.0), np.hypot(sc, tc)) / np.float32(np.pi)
     side = {0: 0.25, 1: -0.25, 4: 0.0, 5: 0.5}
     tables = []
     for f in range(6):
         if f in side:
-            u = np.broadcast_to(u_col[None, :] + side[f], (n, n))
+            u = np.broadcast_to(u_col[None, :] + np.float32(side[f]), (n, n))
             tables.append((u, v_side))
         elif f == 2:
             tables.append((u_top, v_top))
         else:
-            tables.append((u_top[::-1], 1.0 - v_top[::-1]))
+            tables.append((u_top[::-1], np.float32(1.0) - v_top[::-1]))
     return tables
 
 
@@ -283,14 +286,22 @@ def _latlong_face_xy(
         dirs = conventions.face_directions(n, dtype=np.float64)
         uv = [conventions.directions_to_latlong(dirs[f], conv) for f in range(6)]
     out = []
+    y_of = {}  # the side faces share one v table: scale it once
     for u, v in uv:
+        rows_alike = u.strides[0] == 0  # a side face: u depends on the column only
+        if rows_alike:
+            u = u[:1]
         if conv.edge_inclusive:
-            x = np.mod(u, 1.0) * (width - 1)
-            y = v * (height - 1)
+            x = np.mod(u, np.float32(1.0)) * np.float32(width - 1)
+            y = v * np.float32(height - 1)
         else:
-            x = u * width - 0.5
-            y = v * height - 0.5
-        out.append((x.astype(np.float32), y.astype(np.float32)))
+            x = u * np.float32(width) - np.float32(0.5)
+            y = y_of.get(id(v))
+            if y is None:
+                y = y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
+        if rows_alike:
+            x = np.broadcast_to(x, v.shape)
+        out.append((np.asarray(x, np.float32), np.asarray(y, np.float32)))
     return out
 
 
