@@ -235,3 +235,65 @@ def test_cli_normals_bad_input(chip_crops, tmp_path):
     assert result.exit_code == 1 and "3 channels" in result.stderr
     result = runner.invoke(cli, ["preview", "normals", str(chip_crops["NormalGL"])])
     assert result.exit_code == 2  # --height is required
+
+
+# ----------------------------------------------------------- preview tangents
+
+MIRROR = ASSETS / "meshes" / "NormalTangentMirrorTest" / "NormalTangentMirrorTest.gltf"
+needs_mirror = pytest.mark.skipif(not MIRROR.exists(), reason=f"test asset missing: {MIRROR}")
+
+
+@needs_mirror
+def test_cli_tangents_file_frames_agree_with_envtool_and_broken_ones_do_not(tmp_path):
+    from envtool.io.meshes import read_gltf, write_gltf
+
+    runner = CliRunner()
+    normal_map = MIRROR.with_name("NormalTangentMirrorTest_Normal.png")
+    sheet = tmp_path / "t.png"
+    result = runner.invoke(cli, ["preview", "tangents", str(MIRROR), "--normal-map",
+                                 str(normal_map), "--size", "96", "--json", "-o", str(sheet)])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert report["tangents"] == "file" and report["mirrored_triangles"] > 0
+    assert all(v["flip_mean_vs_mikktspace"] < 0.002 for v in report["views"])
+    assert sheet.exists()
+    # the same mesh with the sign w of its tangents flipped: the mirrored halves break
+    prim = read_gltf(MIRROR)[0]
+    a = prim.attributes
+    tangents = a["TANGENT"].copy()
+    tangents[:, 3] *= -1
+    broken = tmp_path / "broken.gltf"
+    uv = np.stack([a["TEXCOORD_0"][:, 0], 1 - a["TEXCOORD_0"][:, 1]], axis=1)
+    write_gltf(broken, a["POSITION"], a["NORMAL"], uv, tangents, prim.faces)
+    result = runner.invoke(cli, ["preview", "tangents", str(broken), "--normal-map",
+                                 str(normal_map), "--size", "96", "--json"])
+    assert result.exit_code == 0, result.output
+    broken_report = json.loads(result.stdout)
+    assert min(v["flip_mean_vs_mikktspace"] for v in broken_report["views"]) > 0.05
+
+
+def test_cli_tangents_torus_obj_and_bad_input(tmp_path):
+    from envtool.core.render_raster import torus_mesh
+
+    mesh = torus_mesh(ring_segments=24, tube_segments=12)
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
+    lines += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
+    lines += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
+    lines += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in f) for f in mesh.faces]
+    obj = tmp_path / "torus.obj"
+    obj.write_text("\n".join(lines) + "\n")
+    runner = CliRunner()
+    result = runner.invoke(cli, ["preview", "tangents", str(obj), "--size", "48", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert report["tangents"] == "mikktspace" and report["triangles"] == 2 * 24 * 12
+    assert all(v["coverage"] > 0.1 for v in report["views"])
+    no_uv = tmp_path / "no_uv.obj"
+    no_uv.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    result = runner.invoke(cli, ["preview", "tangents", str(no_uv)])
+    assert result.exit_code == 1 and "no UVs" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    result = runner.invoke(cli, ["preview", "tangents", str(obj), "--tangents", "file"])
+    assert result.exit_code == 2 and "no TANGENT" in result.stderr
+    result = runner.invoke(cli, ["preview", "tangents", str(tmp_path / "missing.obj")])
+    assert result.exit_code == 1 and "Traceback" not in result.output

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from envtool.core import render
+from envtool.core import render_mesh as rm
 from envtool.core import render_normals as rn
+from envtool.core import render_raster as rr
 from envtool.core.conventions import directions_to_cube, face_directions
 from envtool.core.render_sheet import contact_sheet, downsample_to, error_heat, label_panel
 from envtool.core.text import CELL_WIDTH, text_mask, text_width
@@ -299,3 +301,141 @@ def test_downsample_to_box_filters_by_an_integer_factor():
     assert downsample_to(p, 2).tolist() == [[2.5, 4.5], [10.5, 12.5]]
     assert downsample_to(p, 3).shape == (2, 2)
     assert downsample_to(p, 8) is not None and downsample_to(p, 8).shape == (4, 4)
+
+
+# ------------------------------------------------------------- rasteriser
+
+
+
+def test_perspective_correct_interpolation_matches_ray_plane_intersection():
+    # a tilted quad; interpolated world positions must lie where the pixel rays hit its plane
+    quad = np.array([[-2.0, -1.0, -1.0], [2.0, -1.0, -1.0], [2.0, 1.5, -6.0], [-2.0, 1.5, -6.0]])
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    cam = render.Camera(eye=(0.0, 0.0, 2.0), target=(0.0, 0.0, -3.0), width=48, height=40,
+                        vertical_fov=np.radians(70))
+    buf = rr.rasterize(rr.project_vertices(quad, cam), faces, cam.width, cam.height)
+    hit = buf.triangle >= 0
+    assert hit.mean() > 0.15
+    points = rr.interpolate(quad[faces], buf)[hit]
+    rays = render.camera_rays(cam).astype(np.float64)[hit]
+    normal = np.cross(quad[1] - quad[0], quad[3] - quad[0])
+    t = ((quad[0] - np.array(cam.eye)) @ normal) / (rays @ normal)
+    np.testing.assert_allclose(points, np.array(cam.eye) + t[:, None] * rays, atol=1e-5)
+    # depth is the distance along the viewing axis
+    forward = -cam.rotation[:, 2]
+    np.testing.assert_allclose(buf.depth[hit], (points - cam.eye) @ forward, rtol=1e-9)
+    np.testing.assert_allclose(buf.barycentric[hit].sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_shared_edges_leave_no_holes_and_the_nearest_triangle_wins():
+    cam = render.Camera(eye=(0.0, 0.0, 3.0), width=31, height=29, vertical_fov=np.radians(60))
+    big = np.array([[-9.0, -9.0, 0.0], [9.0, -9.0, 0.0], [9.0, 9.0, 0.0], [-9.0, 9.0, 0.0]])
+    buf = rr.rasterize(rr.project_vertices(big, cam), [[0, 1, 2], [0, 2, 3]], 31, 29)
+    assert np.all(buf.triangle >= 0)  # a screen-filling quad split in two: every pixel
+    near = big * 0.1 + np.array([0.0, 0.0, 1.0])
+    both = np.concatenate([near, big])
+    for faces in ([[4, 5, 6], [4, 6, 7], [0, 1, 2], [0, 2, 3]],
+                  [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]]):
+        buf = rr.rasterize(rr.project_vertices(both, cam), faces, 31, 29)
+        centre = buf.triangle[14, 15]
+        assert min(faces[centre]) == 0  # the small near quad, whatever the order
+        assert buf.depth[14, 15] == pytest.approx(2.0)
+
+
+def test_rasterize_drops_back_faces_behind_eye_and_degenerate_triangles():
+    cam = render.Camera(eye=(0.0, 0.0, 3.0), width=16, height=16)
+    tri = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    proj = rr.project_vertices(tri, cam)
+    assert (rr.rasterize(proj, [[0, 1, 2]], 16, 16).triangle >= 0).any()
+    assert (rr.rasterize(proj, [[0, 2, 1]], 16, 16).triangle >= 0).any()  # two-sided
+    assert not (rr.rasterize(proj, [[0, 2, 1]], 16, 16, cull_backfaces=True).triangle >= 0).any()
+    behind = rr.project_vertices(tri + np.array([0.0, 0.0, 5.0]), cam)
+    assert not (rr.rasterize(behind, [[0, 1, 2]], 16, 16).triangle >= 0).any()
+    flat = rr.project_vertices(np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]]), cam)
+    assert not (rr.rasterize(flat, [[0, 1, 2]], 16, 16).triangle >= 0).any()
+    empty = rr.rasterize(proj, np.zeros((0, 3), int), 1, 1)
+    assert empty.triangle.tolist() == [[-1]] and np.isinf(empty.depth[0, 0])
+
+
+def test_torus_mesh_is_closed_outward_and_20k_triangles():
+    mesh = rr.torus_mesh()
+    assert mesh.faces.shape == (20000, 3)
+    p = mesh.positions[mesh.faces]
+    face_n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    assert np.all(np.sum(face_n * mesh.normals[mesh.faces].sum(axis=1), axis=1) > 0)
+    # every vertex on the torus surface: (sqrt(x^2 + z^2) - R)^2 + y^2 = r^2
+    x, y, z = mesh.positions.T
+    np.testing.assert_allclose((np.hypot(x, z) - 1.0) ** 2 + y**2, 0.16, atol=1e-12)
+    cam = rm.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=96)
+    buf = rr.rasterize(rr.project_vertices(mesh.positions, cam), mesh.faces, 96, 96)
+    n = rr.interpolate(mesh.normals[mesh.faces], buf)[buf.triangle >= 0]
+    assert np.all(np.linalg.norm(n, axis=1) > 0.99)  # smooth normals barely shrink
+    assert 0.3 < (buf.triangle >= 0).mean() < 0.8
+
+
+def test_sample_texture_is_bilinear_and_tiles():
+    tex = np.arange(8, dtype=np.float64).reshape(2, 4, 1)  # rows [0..3], [4..7]
+    # texel centre of row 0 (top), column 1: u = 1.5 / 4, v = 1 - 0.5 / 2
+    assert rr.sample_texture(tex, [0.375, 0.75])[0] == pytest.approx(1.0)
+    assert rr.sample_texture(tex, [1.375, 2.75])[0] == pytest.approx(1.0)  # tiling
+    assert rr.sample_texture(tex, [0.5, 0.75])[0] == pytest.approx(1.5)  # between columns
+    assert rr.sample_texture(tex, [0.0, 0.75])[0] == pytest.approx(1.5)  # across the u seam
+
+
+def test_lines_are_gap_free_and_hidden_behind_surfaces():
+    cam = render.Camera(eye=(0.0, 0.0, 5.0), width=64, height=64, vertical_fov=np.radians(60))
+    rows, cols, depth, seg = rr.rasterize_lines([[-1.0, 0.1, 0.0]], [[1.0, 0.1, 0.0]], cam)
+    assert len(set(rows.tolist())) == 1
+    assert sorted(cols.tolist()) == list(range(cols.min(), cols.max() + 1))  # no gaps
+    assert depth == pytest.approx(5.0)
+    wall = np.array([[-3.0, -3.0, 1.0], [3.0, -3.0, 1.0], [0.0, 3.0, 1.0]])
+    buf = rr.rasterize(rr.project_vertices(wall, cam), [[0, 1, 2]], 64, 64)
+    hidden = rr.rasterize_lines([[-1.0, 0.1, 0.0]], [[1.0, 0.1, 0.0]], cam, buf)
+    assert hidden[0].size == 0
+
+
+def test_normal_mapping_through_frames_flat_map_equals_plain_lambert_and_flipped_w_differs():
+    mesh = rr.torus_mesh(ring_segments=40, tube_segments=24)
+    from envtool.core.tangents import vertex_tangents
+
+    frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+    cam = rm.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=96)
+    args = (mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3))
+    flat_map = np.broadcast_to([0.0, 0.0, 1.0], (4, 4, 3))
+    flat = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
+                                   flat_map, cam, ambient=0.0)
+    n = rr.interpolate(frames.normals.reshape(-1, 3, 3), flat.buffer)[flat.mask]
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    light = np.array([0.4, 0.8, 0.45]) / np.linalg.norm([0.4, 0.8, 0.45])
+    np.testing.assert_allclose(flat.shading[flat.mask], np.maximum(n @ light, 0), atol=1e-6)
+    bumps = rm.procedural_bump_normals(64, bumps=4)
+    good = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
+                                   bumps, cam)
+    wrong_t = frames.tangents.copy()
+    wrong_t[:, 3] *= -1  # bitangents flipped: bumps lit from the wrong side
+    wrong = rm.render_normal_mapped(*args, wrong_t.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
+                                    bumps, cam)
+    assert render.psnr_db(good.shading, wrong.shading) < 30
+    a = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
+                                bumps, cam)
+    assert a.shading.tobytes() == good.shading.tobytes()  # deterministic
+
+
+def test_frame_lines_are_composited_over_the_picture():
+    mesh = rr.torus_mesh(ring_segments=20, tube_segments=12)
+    from envtool.core.tangents import vertex_tangents
+
+    frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+    starts, ends, kind = rm.frame_segments(mesh.positions[mesh.faces].reshape(-1, 3),
+                                           frames.normals, frames.tangents, length=0.1,
+                                           max_frames=50)
+    assert 0 < len(starts) // 3 <= 50 and kind.tolist()[:3] == [0, 1, 2]
+    np.testing.assert_allclose(np.linalg.norm(ends - starts, axis=1), 0.1, rtol=1e-9)
+    cam = rm.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=64)
+    picture = np.full((64, 64, 3), 0.5, np.float32)
+    out = rm.draw_frames(picture, starts, ends, kind, cam)
+    changed = np.any(out != picture, axis=-1)
+    assert changed.any()
+    # a single red line pixel over grey 0.5: 0.85 * (1, 0.1, 0.1) + 0.15 * 0.5
+    single_red = np.all(np.isclose(out, [0.925, 0.16, 0.16], atol=1e-5), axis=-1)
+    assert single_red.any()

@@ -396,7 +396,8 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
 
     Mirror seams with wrong tangents show as lighting breaks. When the frames
     are not envtool's MikkTSpace ones, the same views are rendered with
-    envtool's MikkTSpace frames too and compared (FLIP per view).
+    envtool's MikkTSpace frames too and compared (FLIP per view, the mean over
+    the pixels the mesh covers).
     """
     from ..core import render_mesh, render_sheet
     from ..core.render import psnr_db
@@ -447,7 +448,9 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
                 reference.tangents.reshape(-1, 3, 4), corner_uvs, texture, camera)
             ref_picture = (np.where(ref.mask[..., None], ref.shading[..., None], 0.18)
                            * np.ones(3)).astype(np.float32)
-            flip_mean, flip_max, flip_map = flip_error(ref_picture, picture)
+            _, flip_max, flip_map = flip_error(ref_picture, picture)
+            covered = shaded.mask | ref.mask  # the background would dilute the mean
+            flip_mean = float(flip_map[covered].mean()) if covered.any() else 0.0
             record.update(flip_mean_vs_mikktspace=_json_number(flip_mean),
                           flip_max_vs_mikktspace=_json_number(flip_max),
                           psnr_db_vs_mikktspace=_json_number(psnr_db(ref_picture, picture)))
