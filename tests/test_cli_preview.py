@@ -208,6 +208,8 @@ def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
         right["strengths"][0]["mean_rmse"], rel=0.05
     )
     assert (tmp_path / "n.png").exists()
+    # the torus wearing the author's map looks like the torus wearing envtool's map of the height
+    assert 0 < right["torus_flip_mean_vs_height"] < 0.1
 
 
 def test_cli_normals_several_strengths_pick_the_best(chip_crops):

@@ -219,6 +219,34 @@ def _read_single_channel(path: str, what: str) -> np.ndarray:
     return image.pixels[..., 0]
 
 
+def _torus_pair(normals, height, strength, size):
+    """The lecture's "snake donut" wearing the normal map, and wearing envtool's own
+    normal map of the height, both through envtool's MikkTSpace tangents.
+
+    Returns the two display-linear pictures ``(size, size, 3)`` and the FLIP mean
+    between them over the torus's pixels.
+    """
+    from ..core import render_mesh
+    from ..core.normals import height_to_normals
+    from ..core.render_raster import torus_mesh
+    from ..core.tangents import vertex_tangents
+
+    mesh = torus_mesh()
+    frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+    camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=size)
+    pictures, masks = [], []
+    for texture in (normals, height_to_normals(height, strength=strength)):
+        out = render_mesh.render_normal_mapped(
+            mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3),
+            frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], texture, camera)
+        pictures.append((np.where(out.mask[..., None], out.shading[..., None], 0.18)
+                         * np.ones(3)).astype(np.float32))
+        masks.append(out.mask)
+    flip_map = flip_error(pictures[1], pictures[0])[2]
+    covered = masks[0] | masks[1]
+    return pictures[0], pictures[1], float(flip_map[covered].mean())
+
+
 @preview.command("normals")
 @click.argument("normal_map", metavar="NORMALMAP")
 @click.option("--height", "height_path", required=True, metavar="HEIGHT",
@@ -238,7 +266,9 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
 
     Both are lit by the same four directional lights (45, 30, 15 and a grazing 5
     degrees of elevation, from four sides); the difference is the normal map's
-    error, reported per light as RMSE and PSNR of the shading and FLIP.
+    error, reported per light as RMSE and PSNR of the shading and FLIP. The sheet
+    also shows a lit torus wearing NORMALMAP beside one wearing envtool's own
+    normal map of HEIGHT, both through envtool's MikkTSpace tangents.
     """
     from ..core import render_normals as rn
     from ..core import render_sheet
@@ -295,6 +325,7 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
         shadings.append(geometry)
     best = int(np.argmin([r["mean_rmse"] for r in records]))
     green_flipped = fit.ky < 0 < fit.kx
+    torus_map, torus_height, torus_flip = _torus_pair(normals, height, strengths[best], size)
     if output is not None:
         geometry = shadings[best]
         panels, labels = [], []
@@ -306,6 +337,8 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
             rmse = records[best]["lights"][index]["rmse"]
             labels += [f"{light.name}: geometry k={strengths[best]:.3g}",
                        f"{light.name}: normal map", f"error x4  RMSE {rmse:.4f}"]
+        panels += [torus_map, torus_height]
+        labels += ["torus: normal map", f"torus: from height k={strengths[best]:.3g}"]
         sheet = render_sheet.contact_sheet(
             panels, labels, columns=3, label_scale=max(1, size // 256),
             title=f"envtool preview normals {normal_map} --height {height_path}",
@@ -315,7 +348,8 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
         "normal_map": str(normal_map), "height": str(height_path), "convention": convention,
         "fitted_strength": {"kx": _json_number(fit.kx), "ky": _json_number(fit.ky)},
         "green_looks_flipped": bool(green_flipped), "strengths": records,
-        "best_strength": records[best]["strength"], "sheet": output,
+        "best_strength": records[best]["strength"],
+        "torus_flip_mean_vs_height": _json_number(torus_flip), "sheet": output,
     }
     if as_json:
         click.echo(json.dumps(summary, indent=2))
