@@ -54,15 +54,17 @@ def torus(n_triangles: int, *, mirrored: bool = False, major: float = 1.0, minor
 
 def measure(args, method: str, repeat: int):
     best = np.inf
+    best_cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = vertex_tangents(*args, method=method)
         best = min(best, time.perf_counter() - t0)
+        best_cpu = min(best_cpu, time.process_time() - c0)
     tracemalloc.start()
     vertex_tangents(*args, method=method)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    return result, best, peak
+    return result, best, best_cpu, peak
 
 
 def main() -> None:
@@ -76,14 +78,14 @@ def main() -> None:
     for size in [int(s) for s in opts.sizes.split(",")]:
         for mirrored in (False, True):
             mesh = torus(size, mirrored=mirrored)
-            m_res, m_time, m_peak = measure(mesh, "mikktspace", opts.repeat)
-            l_res, l_time, l_peak = measure(mesh, "lengyel", opts.repeat)
+            m_res, m_time, m_cpu, m_peak = measure(mesh, "mikktspace", opts.repeat)
+            l_res, l_time, l_cpu, l_peak = measure(mesh, "lengyel", opts.repeat)
             cos = np.clip(np.einsum("ij,ij->i", m_res.tangents[:, :3], l_res.tangents[:, :3]),
                           -1, 1)
             angle = np.degrees(np.arccos(cos))
             w_diff = float(np.mean(m_res.tangents[:, 3] != l_res.tangents[:, 3]))
-            rows.append((len(mesh[3]), "mirrored" if mirrored else "plain", m_time,
-                         m_peak / 2**20, l_time, l_peak / 2**20, np.median(angle),
+            rows.append((len(mesh[3]), "mirrored" if mirrored else "plain", m_time, m_cpu,
+                         m_peak / 2**20, l_time, l_cpu, l_peak / 2**20, np.median(angle),
                          np.percentile(angle, 99), angle.max(), 100 * w_diff))
             print(rows[-1], flush=True)
     cpu = platform.processor() or platform.machine()
@@ -98,21 +100,25 @@ def main() -> None:
         "### `envtool tangents` (core `vertex_tangents`)",
         "",
         f"Machine: {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"numpy {np.__version__}. Date: {datetime.date.today().isoformat()}. "
+        f"numpy {np.__version__}. Date: {datetime.date.today().isoformat()}; load average "
+        f"at the end {os.getloadavg()[0]:.1f} (other work on the machine). "
         "Script: `benchmarks/bench_tangents.py`.",
         "",
         "UV tori with seams (plain) and with half the UVs mirrored; time is the best of "
-        f"{opts.repeat} run(s) of `vertex_tangents`, memory the peak traced by tracemalloc; "
+        f"{opts.repeat} run(s) of `vertex_tangents` (wall clock, and in brackets the process "
+        "CPU time: the machine is shared, so wall time includes waiting for a core), memory "
+        "the peak traced by tracemalloc; "
         "the angle is between Lengyel's and MikkTSpace's tangent at each corner.",
         "Targets: MikkTSpace 1M triangles <= 10 s and <= 2 GiB; Lengyel <= 2 s.",
         "",
-        "| triangles | UVs | mikktspace s | mikktspace MiB | lengyel s | lengyel MiB "
-        "| angle median deg | angle p99 deg | angle max deg | w differs % |",
+        "| triangles | UVs | mikktspace s (cpu s) | mikktspace MiB | lengyel s (cpu s) "
+        "| lengyel MiB | angle median deg | angle p99 deg | angle max deg | w differs % |",
         "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        lines.append(f"| {r[0]:,} | {r[1]} | {r[2]:.2f} | {r[3]:.0f} | {r[4]:.2f} | {r[5]:.0f} "
-                     f"| {r[6]:.3f} | {r[7]:.2f} | {r[8]:.1f} | {r[9]:.2f} |")
+        lines.append(f"| {r[0]:,} | {r[1]} | {r[2]:.2f} ({r[3]:.2f}) | {r[4]:.0f} "
+                     f"| {r[5]:.2f} ({r[6]:.2f}) | {r[7]:.0f} | {r[8]:.4f} | {r[9]:.4f} "
+                     f"| {r[10]:.1f} | {r[11]:.2f} |")
     Path(opts.out).write_text("\n".join(lines) + "\n")
     print("wrote", opts.out)
 
