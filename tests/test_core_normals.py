@@ -166,6 +166,19 @@ def test_chunk_boundaries_are_invisible(monkeypatch):
     assert np.array_equal(whole, chunked)
 
 
+def test_huge_page_output_is_an_ordinary_array(monkeypatch):
+    import envtool.core.normals as core
+
+    rng = np.random.default_rng(11)
+    h = rng.random((30, 20)).astype(np.float32)
+    plain = height_to_normals(h, strength=2.0, kernel="scharr")
+    monkeypatch.setattr(core, "_HUGE_PAGE_MIN_BYTES", 0)
+    advised = height_to_normals(h, strength=2.0, kernel="scharr")
+    assert advised.flags.c_contiguous and advised.flags.writeable
+    assert advised.dtype == np.float32 and advised.shape == (30, 20, 3)
+    assert np.array_equal(advised, plain)
+
+
 # ------------------------------------------------------------------ signs
 
 

@@ -19,6 +19,7 @@ Substance) negates its y ("green down"). Encoded maps store ``(n + 1) / 2``.
 from __future__ import annotations
 
 import math
+import mmap
 from dataclasses import dataclass
 from typing import Literal
 
@@ -95,6 +96,7 @@ DEFAULT_CONVENTION = "opengl"
 
 #: Rows per chunk: temporaries stay ~a few MB whatever the image size.
 _CHUNK_ELEMENTS = 1 << 19
+_HUGE_PAGE_MIN_BYTES = 1 << 24
 # Beyond these the plain formula could overflow or underflow in float32.
 _FAST_MAX_STRENGTH = 2.0**50
 _FAST_MAX_PRODUCT = 2.0**60
@@ -415,8 +417,9 @@ def height_to_normals(
     overflows and no vector is zero: the limit of an infinite strength is
     ``normalize(-dh/dx, -dh/dy, 0)``, or ``(0, 0, 1)`` where the map is flat.
 
-    The work is done in row chunks of about half a million texels, so the only
-    full-size array is the result.
+    The work is done in row chunks of about half a million texels, so the only full-size array is the result; a
+    large result is allocated with huge pages where the system offers them
+    (its ``base`` is then an anonymous ``mmap``).
 
     References
     ----------
@@ -438,7 +441,7 @@ def height_to_normals(
         )
     dtype = h.dtype
     H, W = h.shape
-    out = np.empty((H, W, 3), dtype=dtype)
+    out = _empty_output((H, W, 3), dtype)
 
     big = max(abs(kx), abs(ky))
     if big == 0:
@@ -479,10 +482,35 @@ def height_to_normals(
     return out
 
 
+def _empty_output(shape, dtype) -> np.ndarray:
+    """``np.empty`` that asks the kernel for huge pages when the array is large.
+
+    First-touching a fresh 200 MB array page by page costs more than computing
+    the normals on some machines (one page fault per 4 KiB); with transparent
+    huge pages in ``madvise`` mode, anonymous memory advised ``MADV_HUGEPAGE``
+    faults in 2 MiB at a time. Falls back to ``np.empty`` where that is
+    unavailable. The array owns its memory through its ``base`` (an anonymous
+    ``mmap``), which is freed with the array.
+    """
+    dtype = np.dtype(dtype)
+    nbytes = int(np.prod(shape)) * dtype.itemsize
+    advice = getattr(mmap, "MADV_HUGEPAGE", None)
+    if nbytes < _HUGE_PAGE_MIN_BYTES or advice is None:
+        return np.empty(shape, dtype=dtype)
+    try:
+        memory = mmap.mmap(-1, nbytes)
+        memory.madvise(advice)
+    except (OSError, ValueError):
+        return np.empty(shape, dtype=dtype)
+    return np.frombuffer(memory, dtype=dtype).reshape(shape)
+
+
 def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robust: bool):
+    """Fill ``out`` chunk of rows by chunk; every texel gets the same arithmetic."""
     H, W = h.shape
     dtype = h.dtype
     rows = max(1, min(H, _CHUNK_ELEMENTS // max(W, 1)))
+    starts = range(0, H, rows)
     pad = np.empty((rows + 2, W + 2), dtype=dtype)
     gx = np.empty((rows, W), dtype=dtype)
     gy = np.empty((rows, W), dtype=dtype)
@@ -490,7 +518,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
     tmp2 = np.empty((rows, W), dtype=dtype) if kern.side else None
     w0 = dtype.type(kern.side)
     w1 = dtype.type(kern.centre)
-    for r0 in range(0, H, rows):
+    for r0 in starts:
         r1 = min(H, r0 + rows)
         n = r1 - r0
         P = _padded_rows(h, r0, r1, wrap, 1, pad[: n + 2])
