@@ -24,6 +24,7 @@ module does not depend on how the environment is stored.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
@@ -52,7 +53,7 @@ Lookup = Callable[[np.ndarray], np.ndarray]
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = np.sqrt(np.einsum("...k,...k->...", v, v))[..., None]
     return v / np.where(n > 0, n, 1)
 
 
@@ -127,7 +128,8 @@ def camera_rays(camera: Camera) -> np.ndarray:
 
     Returns
     -------
-    ndarray, shape ``(height, width, 3)``, float32
+    ndarray, shape ``(height, width, 3)``, float32, read-only
+        Cached per camera (the last few cameras are kept).
 
     Notes
     -----
@@ -136,6 +138,18 @@ def camera_rays(camera: Camera) -> np.ndarray:
     ``(a h (2 (j + 1/2) / width - 1), h (1 - 2 (i + 1/2) / height), -1)``,
     normalised and rotated by :attr:`Camera.rotation`.
     """
+    try:
+        return _cached_camera_rays(camera)
+    except TypeError:  # a camera built with lists is not hashable: no caching
+        return _camera_rays(camera)
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_camera_rays(camera: Camera) -> np.ndarray:
+    return _camera_rays(camera)
+
+
+def _camera_rays(camera: Camera) -> np.ndarray:
     if not (camera.width >= 1 and camera.height >= 1):
         raise ValueError(f"camera size must be at least 1x1, got {camera.width}x{camera.height}")
     if not 0 < camera.vertical_fov < np.pi:
@@ -150,7 +164,9 @@ def camera_rays(camera: Camera) -> np.ndarray:
         + y[:, None, None] * rot[:, 1]
         - rot[:, 2][None, None, :]
     )
-    return _unit(d).astype(np.float32)
+    rays = _unit(d).astype(np.float32)
+    rays.setflags(write=False)
+    return rays
 
 
 def intersect_sphere(origin, directions, centre, radius) -> tuple[np.ndarray, np.ndarray]:
@@ -258,11 +274,13 @@ def render_mirror_sphere(
     """
     dirs = camera_rays(camera)
     t, hit = intersect_sphere(camera.eye, dirs, centre, radius)
-    eye = np.asarray(camera.eye, dtype=np.float64)
-    points = eye + np.where(hit, t, 0.0)[..., None] * dirs
-    normals = _unit(points - np.asarray(centre, dtype=np.float64))
-    reflected = _unit(reflect(dirs, normals))
-    env_dirs = np.where(hit[..., None], reflected, dirs).astype(np.float32)
+    env_dirs = dirs.copy()
+    if hit.any():
+        # only the pixels on the sphere need the reflection (in float64)
+        d = dirs[hit].astype(np.float64)
+        points = np.asarray(camera.eye, dtype=np.float64) + t[hit][:, None] * d
+        normals = _unit(points - np.asarray(centre, dtype=np.float64))
+        env_dirs[hit] = _unit(reflect(d, normals))
     radiance = np.asarray(lookup(env_dirs), dtype=np.float32)
     return MirrorSphereRender(radiance, hit, env_dirs)
 
