@@ -202,6 +202,27 @@ def test_matches_reference_mikktspace(seed):
     np.testing.assert_array_equal(ours[:, 3], ref[:, 3])
 
 
+def test_opposite_derivatives_split_a_group_as_in_the_reference():
+    # A fan of 8 triangles mapped by uv = z^2 (orientation kept, angles doubled):
+    # triangles k and k + 4 are point reflections with the same UVs, so their
+    # derivatives are exactly opposite. Under genTangSpaceDefault (180 degrees)
+    # exactly opposite members fall into other subgroups: the centre corners get
+    # the sum of their own subgroup, not the (zero) sum of the group.
+    half = np.stack([np.cos(np.arange(4) * np.pi / 4), np.sin(np.arange(4) * np.pi / 4)], 1)
+    xy = np.concatenate([[[0.0, 0.0]], half, -half]).astype(np.float32)
+    p = np.c_[xy, np.zeros(9, np.float32)]
+    uv = np.stack([xy[:, 0] ** 2 - xy[:, 1] ** 2, 2 * xy[:, 0] * xy[:, 1]], 1)
+    n = np.tile(np.float32([0, 0, 1]), (9, 1))
+    faces = np.array([[0, 1 + k, 1 + (k + 1) % 8] for k in range(8)])
+    corners = unindexed(p, n, uv, faces)
+    ours = vertex_tangents(*corners).tangents
+    ref = node_reference(*corners)
+    np.testing.assert_allclose(ours, ref, atol=1e-6, rtol=0)
+    # triangle 0's subgroup drops 3, 4 (opposite vOs) and 4, 5 (opposite vOt):
+    # (1, 0) + (0, -1) + (0, -1) + (0, 1) + (1, 0) = (2, -1)
+    np.testing.assert_allclose(ours[0, :3], np.array([2, -1, 0]) / np.sqrt(5), atol=1e-6)
+
+
 def test_mirror_test_asset_against_blender_and_reference():
     p, n, uv, faces, blender = read_mirror_test()
     result = vertex_tangents(p, n, uv, faces)

@@ -815,6 +815,51 @@ def _replay_group_with_any(ca, cb, healthy, gwa_tri, corner_comp, comp_orient, c
                 stack.extend(reversed(frontier.get(other, [])))
 
 
+def _reference_cosines(mesh: _Mesh, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairwise cosines of the corners' projected derivatives, as the reference has them.
+
+    ``vOs`` and ``vOt`` of each corner's triangle, scaled, projected on the
+    corner's tangent plane and normalised in float32 with the reference's exact
+    sequence of operations; returns the ``(m, m)`` float32 matrices of their dot
+    products. Its subgroup test ``cos <= -1`` is only met by exact symmetry, and
+    single-precision rounding decides it, so it is replayed here to the bit.
+    """
+    f32 = np.float32
+    tri = corners // 3
+    p = mesh.p[tri].astype(f32)
+    uv = mesh.uv[tri].astype(f32)
+    n = mesh.n.reshape(-1, 3)[corners].astype(f32)
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    t21, t31 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    area = t21[:, 0] * t31[:, 1] - t21[:, 1] * t31[:, 0]
+    sign = np.where(area > 0, f32(1), f32(-1))
+    v_os = t31[:, 1:2] * d1 - t21[:, 1:2] * d2
+    v_ot = (-t31[:, 0:1]) * d1 + t21[:, 0:1] * d2
+
+    def length(v):
+        return np.sqrt((v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1]) + v[:, 2] * v[:, 2])
+
+    def scaled(v):  # vscale(fS / |v|, v) where |v| > FLT_MIN, else (0, 0, 0)
+        size = length(v)
+        ok = size > f32(_FLT_MIN)
+        factor = sign / np.where(ok, size, f32(1))
+        return np.where(ok[:, None], factor[:, None] * v, f32(0))
+
+    def project(v):  # v - (n . v) n, then Normalize where VNotZero
+        dot = (n[:, 0] * v[:, 0] + n[:, 1] * v[:, 1]) + n[:, 2] * v[:, 2]
+        v = v - dot[:, None] * n
+        nonzero = np.any(np.abs(v) > f32(_FLT_MIN), axis=1)
+        inverse = f32(1) / np.where(nonzero, length(v), f32(1))
+        return np.where(nonzero[:, None], inverse[:, None] * v, v)
+
+    def cosines(a):
+        return (a[:, None, 0] * a[None, :, 0] + a[:, None, 1] * a[None, :, 1]) + (
+            a[:, None, 2] * a[None, :, 2]
+        )
+
+    return cosines(project(scaled(v_os))), cosines(project(scaled(v_ot)))
+
+
 def _split_antiparallel(flat_group, proj_s, v_ot, mesh, weights, group_with_any, n_groups):
     """Subgroups of the reference at the 180 degree threshold.
 
@@ -843,13 +888,17 @@ def _split_antiparallel(flat_group, proj_s, v_ot, mesh, weights, group_with_any,
         tsum[:, k] = np.bincount(g, weights=proj_t[idx, k], minlength=n_groups)
     ds = np.einsum("ij,ij->i", proj_s[idx], ssum[g])
     dt = np.einsum("ij,ij->i", proj_t[idx], tsum[g])
-    suspect = np.zeros(n_groups, dtype=bool)
-    np.logical_or.at(suspect, g, (ds <= 1e-6) | (dt <= 1e-6))
-    for group in np.flatnonzero(suspect):
-        members = idx[g == group]
-        s = proj_s[members].astype(np.float32)
-        t = proj_t[members].astype(np.float32)
-        compatible = ((s @ s.T) > -1.0) & ((t @ t.T) > -1.0)
+    flagged = (ds <= 1e-6) | (dt <= 1e-6)
+    suspect = np.bincount(g[flagged], minlength=n_groups) > 0
+    if not suspect.any():
+        return overrides
+    pick = suspect[g]
+    order = np.argsort(g[pick], kind="stable")
+    members_all = idx[pick][order]
+    bounds = np.flatnonzero(np.diff(g[pick][order])) + 1
+    for members in np.split(members_all, bounds):
+        cos_s, cos_t = _reference_cosines(mesh, members)
+        compatible = (cos_s > -1.0) & (cos_t > -1.0)
         if compatible.all():
             continue
         w = weights[members]
