@@ -235,6 +235,31 @@ def test_mirror_test_asset_against_blender_and_reference():
     np.testing.assert_array_equal(result.tangents[:, 3], ref[:, 3])
 
 
+@pytest.mark.parametrize(
+    ("name", "unwrap"),
+    [("spot/spot_triangulated.obj", False), ("spot/spot_triangulated.obj", True),
+     ("icosphere/icosphere3_smart_uv.obj", True), ("Suzanne_gltf/Suzanne.gltf", False)],
+)
+def test_real_meshes_and_xatlas_charts_match_the_reference(name, unwrap):
+    from envtool.io.meshes import load_mesh, unwrap_uvs
+
+    path = ASSETS / "meshes" / name
+    if not path.is_file():
+        pytest.skip(f"asset missing: {path}")
+    mesh = load_mesh(path)
+    if unwrap:
+        mesh = unwrap_uvs(mesh)
+    normals = mesh.normals
+    if normals is None:
+        normals = angle_weighted_normals(mesh.positions, mesh.faces)
+    corners = [a.astype(np.float32) for a in unindexed(mesh.positions, normals, mesh.uvs,
+                                                       mesh.faces)]
+    ours = vertex_tangents(*corners)
+    ref = node_reference(*corners)
+    np.testing.assert_allclose(ours.tangents[:, :3], ref[:, :3], atol=1e-4, rtol=0)
+    np.testing.assert_array_equal(ours.tangents[:, 3], ref[:, 3])
+
+
 def test_indexed_and_unindexed_layouts_agree():
     p, n, uv, faces, _ = read_mirror_test()
     indexed = vertex_tangents(p, n, uv, faces).tangents
