@@ -160,6 +160,20 @@ def test_ply_and_off(tmp_path, ext):
     assert mesh.uvs is None
 
 
+def test_ply_texture_coordinates(tmp_path):
+    import trimesh
+
+    src = need(MESHES / "spot" / "spot_triangulated.obj")
+    obj = load_mesh(src)
+    mesh = trimesh.Trimesh(obj.positions, obj.faces, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=obj.uvs))
+    path = tmp_path / "spot.ply"
+    mesh.export(path)
+    ply = load_mesh(path)
+    np.testing.assert_allclose(ply.uvs, obj.uvs, atol=1e-12)
+    np.testing.assert_array_equal(ply.faces, obj.faces)
+
+
 def test_unwrap_keeps_order_and_is_deterministic(tmp_path):
     import trimesh
 

@@ -145,8 +145,6 @@ def _load_trimesh(path: Path, file_type: str) -> MeshData:
         vn = part.get("vertex_normals")
         visual = part.get("visual")
         uv = getattr(visual, "uv", None) if visual is not None else None
-        if uv is None and "metadata" in part:
-            uv = None
         positions.append(v)
         normals.append(None if vn is None else np.asarray(vn, dtype=np.float64).reshape(-1, 3))
         uvs.append(None if uv is None else np.asarray(uv, dtype=np.float64).reshape(-1, 2))
