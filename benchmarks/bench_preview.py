@@ -8,8 +8,9 @@ Measured per view at 512 x 512 (best of ``--repeat`` runs, wall clock, one proce
   encoding: the ``preview cube`` render (target <= 0.5 s per view);
 * the same view rendered straight from the 1024 x 512 lat-long source;
 * OpenImageIO's FLIP of the two;
-* a lit torus of about 20,000 triangles through the z-buffer rasteriser, when
-  ``envtool.core.render_raster`` exists (target <= 2 s per view).
+* a 20,000-triangle torus through the z-buffer rasteriser, normal-mapped
+  through envtool's MikkTSpace frames, with and without the frame lines
+  (target <= 2 s per view).
 """
 
 from __future__ import annotations
@@ -96,13 +97,34 @@ def main() -> None:
         rows.append((f"FLIP (OpenImageIO), {view.name}",
                      best_of(lambda a=a, b=b: flip_error(a, b), args.repeat), None))
 
-    try:
-        from envtool.core import render_raster
-    except ImportError:
-        render_raster = None
-    if render_raster is not None and hasattr(render_raster, "benchmark_torus"):
-        seconds, triangles = render_raster.benchmark_torus(size=args.size, repeat=args.repeat)
-        rows.append((f"lit torus, {triangles} triangles, z-buffer", seconds, 2.0))
+    from envtool.core import render_mesh
+    from envtool.core.render_raster import torus_mesh
+    from envtool.core.tangents import vertex_tangents
+
+    mesh = torus_mesh()
+    frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+    bumps = render_mesh.procedural_bump_normals()
+    segments = render_mesh.frame_segments(mesh.positions[mesh.faces].reshape(-1, 3),
+                                          frames.normals, frames.tangents, length=0.08)
+    camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=args.size)
+
+    def torus_view(with_frames: bool):
+        out = render_mesh.render_normal_mapped(
+            mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3),
+            frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, camera)
+        picture = np.where(out.mask[..., None], out.shading[..., None], 0.18) * np.ones(3)
+        if with_frames:
+            picture = render_mesh.draw_frames(picture, *segments, camera, out.buffer)
+        return render.display_to_srgb8(picture)
+
+    triangles = mesh.faces.shape[0]
+    rows.append((f"torus, {triangles} triangles: z-buffer, normal map through MikkTSpace frames",
+                 best_of(lambda: torus_view(False), args.repeat), 2.0))
+    rows.append((f"torus, {triangles} triangles: the same plus {len(segments[0])} frame lines "
+                 "composited with over", best_of(lambda: torus_view(True), args.repeat), 2.0))
+    rows.append((f"MikkTSpace tangents of the torus ({triangles} triangles, once per mesh)",
+                 best_of(lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs,
+                                                 mesh.faces), args.repeat), None))
 
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",

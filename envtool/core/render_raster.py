@@ -20,7 +20,6 @@ are no holes along shared edges. Also here: :func:`torus_mesh` (the lecture's
 
 from __future__ import annotations
 
-import time
 from typing import NamedTuple
 
 import numpy as np
@@ -37,7 +36,6 @@ __all__ = [
     "torus_mesh",
     "sample_texture",
     "rasterize_lines",
-    "benchmark_torus",
 ]
 
 #: candidate pixels tested per chunk (bounds the temporary memory to ~100 MiB)
@@ -427,28 +425,3 @@ def rasterize_lines(starts, ends, camera: Camera, buffer: RasterBuffer | None = 
     _, first = np.unique(key, return_index=True)
     first.sort()
     return rows[first], cols[first], depth[first], segment[first]
-
-
-def benchmark_torus(*, size: int = 512, repeat: int = 3) -> tuple[float, int]:
-    """Seconds (best of ``repeat``) to rasterise and shade a 20,000-triangle torus.
-
-    Returns
-    -------
-    seconds : float
-        Projection, rasterisation, interpolation of normals and Lambert shading.
-    triangles : int
-    """
-    mesh = torus_mesh()
-    camera = Camera(eye=(0.0, 1.6, 2.6), width=size, height=size, vertical_fov=np.radians(50))
-    light = np.array([0.4, 0.8, 0.45])
-    light /= np.linalg.norm(light)
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        buffer = rasterize(project_vertices(mesh.positions, camera), mesh.faces, size, size,
-                           cull_backfaces=True)
-        n = interpolate(mesh.normals[mesh.faces], buffer)
-        n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
-        _ = np.maximum(n @ light, 0.0)
-        best = min(best, time.perf_counter() - start)
-    return best, int(mesh.faces.shape[0])
