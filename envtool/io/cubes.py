@@ -1,0 +1,334 @@
+"""Cube maps in files: six face files, or one cross or strip image.
+
+A cube on disk is one of
+
+- a folder holding six face files named by a face token (``px nx py ny pz nz``,
+  ``posx negx ...`` or ``right left top bottom front back``, see
+  :data:`envtool.core.conventions.FACE_TOKEN_ALIASES`) with any extension the
+  image I/O reads;
+- a path template containing ``{face}`` (``sky/{face}.exr``), filled with each
+  face's tokens in turn;
+- one image in a layout of :mod:`envtool.core.layouts` (``hcross``, ``vcross``,
+  ``hstrip``, ``vstrip``), named explicitly or recognised by its aspect ratio.
+
+In memory it is a float32 ``(6, N, N, C)`` array in face order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core import layouts as _layouts
+from ..core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
+from ..errors import InvalidInputError, UsageError
+from . import images
+
+__all__ = ["CubeImage", "IMAGE_EXTENSIONS", "face_spec_paths", "read_cube", "write_cube"]
+
+#: File extensions recognised as face files in a folder (lower case).
+IMAGE_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".jpg", ".jpeg")
+
+#: ``"faces"`` (six files) or one of the single-image layouts.
+CUBE_LAYOUTS = ("faces", *_layouts.LAYOUTS)
+
+
+@dataclass
+class CubeImage:
+    """A cube map read from files.
+
+    Attributes
+    ----------
+    faces : numpy.ndarray, shape (6, N, N, C), float32
+        Faces in face order (px nx py ny pz nz), oriented by the face table;
+        colour decoded as :func:`envtool.io.images.read_image` does.
+    channel_names : tuple of str
+    alpha_channel : int or None
+    bits : int
+        Bits per sample of the files (the largest, if the faces differ).
+    is_float : bool
+        True if any face file is a float file.
+    paths : tuple of str
+        The files read, in face order (one entry for a single-image layout).
+    layout : str
+        ``"faces"`` or the layout of the single image.
+    colorspace : str
+        What was decoded (``"srgb"``, ``"linear"`` or ``"data"``), of the first file.
+    """
+
+    faces: np.ndarray
+    channel_names: tuple
+    alpha_channel: int | None
+    bits: int
+    is_float: bool
+    paths: tuple
+    layout: str
+    colorspace: str
+
+    @property
+    def size(self) -> int:
+        return int(self.faces.shape[1])
+
+
+def _check_layout(layout: str | None) -> None:
+    if layout is not None and layout not in CUBE_LAYOUTS:
+        raise UsageError(f"unknown cube layout {layout!r}; use one of {', '.join(CUBE_LAYOUTS)}")
+
+
+def _aliases(face: int) -> list[str]:
+    return [t for t, f in FACE_TOKEN_ALIASES.items() if f == face]
+
+
+def _alias_text(face: int) -> str:
+    return "/".join(_aliases(face))
+
+
+def _folder_faces(folder: Path) -> list[str]:
+    found: dict[int, list[Path]] = {f: [] for f in range(6)}
+    for entry in sorted(folder.iterdir()):
+        if not entry.is_file() or entry.name.startswith("."):
+            continue
+        stem, ext = os.path.splitext(entry.name)
+        if ext.lower() in IMAGE_EXTENSIONS and stem.lower() in FACE_TOKEN_ALIASES:
+            found[FACE_TOKEN_ALIASES[stem.lower()]].append(entry)
+    missing = [FACE_TOKENS[f] for f in range(6) if not found[f]]
+    if missing:
+        names = ", ".join(f"{t} ({_alias_text(FACE_TOKENS.index(t))})" for t in missing)
+        raise InvalidInputError(
+            f"the folder lacks cube faces {names}; a cube folder holds six image files named "
+            "px nx py ny pz nz (or posx ... negz) with an image extension",
+            path=str(folder),
+        )
+    for f in range(6):
+        if len(found[f]) > 1:
+            raise InvalidInputError(
+                f"the folder holds more than one {FACE_TOKENS[f]} face: "
+                f"{', '.join(p.name for p in found[f])}; keep one, or give a {{face}} template",
+                path=str(folder),
+            )
+    return [str(found[f][0]) for f in range(6)]
+
+
+def _template_faces(template: str) -> list[str]:
+    paths, missing = [], []
+    for f in range(6):
+        for alias in _aliases(f):
+            candidate = template.replace("{face}", alias)
+            if os.path.isfile(candidate):
+                paths.append(candidate)
+                break
+        else:
+            missing.append(f)
+    if missing:
+        names = ", ".join(template.replace("{face}", FACE_TOKENS[f]) for f in missing)
+        raise InvalidInputError(
+            f"missing cube faces: {names} (also tried the posx/negx and right/left names); "
+            "check the path template",
+            path=template,
+        )
+    return paths
+
+
+def face_spec_paths(spec: str | os.PathLike) -> list[str]:
+    """The six output file names a face spec stands for, in face order.
+
+    ``{face}`` in ``spec`` is replaced by ``px nx py ny pz nz``; without it,
+    ``_{face}`` is put before the extension (``sky.exr`` -> ``sky_px.exr`` ...).
+    """
+    spec = os.fspath(spec)
+    if "{face}" not in spec:
+        root, ext = os.path.splitext(spec)
+        spec = f"{root}_{{face}}{ext}"
+    return [spec.replace("{face}", t) for t in FACE_TOKENS]
+
+
+def read_cube(
+    spec: str | os.PathLike,
+    *,
+    colorspace: images.Colorspace = "auto",
+    layout: str | None = None,
+) -> CubeImage:
+    """Read a cube map from a folder, a ``{face}`` template or one layout image.
+
+    Parameters
+    ----------
+    spec : str or os.PathLike
+        A folder with six face files, a path containing ``{face}``, or one
+        image file in a cross or strip layout.
+    colorspace : {"auto", "srgb", "linear", "data"}, keyword-only
+        Passed to :func:`envtool.io.images.read_image` for every file.
+    layout : {None, "faces", "hcross", "vcross", "hstrip", "vstrip"}, keyword-only
+        For a single image: its layout (None: by aspect ratio). ``"faces"``
+        insists on six files.
+
+    Returns
+    -------
+    CubeImage
+
+    Raises
+    ------
+    InvalidInputError
+        Missing faces (named), more than one file for a face, faces of
+        different sizes or channel counts, non-square faces, or an image whose
+        aspect ratio matches no layout (or not the one asked for).
+    ImageIOError
+        A file cannot be read (missing, corrupt, truncated, empty).
+    UsageError
+        Unknown ``layout`` or ``colorspace``.
+    """
+    _check_layout(layout)
+    text = os.fspath(spec)
+    if "{face}" in text or os.path.isdir(text):
+        if layout not in (None, "faces"):
+            raise UsageError(
+                f"{text}: --layout {layout} names a single image, but this is a "
+                + ("{face} template" if "{face}" in text else "folder")
+            )
+        paths = _template_faces(text) if "{face}" in text else _folder_faces(Path(text))
+        return _read_faces(paths, colorspace)
+    if layout == "faces":
+        raise InvalidInputError(
+            "six face files were asked for (layout 'faces'), but this is one file; give a "
+            "folder or a {face} template",
+            path=text,
+        )
+    image = images.read_image(text, colorspace=colorspace)
+    h, w = image.pixels.shape[:2]
+    chosen = layout or _layouts.layout_from_shape(h, w)
+    if chosen is None:
+        raise InvalidInputError(
+            f"the image is {w}x{h}, an aspect ratio that matches no cube layout "
+            "(hcross 4:3, vcross 3:4, hstrip 6:1, vstrip 1:6); give six face files instead",
+            path=text,
+        )
+    try:
+        faces = _layouts.unpack_layout(image.pixels, chosen)
+    except InvalidInputError as exc:
+        raise InvalidInputError(exc.message, path=text) from None
+    return CubeImage(
+        np.ascontiguousarray(faces, dtype=np.float32),
+        tuple(image.channel_names),
+        image.alpha_channel,
+        int(image.bits),
+        bool(image.is_float),
+        (text,),
+        chosen,
+        image.colorspace,
+    )
+
+
+def _read_faces(paths: list[str], colorspace: str) -> CubeImage:
+    first = None
+    faces = None
+    bits, is_float = 0, False
+    for f, path in enumerate(paths):
+        image = images.read_image(path, colorspace=colorspace)
+        h, w, c = image.pixels.shape
+        if h != w:
+            raise InvalidInputError(
+                f"a cube face must be square; this {FACE_TOKENS[f]} face is {w}x{h}", path=path
+            )
+        if first is None:
+            first = image
+            faces = np.empty((6, h, w, c), dtype=np.float32)
+        elif h != faces.shape[1] or c != faces.shape[3]:
+            mine, theirs = (
+                (f"{w}x{h}", f"{faces.shape[1]}x{faces.shape[1]}")
+                if h != faces.shape[1]
+                else (f"{c} channels", f"{faces.shape[3]} channels")
+            )
+            raise InvalidInputError(
+                f"cube faces differ: this {FACE_TOKENS[f]} face is {mine}, but "
+                f"{Path(first.path).name} is {theirs}; all six must match",
+                path=path,
+            )
+        faces[f] = image.pixels
+        bits = max(bits, int(image.bits))
+        is_float = is_float or bool(image.is_float)
+    return CubeImage(
+        faces,
+        tuple(first.channel_names),
+        first.alpha_channel,
+        bits,
+        is_float,
+        tuple(paths),
+        "faces",
+        first.colorspace,
+    )
+
+
+def write_cube(
+    spec: str | os.PathLike,
+    faces: np.ndarray,
+    *,
+    layout: str = "faces",
+    bits: int | None = None,
+    float_type: str = "half",
+    compression: str | None = None,
+    colorspace: images.Colorspace = "auto",
+    alpha_channel: int | None = None,
+) -> list[str]:
+    """Write a cube map as six face files or as one image in a layout.
+
+    Parameters
+    ----------
+    spec : str or os.PathLike
+        For ``layout="faces"``: a path with ``{face}`` (replaced by ``px`` ...
+        ``nz``); without ``{face}``, ``_{face}`` goes before the extension.
+        Otherwise the one image file.
+    faces : array_like, shape ``(6, N, N, C)``
+        Faces in face order, float (linear colour or data).
+    layout : {"faces", "hcross", "vcross", "hstrip", "vstrip"}, keyword-only
+    bits, float_type, compression, colorspace, alpha_channel : keyword-only
+        Passed to :func:`envtool.io.images.write_image` for every file.
+
+    Returns
+    -------
+    list of str
+        The files written, in face order (one entry for a layout image).
+
+    Raises
+    ------
+    InvalidInputError
+        ``faces`` is not ``(6, N, N, C)``.
+    ImageIOError, UsageError
+        As :func:`envtool.io.images.write_image`; then no file of this call is
+        left behind.
+
+    Notes
+    -----
+    Each file is written atomically (a temporary file renamed into place). If
+    one of the six fails, the faces this call had already written are
+    removed, so no partial set of new faces remains.
+    """
+    _check_layout(layout)
+    f = np.asarray(faces)
+    if f.ndim != 4 or f.shape[0] != 6 or f.shape[1] != f.shape[2] or f.shape[1] < 1:
+        raise InvalidInputError(f"cube faces must have shape (6, N, N, C); got {tuple(f.shape)}")
+    options = dict(
+        bits=bits,
+        float_type=float_type,
+        compression=compression,
+        colorspace=colorspace,
+        alpha_channel=alpha_channel,
+    )
+    if layout != "faces":
+        target = os.fspath(spec)
+        images.write_image(target, _layouts.pack_layout(f, layout), **options)
+        return [target]
+    paths = face_spec_paths(spec)
+    written: list[str] = []
+    try:
+        for face, path in enumerate(paths):
+            images.write_image(path, f[face], **options)
+            written.append(path)
+    except BaseException:
+        for path in written:
+            with contextlib.suppress(OSError):
+                os.remove(path)
+        raise
+    return written
