@@ -299,3 +299,35 @@ def test_cli_tangents_torus_obj_and_bad_input(tmp_path):
     assert result.exit_code == 2 and "no TANGENT" in result.stderr
     result = runner.invoke(cli, ["preview", "tangents", str(tmp_path / "missing.obj")])
     assert result.exit_code == 1 and "Traceback" not in result.output
+
+
+def test_cli_preview_help_lists_the_subcommands():
+    result = CliRunner().invoke(cli, ["preview", "--help"])
+    assert result.exit_code == 0
+    for name in ("cube", "normals", "tangents"):
+        assert name in result.output
+
+
+def test_cli_tangents_sheet_is_byte_identical_between_runs(tmp_path):
+    from envtool.core.render_raster import torus_mesh
+    from envtool.io.meshes import write_gltf
+    from envtool.core.tangents import vertex_tangents
+
+    mesh = torus_mesh(ring_segments=16, tube_segments=8)
+    frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
+    # per-corner frames written as a glTF with one vertex per corner
+    corners = mesh.faces.reshape(-1)
+    path = tmp_path / "torus.gltf"
+    write_gltf(path, mesh.positions[corners], frames.normals, mesh.uvs[corners], frames.tangents,
+               np.arange(corners.size).reshape(-1, 3))
+    outputs = []
+    for name in ("a.png", "b.png"):
+        result = CliRunner().invoke(cli, ["preview", "tangents", str(path), "--size", "40",
+                                          "-o", str(tmp_path / name), "--json"])
+        assert result.exit_code == 0, result.output
+        outputs.append((tmp_path / name).read_bytes())
+        report = json.loads(result.stdout)
+        assert report["tangents"] == "file"
+        # envtool's own frames written to the file and read back agree with envtool's
+        assert all(v["flip_mean_vs_mikktspace"] < 1e-3 for v in report["views"])
+    assert outputs[0] == outputs[1]
