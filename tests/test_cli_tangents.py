@@ -146,3 +146,24 @@ def test_missing_input(tmp_path):
     result = run(tmp_path / "nothing.obj", "-o", tmp_path / "x.glb")
     assert result.exit_code == 1
     assert "nothing.obj" in result.output and "no such file" in result.output
+
+
+@pytest.mark.parametrize(
+    ("name", "make", "message"),
+    [("empty.obj", lambda src: b"", "no vertices"),
+     ("empty.glb", lambda src: b"", "not a valid glTF"),
+     ("cut.glb", lambda src: src[: len(src) // 3], "past the end"),
+     ("junk.ply", lambda src: b"ply\nformat nonsense\n", "valid PLY")],
+)
+def test_bad_files_give_one_line_and_no_output(tmp_path, name, make, message):
+    good = tmp_path / "good.glb"
+    assert run(need(MIRROR_TEST), "-o", good).exit_code == 0
+    src = tmp_path / name
+    src.write_bytes(make(good.read_bytes()))
+    out = tmp_path / "out.glb"
+    result = run(src, "-o", out)
+    assert result.exit_code == 1
+    assert message in result.output and name in result.output
+    assert len(result.output.strip().splitlines()) == 1 and "Traceback" not in result.output
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["good.glb", name])
