@@ -19,11 +19,22 @@ import warnings
 
 import numpy as np
 
-with warnings.catch_warnings():
-    # colour-science warns on import that matplotlib is missing; plotting is
-    # not used here, and the CLI must not print that line.
-    warnings.simplefilter("ignore")
-    import colour as _colour
+_colour = None
+
+
+def _colour_science():
+    """colour-science, imported on first use: it takes about a second to import,
+    and float (HDR) pipelines never need it."""
+    global _colour
+    if _colour is None:
+        with warnings.catch_warnings():
+            # colour-science warns on import that matplotlib is missing; plotting
+            # is not used here, and the CLI must not print that line.
+            warnings.simplefilter("ignore")
+            import colour
+
+        _colour = colour
+    return _colour
 
 __all__ = ["linear_to_srgb", "premultiply", "srgb_to_linear", "unpremultiply"]
 
@@ -81,7 +92,7 @@ def srgb_to_linear(x) -> np.ndarray:
     IEC 61966-2-1:1999, Multimedia systems and equipment - Colour measurement
     and management - Part 2-1: Default RGB colour space - sRGB.
     """
-    return _apply_chunked(_colour.cctf_decoding, x)
+    return _apply_chunked(_colour_science().cctf_decoding, x)
 
 
 def linear_to_srgb(x) -> np.ndarray:
@@ -113,7 +124,7 @@ def linear_to_srgb(x) -> np.ndarray:
     ----------
     IEC 61966-2-1:1999.
     """
-    return _apply_chunked(_colour.cctf_encoding, x)
+    return _apply_chunked(_colour_science().cctf_encoding, x)
 
 
 def _check_alpha_channel(pixels: np.ndarray, alpha_channel: int) -> int:
