@@ -242,3 +242,40 @@ def test_missing_face_is_named(tmp_path):
     r = run("convert", tmp_path / "f_{face}.exr", "-o", tmp_path / "out.exr")
     assert r.exit_code == 1
     assert "ny" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+# ------------------------------------------------------------------ batches
+
+
+def test_batch_with_glob_and_jobs_matches_single_runs(tmp_path):
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.hdr").write_bytes(SAMPLE.read_bytes())
+    (tmp_path / "out").mkdir()
+    pattern = str(tmp_path / "*.hdr")
+    r = run("convert", pattern, "-o", tmp_path / "out" / "{stem}_{face}.exr", "--size", "16",
+            "--jobs", "2", "--json")
+    assert r.exit_code == 0, r.output
+    report = json.loads(r.stdout)
+    assert report["failed"] == 0 and [Path(x["input"]).name for x in report["results"]] == [
+        "a.hdr", "b.hdr"]
+    single = run("convert", tmp_path / "a.hdr", "-o", tmp_path / "single_{face}.exr", "--size", "16")
+    assert single.exit_code == 0
+    assert sha(tmp_path / "out" / "a_pz.exr") == sha(tmp_path / "single_pz.exr")
+    assert sha(tmp_path / "out" / "b_nx.exr") == sha(tmp_path / "single_nx.exr")
+
+
+def test_batch_goes_on_after_a_bad_input_and_fails(tmp_path):
+    (tmp_path / "good.hdr").write_bytes(SAMPLE.read_bytes())
+    (tmp_path / "bad.hdr").write_bytes(b"garbage")
+    r = run("convert", tmp_path / "bad.hdr", tmp_path / "good.hdr",
+            "-o", tmp_path / "{stem}.exr", "--to", "hcross", "--size", "8")
+    assert r.exit_code == 1
+    assert "bad.hdr" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert (tmp_path / "good.exr").exists() and not (tmp_path / "bad.exr").exists()
+
+
+def test_batch_needs_stem_in_the_output(tmp_path):
+    r = run("convert", SAMPLE, SAMPLE, "-o", tmp_path / "x_{face}.exr")
+    assert r.exit_code == 2 and "{stem}" in r.stderr
+    r = run("convert", str(tmp_path / "*.nothing"), "-o", tmp_path / "{stem}.exr")
+    assert r.exit_code == 2 and "matches no file" in r.stderr
