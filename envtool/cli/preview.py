@@ -69,6 +69,27 @@ def _write_sheet(path: str, sheet: np.ndarray) -> None:
     write_image(path, sheet, bits=8, colorspace="srgb")
 
 
+def _check_output(output: str | None) -> None:
+    """Refuse a sheet path that cannot be written, before any rendering."""
+    import os
+    from pathlib import Path
+
+    from ..errors import ImageIOError
+
+    if output is None:
+        return
+    if not str(output).lower().endswith(".png"):
+        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    folder = Path(output).parent
+    if not folder.is_dir():
+        raise ImageIOError(f"cannot write here: the folder {str(folder)!r} does not exist; "
+                           "create it first or choose another output path", path=str(output))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ImageIOError(f"cannot write here: the folder {str(folder)!r} is not writable; "
+                           "check its permissions or choose another output path",
+                           path=str(output))
+
+
 def _source_projection(shape, projection: str, path: str) -> str:
     height, width = shape[:2]
     if projection != "auto":
@@ -131,8 +152,7 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
 
     if max_flip is not None and source is None:
         raise UsageError("--max-flip needs --against SOURCE (there is nothing to compare with)")
-    if output is not None and not str(output).lower().endswith(".png"):
-        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    _check_output(output)
     if not math.isfinite(exposure):
         raise UsageError(f"--exposure {exposure}: give a finite number of stops")
     faces = np.asarray(read_cube(cube).faces, dtype=np.float32)[..., :3]
@@ -198,6 +218,9 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
     }
     if as_json:
         click.echo(json.dumps(summary, indent=2))
+    elif not source:
+        click.echo(f"{cube}: {len(views)} views rendered"
+                   + (f", sheet {output}" if output else " (give -o SHEET.png to see them)"))
     else:
         for v in views:
             figures = ""
@@ -275,8 +298,7 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
     from ..core.normals import decode_normals
     from ..io.images import read_image
 
-    if output is not None and not str(output).lower().endswith(".png"):
-        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    _check_output(output)
     for k in strengths:
         if not math.isfinite(k):
             raise UsageError(f"--strength {k}: give a finite number")
@@ -438,8 +460,7 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
     from ..core.render_mesh import procedural_bump_normals
     from ..core.tangents import vertex_tangents
 
-    if output is not None and not str(output).lower().endswith(".png"):
-        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+    _check_output(output)
     positions, faces, normals, uvs, file_tangents = _mesh_with_tangents(mesh)
     if source == "file" and file_tangents is None:
         raise UsageError(f"--tangents file: {mesh} has no TANGENT attribute; use --tangents "
