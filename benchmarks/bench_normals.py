@@ -53,7 +53,8 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    python = platform.python_version()
+    return f"{cpu}, {os.cpu_count()} cores, Python {python}, numpy {np.__version__}"
 
 
 # ------------------------------------------------------------------ fields
@@ -74,12 +75,12 @@ def sine_field(n, period):
     return h, nx, ny
 
 
-def paraboloid_field(n):
-    """((x - c)^2 + (y + c)^2) / n: slope 1 at the middle of each edge."""
+def paraboloid_field(n, slope=1.0):
+    """slope ((x - c)^2 + (y + c)^2) / n: ``slope`` at the middle of each edge."""
     x, y = grid(n)
     c = (n - 1) / 2
-    h = ((x - c) ** 2 + (y + c) ** 2) / n
-    return h, -2 * (x - c) / n, -2 * (y + c) / n
+    h = slope * ((x - c) ** 2 + (y + c) ** 2) / n
+    return h, -2 * slope * (x - c) / n, -2 * slope * (y + c) / n
 
 
 def analytic_normals(nx, ny):
@@ -91,7 +92,8 @@ def accuracy_table(n=1024):
     from envtool.core.normals import angular_error, gaussian_prefilter, height_to_normals
 
     fields = [(f"sine, period {p}", *sine_field(n, p), "repeat") for p in (4, 8, 16, 64)]
-    fields.append(("paraboloid", *paraboloid_field(n), "mirror"))
+    fields.append(("paraboloid, edge slope 1", *paraboloid_field(n), "mirror"))
+    fields.append(("paraboloid, edge slope 0.1", *paraboloid_field(n, 0.1), "mirror"))
     rows = []
     for name, h, nx, ny, wrap in fields:
         truth = analytic_normals(nx, ny)
@@ -100,8 +102,12 @@ def accuracy_table(n=1024):
         unit_h = ((h - lo) / span).astype(np.float32)
         q8 = (np.rint(unit_h * 255) / 255).astype(np.float32)
         inner = (slice(1, -1), slice(1, -1)) if wrap == "mirror" else (slice(None), slice(None))
-        variants = [("float", unit_h, 0.0), ("8-bit", q8, 0.0), ("8-bit, --prefilter 1", q8, 1.0),
-                    ("8-bit, --prefilter 2", q8, 2.0)]
+        variants = [
+            ("float", unit_h, 0.0),
+            ("8-bit", q8, 0.0),
+            ("8-bit, --prefilter 1", q8, 1.0),
+            ("8-bit, --prefilter 2", q8, 2.0),
+        ]
         for variant, hv, sigma in variants:
             if sigma and "sine" in name and "64" not in name:
                 continue  # a blur of 1-2 texels is meant for slow slopes, not 4-16 texel waves
@@ -137,8 +143,20 @@ def compute_seconds(h, repeat):
 
 def process_run(height, output, kernel):
     envtool = Path(sys.executable).with_name("envtool")
-    cmd = ["/usr/bin/time", "-v", str(envtool), "bake-normals", str(height), "-o", str(output),
-           "--kernel", kernel, "--strength", "20", "--json"]
+    cmd = [
+        "/usr/bin/time",
+        "-v",
+        str(envtool),
+        "bake-normals",
+        str(height),
+        "-o",
+        str(output),
+        "--kernel",
+        kernel,
+        "--strength",
+        "20",
+        "--json",
+    ]
     start = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - start
@@ -146,8 +164,12 @@ def process_run(height, output, kernel):
         raise RuntimeError(proc.stderr)
     report = json.loads(proc.stdout)
     rss_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
-    return {"wall": wall, "seconds": report["seconds"], "compute": report["compute_seconds"],
-            "rss": rss_kb * 1024}
+    return {
+        "wall": wall,
+        "seconds": report["seconds"],
+        "compute": report["compute_seconds"],
+        "rss": rss_kb * 1024,
+    }
 
 
 def speed_table(size, repeat, workdir):
@@ -160,13 +182,31 @@ def speed_table(size, repeat, workdir):
     write_image(height, h, bits=32, colorspace="data")
     compute = compute_seconds(h, repeat)
     del h
+    io = io_seconds(height, workdir)
     rows = []
     for kernel in KERNELS:
         for ext in (".exr", ".png"):
             r = process_run(height, Path(workdir) / f"n{ext}", kernel)
             print(f"process {kernel} {ext}: {r}", flush=True)
             rows.append((kernel, ext, compute[kernel], r))
-    return rows
+    return rows, io
+
+
+def io_seconds(height, workdir):
+    """Seconds to read the height map and to write its normal map, in this process."""
+    from envtool.core.normals import encode_normals, height_to_normals
+    from envtool.io.images import read_image, write_image
+
+    start = time.perf_counter()
+    h = read_image(height, colorspace="data").pixels[..., 0]
+    io = {"read": time.perf_counter() - start}
+    n = encode_normals(height_to_normals(h, strength=20.0))
+    for ext, bits in ((".exr", 32), (".png", 8)):
+        start = time.perf_counter()
+        write_image(Path(workdir) / f"io{ext}", n, bits=bits, colorspace="data")
+        io[ext] = time.perf_counter() - start
+    print("io", io, flush=True)
+    return io
 
 
 # ------------------------------------------------------------------ figures
@@ -215,12 +255,15 @@ def figures():
 
 
 def write_report(path, speed, accuracy, size, repeat):
+    speed, io = speed
     out_bytes = size * size * 3 * 4
     lines = [
         "### `envtool bake-normals`",
         "",
-        f"Measured {datetime.date.today().isoformat()} on {machine()} (shared with other work, "
-        f"so figures are a little pessimistic) by `python benchmarks/bench_normals.py`.",
+        f"Measured {datetime.date.today().isoformat()} on {machine()} by "
+        "`python benchmarks/bench_normals.py`, with the machine shared with other work (load "
+        f"average {LOAD_AT_START:.1f} at the start on {os.cpu_count()} cores): single-run "
+        "process figures vary by up to 2x from run to run.",
         "",
         f"**Speed and memory**, {size} x {size} float32 height map (float EXR input, a "
         "64-texel sine plus noise), strength 20. *Compute* is "
@@ -242,6 +285,11 @@ def write_report(path, speed, accuracy, size, repeat):
         )
     lines += [
         "",
+        f"The rest of a process's wall time is start-up, reading ({io['read']:.2f} s for the "
+        f"64 MiB float EXR, measured alone) and writing ({io['.exr']:.2f} s for the zip float "
+        f"EXR, {io['.png']:.2f} s for the 8-bit PNG): OpenImageIO's compression of 200 MB of "
+        "pixels, not the normals.",
+        "",
         "**Accuracy** against analytic normals, 1024 x 1024, mean / max angular error in "
         "degrees (the map's heights normalised to [0, 1] and the strength set to their range, "
         "so the normals are the analytic ones; sines repeat, the paraboloid is mirrored and "
@@ -251,11 +299,25 @@ def write_report(path, speed, accuracy, size, repeat):
         "|---|---|" + "---:|" * len(KERNELS),
     ]
     for name, variant, cells in accuracy:
-        lines.append(f"| {name} | {variant} | "
-                     + " | ".join(f"{m:.3g} / {x:.3g}" for m, x in cells) + " |")
-    lines.append("")
+        lines.append(
+            f"| {name} | {variant} | " + " | ".join(f"{m:.3g} / {x:.3g}" for m, x in cells) + " |"
+        )
+    lines += [
+        "",
+        "Reading the table: float heights show each kernel's own discrete response (the "
+        "quadratic paraboloid is exact up to float32 rounding; fast sines lose amplitude, "
+        "least with `central`). 8-bit heights add terracing wherever the slope is gentle "
+        "compared with one level per texel; `--prefilter` removes most of it (means drop "
+        "2.5-20x) where terraces are narrower than a few sigma, but 255 levels cannot describe "
+        "the 512-texel-high paraboloid, whose first terrace around its flat bottom is over 60 "
+        "texels wide: its maximum error stays large whatever the blur.",
+        "",
+    ]
     Path(path).write_text("\n".join(lines))
     print("wrote", path)
+
+
+LOAD_AT_START = os.getloadavg()[0]
 
 
 def main() -> None:

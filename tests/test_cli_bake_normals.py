@@ -28,8 +28,9 @@ def smooth_field(h=48, w=64, seed=0, modes=4):
     """A periodic random field with slopes in every direction, float64 in [0, 1]."""
     rng = np.random.default_rng(seed)
     spectrum = np.zeros((h, w), complex)
-    spectrum[:modes, :modes] = (rng.standard_normal((modes, modes))
-                                + 1j * rng.standard_normal((modes, modes)))
+    spectrum[:modes, :modes] = rng.standard_normal((modes, modes)) + 1j * rng.standard_normal(
+        (modes, modes)
+    )
     f = np.fft.ifft2(spectrum).real
     return (f - f.min()) / (f.max() - f.min())
 
@@ -82,8 +83,10 @@ def test_exr_raw_is_the_core_result_and_encoded_is_half_plus_half(exr_height, tm
     assert np.array_equal(read_image(enc, colorspace="data").pixels, (n + 1) * np.float32(0.5))
 
 
-@pytest.mark.parametrize("bits, ext, budget_deg", [(8, ".png", 0.4), (16, ".png", 0.002),
-                                                   (16, ".tif", 0.002), (8, ".tif", 0.4)])
+@pytest.mark.parametrize(
+    "bits, ext, budget_deg",
+    [(8, ".png", 0.4), (16, ".png", 0.002), (16, ".tif", 0.002), (8, ".tif", 0.4)],
+)
 def test_quantisation_budgets(exr_height, tmp_path, bits, ext, budget_deg):
     raw = tmp_path / "raw.exr"
     ok(exr_height, "-o", raw, "--raw", "--strength", "40")
@@ -118,8 +121,20 @@ def test_same_input_same_bytes_and_input_untouched(png_height, tmp_path):
 
 def test_json_report(png_height, tmp_path):
     out = tmp_path / "n.png"
-    result = ok(png_height, "-o", out, "--json", "--kernel", "prewitt", "--convention", "directx",
-                "--wrap", "clamp", "--strength", "2.5")
+    result = ok(
+        png_height,
+        "-o",
+        out,
+        "--json",
+        "--kernel",
+        "prewitt",
+        "--convention",
+        "directx",
+        "--wrap",
+        "clamp",
+        "--strength",
+        "2.5",
+    )
     report = json.loads(result.stdout)
     assert report["input"] == str(png_height) and report["output"] == str(out)
     assert report["size"] == [64, 48]
@@ -139,8 +154,9 @@ def test_cli_matches_core_options(png_height, tmp_path):
     ]:
         out = tmp_path / "n.exr"
         ok(png_height, "-o", out, "--raw", *options)
-        assert np.array_equal(read_image(out, colorspace="data").pixels,
-                              height_to_normals(h, **core))
+        assert np.array_equal(
+            read_image(out, colorspace="data").pixels, height_to_normals(h, **core)
+        )
 
 
 def test_physical_units_equal_the_strength_they_imply(png_height, tmp_path):
@@ -159,8 +175,19 @@ def test_physical_units_equal_the_strength_they_imply(png_height, tmp_path):
         assert np.degrees(angular_error(got, ref)).max() < 1e-4
     # non-square texels: kx = 0.1 / 0.05 = 2, ky = 0.1 / 0.2 = 0.5
     out = tmp_path / "ns.exr"
-    report = json.loads(ok(png_height, "-o", out, "--raw", "--json", "--height-range", "0.1",
-                           "--texel-size", "0.05x0.2").stdout)
+    report = json.loads(
+        ok(
+            png_height,
+            "-o",
+            out,
+            "--raw",
+            "--json",
+            "--height-range",
+            "0.1",
+            "--texel-size",
+            "0.05x0.2",
+        ).stdout
+    )
     assert report["strength"]["kx"] == pytest.approx(2.0)
     assert report["strength"]["ky"] == pytest.approx(0.5)
 
@@ -173,7 +200,10 @@ def test_channels(tmp_path):
     write_image(src, rgba, bits=16, colorspace="data")
     stored = read_image(src, colorspace="data").pixels
     expect = {
-        "r": stored[..., 0], "g": stored[..., 1], "b": stored[..., 2], "a": stored[..., 3],
+        "r": stored[..., 0],
+        "g": stored[..., 1],
+        "b": stored[..., 2],
+        "a": stored[..., 3],
         "luma": 0.2126 * stored[..., 0] + 0.7152 * stored[..., 1] + 0.0722 * stored[..., 2],
     }
     for channel, h in expect.items():
@@ -184,8 +214,10 @@ def test_channels(tmp_path):
     # the default for a colour image is luma
     out = tmp_path / "default.exr"
     ok(src, "-o", out, "--raw", "--strength", "9")
-    assert np.array_equal(read_image(out, colorspace="data").pixels,
-                          read_image(tmp_path / "luma.exr", colorspace="data").pixels)
+    assert np.array_equal(
+        read_image(out, colorspace="data").pixels,
+        read_image(tmp_path / "luma.exr", colorspace="data").pixels,
+    )
 
 
 def test_terracing_warning_and_prefilter(png_height, tmp_path):
@@ -221,8 +253,9 @@ def test_prefilter_is_closer_to_the_float_truth(tmp_path):
 @pytest.mark.parametrize("shape", [(1, 1), (1, 7), (7, 1), (2, 5)])
 def test_tiny_maps(tmp_path, shape):
     src = tmp_path / "tiny.exr"
-    write_image(src, np.random.default_rng(1).random(shape).astype(np.float32), bits=32,
-                colorspace="data")
+    write_image(
+        src, np.random.default_rng(1).random(shape).astype(np.float32), bits=32, colorspace="data"
+    )
     out = tmp_path / "n.png"
     ok(src, "-o", out, "--strength", "1e30")
     image = read_image(out, colorspace="data")
@@ -283,30 +316,33 @@ def test_nan_heights_are_counted(tmp_path):
     assert "3 of 64" in line and "--fix-nonfinite" in line and "nan.exr" in line
 
 
-@pytest.mark.parametrize("options, match", [
-    (["--kernel", "laplace"], "--kernel"),
-    (["--wrap", "tile"], "--wrap"),
-    (["--convention", "vulkan"], "--convention"),
-    (["--channel", "x"], "--channel"),
-    (["--strength", "abc"], "--strength"),
-    (["--strength", "nan"], "--strength"),
-    (["--strength", "-1"], "--invert"),
-    (["--strength", "2", "--height-range", "0.1", "--texel-size", "1"], "not both"),
-    (["--height-range", "0.1"], "--texel-size"),
-    (["--texel-size", "0.1"], "--height-range"),
-    (["--height-range", "0.1", "--texel-size", "1", "--surface-size", "2x2"], "exactly one"),
-    (["--height-range", "0.1", "--surface-size", "2"], "WIDTHxHEIGHT"),
-    (["--height-range", "0.1", "--surface-size", "0x2"], "--surface-size"),
-    (["--height-range", "0.1", "--surface-size", "2xfoo"], "--surface-size"),
-    (["--height-range", "0.1", "--texel-size", "-1"], "--texel-size"),
-    (["--height-range", "-0.1", "--texel-size", "1"], "--height-range"),
-    (["--height-range", "inf", "--texel-size", "1"], "--height-range"),
-    (["--prefilter", "-2"], "--prefilter"),
-    (["--prefilter", "wide"], "--prefilter"),
-    (["--bits", "12"], "--bits"),
-    (["--bits", "32"], "--bits"),
-    (["--raw"], "--raw"),
-])
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        (["--kernel", "laplace"], "--kernel"),
+        (["--wrap", "tile"], "--wrap"),
+        (["--convention", "vulkan"], "--convention"),
+        (["--channel", "x"], "--channel"),
+        (["--strength", "abc"], "--strength"),
+        (["--strength", "nan"], "--strength"),
+        (["--strength", "-1"], "--invert"),
+        (["--strength", "2", "--height-range", "0.1", "--texel-size", "1"], "not both"),
+        (["--height-range", "0.1"], "--texel-size"),
+        (["--texel-size", "0.1"], "--height-range"),
+        (["--height-range", "0.1", "--texel-size", "1", "--surface-size", "2x2"], "exactly one"),
+        (["--height-range", "0.1", "--surface-size", "2"], "WIDTHxHEIGHT"),
+        (["--height-range", "0.1", "--surface-size", "0x2"], "--surface-size"),
+        (["--height-range", "0.1", "--surface-size", "2xfoo"], "--surface-size"),
+        (["--height-range", "0.1", "--texel-size", "-1"], "--texel-size"),
+        (["--height-range", "-0.1", "--texel-size", "1"], "--height-range"),
+        (["--height-range", "inf", "--texel-size", "1"], "--height-range"),
+        (["--prefilter", "-2"], "--prefilter"),
+        (["--prefilter", "wide"], "--prefilter"),
+        (["--bits", "12"], "--bits"),
+        (["--bits", "32"], "--bits"),
+        (["--raw"], "--raw"),
+    ],
+)
 def test_bad_options(png_height, tmp_path, options, match):
     line = assert_fails(tmp_path, png_height, "-o", tmp_path / "n.png", *options, code=2)
     assert match in line
@@ -317,10 +353,19 @@ def test_bad_output_extension(png_height, tmp_path):
 
 
 def test_channel_not_in_the_image(png_height, tmp_path):
-    assert_fails(tmp_path, png_height, "-o", tmp_path / "n.png", "--channel", "a", code=1,
-                 match="alpha")
-    assert_fails(tmp_path, png_height, "-o", tmp_path / "n.png", "--channel", "b", code=1,
-                 match="colour channel")
+    assert_fails(
+        tmp_path, png_height, "-o", tmp_path / "n.png", "--channel", "a", code=1, match="alpha"
+    )
+    assert_fails(
+        tmp_path,
+        png_height,
+        "-o",
+        tmp_path / "n.png",
+        "--channel",
+        "b",
+        code=1,
+        match="colour channel",
+    )
 
 
 def test_output_equal_to_input(png_height, tmp_path):
@@ -331,8 +376,9 @@ def test_output_equal_to_input(png_height, tmp_path):
 
 
 def test_unwritable_output(png_height, tmp_path):
-    assert_fails(tmp_path, png_height, "-o", tmp_path / "missing" / "n.png", code=1,
-                 match="does not exist")
+    assert_fails(
+        tmp_path, png_height, "-o", tmp_path / "missing" / "n.png", code=1, match="does not exist"
+    )
     (tmp_path / "folder.png").mkdir()
     assert_fails(tmp_path, png_height, "-o", tmp_path / "folder.png", code=1, match="folder")
 
@@ -342,4 +388,3 @@ def test_existing_output_is_kept_on_failure(png_height, tmp_path):
     out.write_bytes(b"precious")
     assert_fails(tmp_path, png_height, "-o", out, "--kernel", "nope")
     assert out.read_bytes() == b"precious"
-

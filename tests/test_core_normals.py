@@ -122,8 +122,11 @@ def test_plane_waves_follow_the_kernels_discrete_response(kernel, periods):
     theta = wx * x + wy * y + phase
     n = height_to_normals(A * np.sin(theta), strength=1.7, kernel=kernel)
     gx, gy = kernel_frequency_response(kernel, wx, wy)
-    expected = unit(np.stack([-1.7 * A * gx * np.cos(theta), -1.7 * A * gy * np.cos(theta),
-                              np.ones_like(x)], -1))
+    expected = unit(
+        np.stack(
+            [-1.7 * A * gx * np.cos(theta), -1.7 * A * gy * np.cos(theta), np.ones_like(x)], -1
+        )
+    )
     assert max_deg(n, expected) < 1e-6
     # and the ideal derivative is approached at low frequency only
     if px and px >= 16 and kernel == "central":
@@ -134,10 +137,13 @@ def test_frequency_response_closed_forms():
     w = np.linspace(0, math.pi, 9)
     z = np.zeros_like(w)
     assert np.allclose(kernel_frequency_response("sobel", z, w)[0], 0)
-    assert np.allclose(kernel_frequency_response("sobel", np.full_like(w, 1.0), w)[0],
-                       math.sin(1.0) * np.cos(w / 2) ** 2)
-    assert np.allclose(kernel_frequency_response("central", np.full_like(w, 1.0), w)[0],
-                       math.sin(1.0))
+    assert np.allclose(
+        kernel_frequency_response("sobel", np.full_like(w, 1.0), w)[0],
+        math.sin(1.0) * np.cos(w / 2) ** 2,
+    )
+    assert np.allclose(
+        kernel_frequency_response("central", np.full_like(w, 1.0), w)[0], math.sin(1.0)
+    )
     # unit ramp response: d/dw at 0 is 1 for all kernels
     for kernel in KERNEL_NAMES:
         gx, _ = kernel_frequency_response(kernel, 1e-6, 0.0)
@@ -197,8 +203,9 @@ def test_gaussian_bump_pins_the_signs(kernel):
     inner = slice(2, -2)  # far tails round to flat
     assert (upper[inner] > 0.5).all() and (lower[inner] < 0.5).all()  # OpenGL: green up
     assert (left[:, inner] < 0.5).all() and (right[:, inner] > 0.5).all()
-    dx = encode_normals(height_to_normals(gaussian_bump(), strength=5.0, kernel=kernel,
-                                          convention="directx"))
+    dx = encode_normals(
+        height_to_normals(gaussian_bump(), strength=5.0, kernel=kernel, convention="directx")
+    )
     assert (dx[:c, c - 3 : c + 4, 1][inner] < 0.5).all()
     assert np.array_equal(dx[..., 0], enc[..., 0])
 
@@ -249,13 +256,21 @@ def test_physical_units_equal_the_strength_they_imply():
     expected = np.broadcast_to(unit([-0.3, 0.1, 1.0]), (14, 22, 3))
     assert max_deg(n[1:-1, 1:-1], expected) < 1e-6
     # the same map described by its whole size: 24 x 0.02 by 16 x 0.05 metres
-    assert strength_from_physical(H_range, shape=h.shape, surface_size=(0.48, 0.8)) == \
-        pytest.approx((kx, ky))
+    assert strength_from_physical(
+        H_range, shape=h.shape, surface_size=(0.48, 0.8)
+    ) == pytest.approx((kx, ky))
 
 
-@pytest.mark.parametrize("bad", [dict(), dict(texel_size=1, surface_size=(1, 1)),
-                                 dict(texel_size=0), dict(texel_size=-1),
-                                 dict(surface_size=(1, float("nan")))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(),
+        dict(texel_size=1, surface_size=(1, 1)),
+        dict(texel_size=0),
+        dict(texel_size=-1),
+        dict(surface_size=(1, float("nan"))),
+    ],
+)
 def test_physical_units_refuse_nonsense(bad):
     with pytest.raises(UsageError):
         strength_from_physical(0.1, shape=(4, 4), **bad)
@@ -271,8 +286,9 @@ def test_physical_units_refuse_nonsense(bad):
 @pytest.mark.parametrize("strength", [0.0, 1.0, 1e30, float("inf"), -float("inf")])
 def test_constant_map_is_exactly_flat(kernel, wrap, strength):
     for value in (0.0, 0.7, 3e38):
-        n = height_to_normals(np.full((5, 7), value, np.float32), strength=strength,
-                              kernel=kernel, wrap=wrap)
+        n = height_to_normals(
+            np.full((5, 7), value, np.float32), strength=strength, kernel=kernel, wrap=wrap
+        )
         assert np.array_equal(n, np.broadcast_to(np.float32([0, 0, 1]), (5, 7, 3)))
 
 
@@ -293,8 +309,12 @@ def test_huge_and_infinite_strengths_give_finite_unit_normals(kernel, dtype):
         assert n[4, 4].tolist() == [0, 0, 1]  # its whole 3x3 neighbourhood is flat
         steep = np.abs(limit[..., :2]).sum(-1) > 0
         assert max_deg(n[steep], limit[steep]) < 1e-3
-    assert (height_to_normals(h, strength=float("inf"), kernel=kernel)[..., 2][
-        np.abs(limit[..., :2]).sum(-1) > 0] == 0).all()
+    assert (
+        height_to_normals(h, strength=float("inf"), kernel=kernel)[..., 2][
+            np.abs(limit[..., :2]).sum(-1) > 0
+        ]
+        == 0
+    ).all()
 
 
 @settings(max_examples=60, deadline=None)
@@ -355,9 +375,16 @@ def test_nonfinite_heights_are_refused_with_a_count():
     assert fix_nonfinite(np.full((2, 2), np.nan)).tolist() == [[0, 0], [0, 0]]
 
 
-@pytest.mark.parametrize("bad", [dict(kernel="laplace"), dict(wrap="wrap"),
-                                 dict(convention="vulkan"), dict(strength=float("nan")),
-                                 dict(strength=(1, 2, 3))])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(kernel="laplace"),
+        dict(wrap="wrap"),
+        dict(convention="vulkan"),
+        dict(strength=float("nan")),
+        dict(strength=(1, 2, 3)),
+    ],
+)
 def test_bad_options_are_usage_errors(bad):
     with pytest.raises(UsageError):
         height_to_normals(np.zeros((3, 3)), **bad)
@@ -388,15 +415,15 @@ def test_encoding_round_trip_and_flat_code():
 def test_step_tilt():
     assert quantisation_step_tilt(8, 1.0) == pytest.approx(math.atan(0.5 / 255))
     assert quantisation_step_tilt(8, (2.0, 10.0), "sobel") == pytest.approx(math.atan(2.5 / 255))
-    assert quantisation_step_tilt(16, 1.0, "scharr") == pytest.approx(
-        math.atan(10 / 32 / 65535))
+    assert quantisation_step_tilt(16, 1.0, "scharr") == pytest.approx(math.atan(10 / 32 / 65535))
     assert quantisation_step_tilt(8, float("inf")) == pytest.approx(math.pi / 2)
 
 
 @pytest.mark.parametrize("wrap", WRAP_MODES)
 def test_prefilter_keeps_constants_means_and_equivariance(wrap):
-    assert np.allclose(gaussian_prefilter(np.full((6, 9), 0.3), 1.5, wrap=wrap), 0.3,
-                       atol=1e-15, rtol=0)
+    assert np.allclose(
+        gaussian_prefilter(np.full((6, 9), 0.3), 1.5, wrap=wrap), 0.3, atol=1e-15, rtol=0
+    )
     rng = np.random.default_rng(10)
     h = rng.random((20, 30))
     out = gaussian_prefilter(h, 2.0, wrap=wrap)
@@ -410,7 +437,7 @@ def test_prefilter_keeps_constants_means_and_equivariance(wrap):
     w = 2 * math.pi / 32
     s = gaussian_prefilter(np.sin(w * x), 2.0, wrap="repeat")
     # (the taps stop at 4 sigma and are renormalised: a few 1e-5 off the continuous value)
-    assert np.allclose(s, np.exp(-(2.0 * w) ** 2 / 2) * np.sin(w * x), atol=2e-4)
+    assert np.allclose(s, np.exp(-((2.0 * w) ** 2) / 2) * np.sin(w * x), atol=2e-4)
     with pytest.raises(UsageError):
         gaussian_prefilter(h, -1)
 
@@ -423,8 +450,7 @@ def test_prefilter_cures_terracing():
     exact = height_to_normals(h, strength=k, wrap="mirror")
     q = np.rint(h * 255) / 255
     raw = height_to_normals(q, strength=k, wrap="mirror")
-    cured = height_to_normals(gaussian_prefilter(q, 2.0, wrap="mirror"), strength=k,
-                              wrap="mirror")
+    cured = height_to_normals(gaussian_prefilter(q, 2.0, wrap="mirror"), strength=k, wrap="mirror")
     inner = (slice(8, -8), slice(8, -8))
     err_raw = np.degrees(angular_error(raw[inner], exact[inner]))
     err_cured = np.degrees(angular_error(cured[inner], exact[inner]))
@@ -438,18 +464,42 @@ def test_prefilter_cures_terracing():
 # angular error in degrees at the fitted strength; measured values are in
 # docs/bake-normals.md)
 REAL_PAIRS = [
-    ("ambientcg_Chip005/Chip005_1K_Displacement.jpg", "ambientcg_Chip005/Chip005_1K_NormalGL.jpg",
-     "opengl", 4.6),
-    ("ambientcg_Chip005/Chip005_1K_Displacement.jpg", "ambientcg_Chip005/Chip005_1K_NormalDX.jpg",
-     "directx", 4.6),
-    ("ambientcg_Moss002/Moss002_1K_Displacement.jpg", "ambientcg_Moss002/Moss002_1K_NormalGL.jpg",
-     "opengl", 10.5),
-    ("ambientcg_Moss002/Moss002_1K_Displacement.jpg", "ambientcg_Moss002/Moss002_1K_NormalDX.jpg",
-     "directx", 10.5),
-    ("ambientcg_Ice002/Ice002_1K-JPG_Displacement.jpg",
-     "ambientcg_Ice002/Ice002_1K-JPG_NormalGL.jpg", "opengl", 1.4),
-    ("cc0textures_Metal08_2K/Metal08_disp.jpg", "cc0textures_Metal08_2K/Metal08_nrm.jpg",
-     "directx", 1.0),
+    (
+        "ambientcg_Chip005/Chip005_1K_Displacement.jpg",
+        "ambientcg_Chip005/Chip005_1K_NormalGL.jpg",
+        "opengl",
+        4.6,
+    ),
+    (
+        "ambientcg_Chip005/Chip005_1K_Displacement.jpg",
+        "ambientcg_Chip005/Chip005_1K_NormalDX.jpg",
+        "directx",
+        4.6,
+    ),
+    (
+        "ambientcg_Moss002/Moss002_1K_Displacement.jpg",
+        "ambientcg_Moss002/Moss002_1K_NormalGL.jpg",
+        "opengl",
+        10.5,
+    ),
+    (
+        "ambientcg_Moss002/Moss002_1K_Displacement.jpg",
+        "ambientcg_Moss002/Moss002_1K_NormalDX.jpg",
+        "directx",
+        10.5,
+    ),
+    (
+        "ambientcg_Ice002/Ice002_1K-JPG_Displacement.jpg",
+        "ambientcg_Ice002/Ice002_1K-JPG_NormalGL.jpg",
+        "opengl",
+        1.4,
+    ),
+    (
+        "cc0textures_Metal08_2K/Metal08_disp.jpg",
+        "cc0textures_Metal08_2K/Metal08_nrm.jpg",
+        "directx",
+        1.0,
+    ),
 ]
 
 
@@ -467,8 +517,11 @@ def fit_strengths(height, reference):
     return float((gx1 * gx).sum() / (gx1 * gx1).sum()), float((gy1 * gy).sum() / (gy1 * gy1).sum())
 
 
-@pytest.mark.parametrize("height_file, normal_file, convention, bound", REAL_PAIRS,
-                         ids=[p[1].split("/")[1] for p in REAL_PAIRS])
+@pytest.mark.parametrize(
+    "height_file, normal_file, convention, bound",
+    REAL_PAIRS,
+    ids=[p[1].split("/")[1] for p in REAL_PAIRS],
+)
 def test_real_pairs_agree_and_tell_gl_from_dx(height_file, normal_file, convention, bound):
     if not (ASSETS / height_file).exists():
         pytest.skip(f"shared assets missing: {ASSETS / height_file}")
@@ -483,8 +536,9 @@ def test_real_pairs_agree_and_tell_gl_from_dx(height_file, normal_file, conventi
     k = (kx + abs(ky)) / 2
     sub = (slice(None, None, 2), slice(None, None, 2))
     right = height_to_normals(height, strength=k, convention=convention)
-    wrong = height_to_normals(height, strength=k,
-                              convention="directx" if convention == "opengl" else "opengl")
+    wrong = height_to_normals(
+        height, strength=k, convention="directx" if convention == "opengl" else "opengl"
+    )
     err_right = float(np.degrees(angular_error(right[sub], reference[sub])).mean())
     err_wrong = float(np.degrees(angular_error(wrong[sub], reference[sub])).mean())
     assert err_right < bound, err_right

@@ -79,7 +79,9 @@ def _strengths(strength, height_range, texel_size, surface_size, shape) -> tuple
                 raise UsageError(f"--texel-size must be > 0, got {texel_size!r}")
             return strength_from_physical(hr, shape=shape, texel_size=ts)
         if "x" not in surface_size.lower():
-            raise UsageError(f"--surface-size must be WIDTHxHEIGHT (e.g. 2x2), got {surface_size!r}")
+            raise UsageError(
+                f"--surface-size must be WIDTHxHEIGHT (e.g. 2x2), got {surface_size!r}"
+            )
         ss = _pair(surface_size, "--surface-size")
         if min(ss) <= 0:
             raise UsageError(f"--surface-size must be > 0, got {surface_size!r}")
@@ -122,34 +124,102 @@ def _select_channel(image, channel: str | None, path: str):
 
 @click.command("bake-normals")
 @click.argument("height", metavar="HEIGHT")
-@click.option("-o", "--output", required=True, metavar="OUTPUT",
-              help="Normal map to write (.png, .tif, .exr, .jpg).")
-@click.option("--strength", metavar="K", default=None,
-              help="Height scale: 1 (default) makes a rise of 1.0 over one texel 45 degrees; inf allowed.")
-@click.option("--height-range", metavar="H", default=None,
-              help="World units spanned by heights 0 -> 1 (instead of --strength).")
-@click.option("--texel-size", metavar="S|SXxSY", default=None,
-              help="World units per texel (with --height-range).")
-@click.option("--surface-size", metavar="WxH", default=None,
-              help="World size of the whole map (with --height-range).")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    metavar="OUTPUT",
+    help="Normal map to write (.png, .tif, .exr, .jpg).",
+)
+@click.option(
+    "--strength",
+    metavar="K",
+    default=None,
+    help="Height scale: 1 (default) makes a rise of 1.0 over one texel 45 degrees; inf allowed.",
+)
+@click.option(
+    "--height-range",
+    metavar="H",
+    default=None,
+    help="World units spanned by heights 0 -> 1 (instead of --strength).",
+)
+@click.option(
+    "--texel-size",
+    metavar="S|SXxSY",
+    default=None,
+    help="World units per texel (with --height-range).",
+)
+@click.option(
+    "--surface-size",
+    metavar="WxH",
+    default=None,
+    help="World size of the whole map (with --height-range).",
+)
 @click.option("--invert", is_flag=True, help="Flip the height (dents become bumps).")
-@click.option("--kernel", metavar="NAME", default="central", show_default=True,
-              help="central, sobel, scharr or prewitt (all with unit ramp response).")
-@click.option("--wrap", metavar="MODE", default="repeat", show_default=True, help="repeat, clamp or mirror.")
-@click.option("--convention", metavar="NAME", default="opengl", show_default=True,
-              help="opengl (green up: glTF, Blender, Unity) or directx (Unreal, 3ds Max).")
-@click.option("--channel", metavar="C", default=None,
-              help="r, g, b, a or luma (default: grey channel, or luma of a colour image).")
-@click.option("--prefilter", metavar="SIGMA", default=None,
-              help="Gaussian blur of SIGMA texels before differentiation (cures 8-bit terracing).")
-@click.option("--bits", metavar="N", default=None,
-              help="8 or 16 for PNG/TIFF (default 8); 16 (half) or 32 (default) for EXR.")
-@click.option("--raw", is_flag=True, help="Float outputs only: store n in [-1, 1], not (n + 1) / 2.")
-@click.option("--fix-nonfinite", is_flag=True,
-              help="Replace NaN/Inf heights (NaN by the mean, +-Inf by the max/min) instead of refusing.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object describing the result.")
-def bake_normals(height, output, strength, height_range, texel_size, surface_size, invert, kernel,
-                 wrap, convention, channel, prefilter, bits, raw, fix_nonfinite, as_json):
+@click.option(
+    "--kernel",
+    metavar="NAME",
+    default="central",
+    show_default=True,
+    help="central, sobel, scharr or prewitt (all with unit ramp response).",
+)
+@click.option(
+    "--wrap", metavar="MODE", default="repeat", show_default=True, help="repeat, clamp or mirror."
+)
+@click.option(
+    "--convention",
+    metavar="NAME",
+    default="opengl",
+    show_default=True,
+    help="opengl (green up: glTF, Blender, Unity) or directx (Unreal, 3ds Max).",
+)
+@click.option(
+    "--channel",
+    metavar="C",
+    default=None,
+    help="r, g, b, a or luma (default: grey channel, or luma of a colour image).",
+)
+@click.option(
+    "--prefilter",
+    metavar="SIGMA",
+    default=None,
+    help="Gaussian blur of SIGMA texels before differentiation (cures 8-bit terracing).",
+)
+@click.option(
+    "--bits",
+    metavar="N",
+    default=None,
+    help="8 or 16 for PNG/TIFF (default 8); 16 (half) or 32 (default) for EXR.",
+)
+@click.option(
+    "--raw", is_flag=True, help="Float outputs only: store n in [-1, 1], not (n + 1) / 2."
+)
+@click.option(
+    "--fix-nonfinite",
+    is_flag=True,
+    help="Replace NaN/Inf heights (NaN by the mean, +-Inf by the max/min) instead of refusing.",
+)
+@click.option(
+    "--json", "as_json", is_flag=True, help="Print one JSON object describing the result."
+)
+def bake_normals(
+    height,
+    output,
+    strength,
+    height_range,
+    texel_size,
+    surface_size,
+    invert,
+    kernel,
+    wrap,
+    convention,
+    channel,
+    prefilter,
+    bits,
+    raw,
+    fix_nonfinite,
+    as_json,
+):
     """Bake a tangent-space normal map from the height map HEIGHT.
 
     n = normalize(-kx dh/dx, -ky dh/dy, 1) with x to the right and y up the
@@ -245,8 +315,9 @@ def bake_normals(height, output, strength, height_range, texel_size, surface_siz
 
     # ---- compute
     t0 = time.perf_counter()
-    n = core.height_to_normals(h, strength=(kx, ky), kernel=kernel, wrap=wrap,
-                               convention=convention)
+    n = core.height_to_normals(
+        h, strength=(kx, ky), kernel=kernel, wrap=wrap, convention=convention
+    )
     compute_seconds = time.perf_counter() - t0
     del h
 
@@ -262,22 +333,26 @@ def bake_normals(height, output, strength, height_range, texel_size, surface_siz
     seconds = time.perf_counter() - started
 
     if as_json:
-        click.echo(json.dumps({
-            "input": str(height),
-            "output": str(output),
-            "size": [W, H],
-            "kernel": kernel,
-            "strength": {"kx": _json_number(kx), "ky": _json_number(ky)},
-            "convention": convention,
-            "wrap": wrap,
-            "channel": channel_used,
-            "prefilter": sigma,
-            "bits": out_bits,
-            "raw": raw,
-            "compute_seconds": round(compute_seconds, 6),
-            "seconds": round(seconds, 6),
-            "warnings": warnings,
-        }))
+        click.echo(
+            json.dumps(
+                {
+                    "input": str(height),
+                    "output": str(output),
+                    "size": [W, H],
+                    "kernel": kernel,
+                    "strength": {"kx": _json_number(kx), "ky": _json_number(ky)},
+                    "convention": convention,
+                    "wrap": wrap,
+                    "channel": channel_used,
+                    "prefilter": sigma,
+                    "bits": out_bits,
+                    "raw": raw,
+                    "compute_seconds": round(compute_seconds, 6),
+                    "seconds": round(seconds, 6),
+                    "warnings": warnings,
+                }
+            )
+        )
     else:
         click.echo(
             f"wrote {output}: {W}x{H} {convention} normal map ({kernel}, kx={kx:g}, ky={ky:g})"

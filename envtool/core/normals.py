@@ -110,9 +110,7 @@ def _kernel(kernel: str) -> Kernel:
     try:
         return KERNELS[kernel]
     except (KeyError, TypeError):
-        raise UsageError(
-            f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}"
-        ) from None
+        raise UsageError(f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}") from None
 
 
 def _wrap(wrap: str) -> str:
@@ -417,9 +415,9 @@ def height_to_normals(
     overflows and no vector is zero: the limit of an infinite strength is
     ``normalize(-dh/dx, -dh/dy, 0)``, or ``(0, 0, 1)`` where the map is flat.
 
-    The work is done in row chunks of about half a million texels, so the only full-size array is the result; a
-    large result is allocated with huge pages where the system offers them
-    (its ``base`` is then an anonymous ``mmap``).
+    The work is done in row chunks of about half a million texels, so the only
+    full-size array is the result; a large result is allocated with huge pages
+    where the system offers them (its ``base`` is then an anonymous ``mmap``).
 
     References
     ----------
@@ -448,13 +446,15 @@ def height_to_normals(
         out[..., :2] = 0
         out[..., 2] = 1
         return out
-    hmax = float(np.max(np.abs(h)))
+    hmax = max(float(h.max()), -float(h.min()))  # no full-size |h| temporary
     if hmax == 0:
         out[..., :2] = 0
         out[..., 2] = 1
         return out
 
-    fast = big <= _FAST_MAX_STRENGTH and big * hmax <= _FAST_MAX_PRODUCT and hmax <= _FAST_MAX_HEIGHT
+    fast = (
+        big <= _FAST_MAX_STRENGTH and big * hmax <= _FAST_MAX_PRODUCT and hmax <= _FAST_MAX_HEIGHT
+    )
     if fast:
         # n ∝ (cx Dx, cy Dy, 1) with Dx, Dy the raw (unnormalised) kernel sums.
         cx = -kx / kern.divisor
@@ -713,7 +713,7 @@ def gaussian_prefilter(height, sigma: float, *, wrap: WrapMode = DEFAULT_WRAP) -
     for r0 in range(0, H, rows_per):
         r1 = min(H, r0 + rows_per)
         acc = out[r0:r1]
-        np.multiply(tmp[rows_idx[r0 : r1]], taps[0], out=acc)
+        np.multiply(tmp[rows_idx[r0:r1]], taps[0], out=acc)
         for t in range(1, 2 * radius + 1):
             acc += taps[t] * tmp[rows_idx[r0 + t : r1 + t]]
     return out
