@@ -240,6 +240,28 @@ def test_cli_normals_bad_input(chip_crops, tmp_path):
     assert result.exit_code == 1 and "3 channels" in result.stderr
     result = runner.invoke(cli, ["preview", "normals", str(chip_crops["NormalGL"])])
     assert result.exit_code == 2  # --height is required
+    height = np.zeros((8, 8, 1), np.float32)
+    height[2, 3] = np.nan
+    nan_height = tmp_path / "nan_height.exr"
+    write_image(nan_height, height, float_type="float")
+    flat = np.broadcast_to(np.float32([0.5, 0.5, 1.0]), (8, 8, 3)).copy()
+    flat_map = tmp_path / "flat.exr"
+    write_image(flat_map, flat, float_type="float")
+    result = runner.invoke(cli, ["preview", "normals", str(flat_map), "--height", str(nan_height)])
+    assert result.exit_code == 1 and "1 NaN or infinite" in result.stderr
+    flat[0, 0, 1] = np.inf
+    inf_map = tmp_path / "inf.exr"
+    write_image(inf_map, flat, float_type="float")
+    zero_height = tmp_path / "zero.exr"
+    write_image(zero_height, np.zeros((8, 8, 1), np.float32), float_type="float")
+    result = runner.invoke(cli, ["preview", "normals", str(inf_map), "--height", str(zero_height)])
+    assert result.exit_code == 1 and "NaN or infinite" in result.stderr
+    # a flat map over a flat height: nothing to fit, no error at all
+    result = runner.invoke(cli, ["preview", "normals", str(flat_map), "--height",
+                                 str(zero_height), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    assert all(li["rmse"] == 0 for li in report["strengths"][0]["lights"])
 
 
 # ----------------------------------------------------------- preview tangents

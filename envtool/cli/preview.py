@@ -8,6 +8,18 @@ Subcommands:
     source lat-long / sphere / angular map, a FLIP error map, and per view
     PSNR and FLIP (OpenImageIO's ``ImageBufAlgo.FLIP_diff``); ``--max-flip``
     makes it a gate.
+``preview normals NORMALMAP --height HEIGHT [--strength k ...]``
+    The height map shaded as its exact triangulated geometry beside a flat
+    surface wearing the normal map, under four lights (one grazing); per-light
+    RMSE, PSNR and FLIP; a warning when the green channel runs against the
+    height; a lit torus wearing the map through envtool's tangents.
+``preview tangents MESH [--normal-map MAP]``
+    The mesh rasterised and lit through its tangent frames, the frames drawn
+    as lines composited with "over"; compared with envtool's MikkTSpace frames
+    when other frames are shaded.
+
+Every run can write one PNG contact sheet (``-o``) and print its figures as
+JSON (``--json``). See ``docs/preview.md``.
 
 Exit codes: 0 ok, 1 a failed gate or bad input, 2 usage error.
 """
@@ -155,9 +167,7 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
     _check_output(output)
     if not math.isfinite(exposure):
         raise UsageError(f"--exposure {exposure}: give a finite number of stops")
-    faces = np.asarray(read_cube(cube).faces, dtype=np.float32)[..., :3]
-    if faces.shape[-1] == 1:
-        faces = np.repeat(faces, 3, axis=-1)
+    faces = _as_rgb(np.asarray(read_cube(cube).faces, dtype=np.float32))
     padded = pad_cube(faces, 2)
 
     def cube_lookup(d):
@@ -167,9 +177,7 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
     if source is not None:
         from ..io.images import read_image
 
-        image = read_image(source).pixels[..., :3]
-        if image.shape[-1] == 1:
-            image = np.repeat(image, 3, axis=-1)
+        image = _as_rgb(read_image(source).pixels)
         projection = _source_projection(image.shape, source_projection, source)
         conv = get_latlong_convention(convention)
 
@@ -235,11 +243,11 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         click.get_current_context().exit(1)
 
 
-def _read_single_channel(path: str, what: str) -> np.ndarray:
-    from ..io.images import read_image
-
-    image = read_image(path, colorspace="data")
-    return image.pixels[..., 0]
+def _as_rgb(pixels: np.ndarray) -> np.ndarray:
+    """The first three channels, or the first channel three times (grey, grey + alpha)."""
+    if pixels.shape[-1] >= 3:
+        return pixels[..., :3]
+    return np.repeat(pixels[..., :1], 3, axis=-1)
 
 
 def _torus_pair(normals, height, strength, size):
@@ -295,31 +303,26 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
     """
     from ..core import render_normals as rn
     from ..core import render_sheet
-    from ..core.normals import decode_normals
     from ..io.images import read_image
 
     _check_output(output)
     for k in strengths:
         if not math.isfinite(k):
             raise UsageError(f"--strength {k}: give a finite number")
-    encoded = read_image(normal_map, colorspace="data").pixels
-    if encoded.shape[2] < 3:
-        raise InvalidInputError(
-            f"a normal map needs 3 channels (RGB), this one has {encoded.shape[2]}",
-            path=normal_map,
-        )
-    height = _read_single_channel(height_path, "height")
-    if height.shape != encoded.shape[:2]:
+    normals = _read_normal_map(normal_map, convention)
+    height = read_image(height_path, colorspace="data").pixels[..., 0]
+    if height.shape != normals.shape[:2]:
         raise InvalidInputError(
             f"the height map is {height.shape[1]}x{height.shape[0]} but the normal map "
-            f"{normal_map} is {encoded.shape[1]}x{encoded.shape[0]}; give maps of the same size",
+            f"{normal_map} is {normals.shape[1]}x{normals.shape[0]}; give maps of the same size",
             path=height_path,
         )
     if not np.all(np.isfinite(height)):
-        raise InvalidInputError("the height map holds NaN or infinite values", path=height_path)
-    normals = decode_normals(encoded)
-    if convention == "directx":
-        normals = normals * np.array([1.0, -1.0, 1.0])
+        raise InvalidInputError(
+            f"the height map holds {int(np.count_nonzero(~np.isfinite(height)))} NaN or "
+            "infinite values; fix them first (envtool bake-normals --fix-nonfinite)",
+            path=height_path,
+        )
     fit = rn.fit_strength(height, normals)
     if not strengths:
         strengths = (fit.kx,)
@@ -426,6 +429,9 @@ def _read_normal_map(path: str, convention: str) -> np.ndarray:
         raise InvalidInputError(
             f"a normal map needs 3 channels (RGB), this one has {encoded.shape[2]}", path=path
         )
+    bad = int(np.count_nonzero(~np.isfinite(encoded[..., :3]).all(axis=-1)))
+    if bad:
+        raise InvalidInputError(f"{bad} texels of the normal map are NaN or infinite", path=path)
     normals = decode_normals(encoded)
     if convention == "directx":
         normals = normals * np.array([1.0, -1.0, 1.0])
