@@ -388,3 +388,40 @@ def test_existing_output_is_kept_on_failure(png_height, tmp_path):
     out.write_bytes(b"precious")
     assert_fails(tmp_path, png_height, "-o", out, "--kernel", "nope")
     assert out.read_bytes() == b"precious"
+
+
+@pytest.mark.parametrize("ext, bits", [(".tif", 16), (".tif", 32), (".tif", 8), (".png", 16)])
+def test_tiff_and_16_bit_inputs(tmp_path, ext, bits):
+    src = tmp_path / f"h{bits}{ext}"
+    write_image(src, smooth_field().astype(np.float32), bits=bits, colorspace="data")
+    stored = read_image(src, colorspace="data")
+    assert stored.bits == bits
+    out = tmp_path / "n.exr"
+    result = ok(src, "-o", out, "--raw", "--strength", "7")
+    assert result.stderr == ""  # 7 is below the 8-bit terracing threshold (about 8.9)
+    expected = height_to_normals(stored.pixels[..., 0], strength=7.0)
+    assert np.array_equal(read_image(out, colorspace="data").pixels, expected)
+
+
+def test_real_jpeg_height_end_to_end(tmp_path):
+    from pathlib import Path
+
+    base = (
+        Path(__file__).resolve().parents[1]
+        / ".."
+        / "shared"
+        / "assets"
+        / "height_normal"
+        / "ambientcg_Chip005"
+    )
+    if not base.exists():
+        pytest.skip(f"shared assets missing: {base}")
+    out = tmp_path / "chip_gl.png"
+    ok(base / "Chip005_1K_Displacement.jpg", "-o", out, "--strength", "4.2")
+    ours = decode_normals(read_image(out, colorspace="data").pixels)
+    theirs = decode_normals(read_image(base / "Chip005_1K_NormalGL.jpg", colorspace="data").pixels)
+    dx = decode_normals(read_image(base / "Chip005_1K_NormalDX.jpg", colorspace="data").pixels)
+    sub = (slice(None, None, 2), slice(None, None, 2))
+    err_gl = float(np.degrees(angular_error(ours[sub], theirs[sub])).mean())
+    err_dx = float(np.degrees(angular_error(ours[sub], dx[sub])).mean())
+    assert err_gl < 4.6 and err_dx > 1.3 * err_gl, (err_gl, err_dx)  # measured 4.2 vs 6.4
