@@ -71,6 +71,27 @@ def test_correct_cube_scores_high_and_a_rotated_face_clearly_worse(venice, venic
     assert bad.max() > 10 * good.max()
 
 
+@needs_assets
+def test_a_face_shifted_by_three_texels_shows_in_the_seam_band(venice, venice_cube):
+    """A subtle seam error: small in the mean, plain in the band along the face edge."""
+    from envtool.core.sampling import sample_cube, sample_projection
+
+    shifted = venice_cube.copy()
+    shifted[0] = np.roll(venice_cube[0], 3, axis=1)  # +X moved sideways by 3 texels
+    cam = render.view_camera(render.PREVIEW_VIEWS[1], size=96)  # edge +X/+Z at the centre column
+    ref = render.tone_map(render.render_mirror_sphere(
+        lambda d: sample_projection(venice, "latlong", d), cam).radiance)
+    maps = {}
+    for name, faces in (("good", venice_cube), ("shifted", shifted)):
+        got = render.tone_map(render.render_mirror_sphere(lambda d: sample_cube(faces, d), cam)
+                              .radiance)
+        maps[name] = flip_error(ref, got)[2]
+    band = slice(44, 52)  # 8 columns around the +X/+Z edge (it runs down the centre)
+    assert maps["good"][:, band].max() < 0.15  # measured 0.07
+    assert maps["shifted"][:, band].max() > 0.3  # measured 0.40
+    assert maps["shifted"][:, band].mean() > 4 * maps["good"][:, band].mean()  # 0.084 vs 0.010
+
+
 # ------------------------------------------------------------------- the CLI
 
 def write_cube(folder: Path, faces: np.ndarray, name="cube") -> str:
