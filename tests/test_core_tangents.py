@@ -202,6 +202,24 @@ def test_matches_reference_mikktspace(seed):
     np.testing.assert_array_equal(ours[:, 3], ref[:, 3])
 
 
+def test_many_zero_uv_area_triangles_follow_the_reference_order():
+    # Squash the UVs of every vertex of 10 % of the triangles of an indexed
+    # cylinder onto one point: a third of the triangles get zero UV area, and
+    # they bridge groups, whose orientation the first group to reach them fixes
+    # (the reference's one order-dependent rule, replayed corner by corner).
+    rng = np.random.default_rng(7)
+    p, n, uv, faces = cylinder(40, 25)
+    uv = uv.copy()
+    squash = faces[rng.random(len(faces)) < 0.1]
+    uv[squash[:, 1]] = uv[squash[:, 0]]
+    uv[squash[:, 2]] = uv[squash[:, 0]]
+    result = vertex_tangents(p, n, uv, faces)
+    assert result.report.zero_uv_area_triangles > len(faces) // 5
+    ref = node_reference(*unindexed(p, n, uv, faces))
+    np.testing.assert_allclose(result.tangents[:, :3], ref[:, :3], atol=1e-4, rtol=0)
+    np.testing.assert_array_equal(result.tangents[:, 3], ref[:, 3])
+
+
 def test_opposite_derivatives_split_a_group_as_in_the_reference():
     # A fan of 8 triangles mapped by uv = z^2 (orientation kept, angles doubled):
     # triangles k and k + 4 are point reflections with the same UVs, so their

@@ -769,50 +769,80 @@ def _groups(weld, healthy, good, orient, nb_tri, nb_edge):
 
 def _replay_group_with_any(ca, cb, healthy, gwa_tri, corner_comp, comp_orient, corner_group,
                            n_comp):
-    """Assign corners of zero-UV-area triangles to groups in the reference's order."""
+    """Assign corners of zero-UV-area triangles to groups in the reference's order.
+
+    Components of healthy corners are visited in creation order; from each, a
+    depth-first walk over the zero-UV-area corners linked to it gives those
+    corners (and their triangles' orientation, fixed by the first group to touch
+    them) to the group, and absorbs the healthy components of the same
+    orientation that the walk reaches. Only the corners touching zero-UV-area
+    triangles are walked, in plain Python over lists.
+    """
     ta, tb = ca // 3, cb // 3
     touches = gwa_tri[ta] | gwa_tri[tb]
-    ca, cb = ca[touches], cb[touches]
-    # adjacency lists over corners touching zero-area triangles (both directions)
-    src = np.concatenate([ca, cb])
-    dst = np.concatenate([cb, ca])
+    src = np.concatenate([ca[touches], cb[touches]])
+    dst = np.concatenate([cb[touches], ca[touches]])
     order = np.argsort(src, kind="stable")
     src, dst = src[order], dst[order]
-    adjacency: dict[int, list[int]] = {}
-    for s, d in zip(src.tolist(), dst.tolist()):
-        adjacency.setdefault(s, []).append(d)
-    # each component's frontier: zero-area corners linked to its corners
-    frontier: dict[int, list[int]] = {}
-    for s, d in zip(src.tolist(), dst.tolist()):
-        if healthy[s // 3] and gwa_tri[d // 3]:
-            frontier.setdefault(int(corner_comp[s]), []).append(d)
-    processed = np.zeros(n_comp, dtype=bool)
-    gwa_orient: dict[int, bool] = {}  # triangle -> orientation, once touched
+    src_gwa = gwa_tri[src // 3]
+    dst_gwa = gwa_tri[dst // 3]
+    # what the walk needs to know about a corner it steps onto: -1 for a
+    # zero-area corner, else the component of the healthy corner
+    dst_info = np.where(dst_gwa, -1, corner_comp[dst])
+
+    def lists_by(keys, values):
+        if keys.size == 0:
+            return {}
+        cuts = np.flatnonzero(np.diff(keys)) + 1
+        heads = keys[np.concatenate([[0], cuts])].tolist()
+        flat = values.tolist()
+        bounds = [0, *cuts.tolist(), len(flat)]
+        return {h: flat[a:b] for h, a, b in zip(heads, bounds[:-1], bounds[1:])}
+
+    # zero-area corner -> linked corners (and their info)
+    g_src, g_dst, g_info = src[src_gwa], dst[src_gwa], dst_info[src_gwa]
+    adjacency = lists_by(g_src, g_dst)
+    adjacency_info = lists_by(g_src, g_info)
+    # healthy component -> the zero-area corners linked to it
+    h = ~src_gwa & dst_gwa
+    h_comp, h_dst = corner_comp[src[h]], dst[h]
+    by_comp = np.argsort(h_comp, kind="stable")
+    frontier = lists_by(h_comp[by_comp], h_dst[by_comp])
+
+    orient = comp_orient.tolist()
+    processed = bytearray(n_comp)
+    group_of_comp = np.arange(n_comp)
+    gwa_group: dict[int, int] = {}  # zero-area corner -> group
+    gwa_orient: dict[int, bool] = {}  # zero-area triangle -> orientation, once touched
     for comp in sorted(frontier):  # components are numbered in creation order
         if processed[comp]:
             continue
-        processed[comp] = True
-        o = bool(comp_orient[comp])
-        stack = list(reversed(frontier[comp]))
+        processed[comp] = 1
+        o = orient[comp]
+        stack = [(c, -1) for c in reversed(frontier[comp])]
         while stack:
-            c = stack.pop()
-            t = c // 3
-            if gwa_tri[t]:
-                if corner_group[c] >= 0:
+            c, info = stack.pop()
+            if info < 0:  # a zero-area corner
+                if c in gwa_group:
                     continue
-                if t not in gwa_orient:
-                    gwa_orient[t] = o
-                if gwa_orient[t] != o:
+                t = c // 3
+                if gwa_orient.setdefault(t, o) != o:
                     continue
-                corner_group[c] = comp
-                stack.extend(reversed(adjacency.get(c, [])))
-            else:
-                other = int(corner_comp[c])
-                if processed[other] or bool(comp_orient[other]) != o:
+                gwa_group[c] = comp
+                stack.extend(zip(reversed(adjacency.get(c, [])),
+                                 reversed(adjacency_info.get(c, []))))
+            else:  # a healthy corner of component ``info``
+                if processed[info] or orient[info] != o:
                     continue
-                processed[other] = True  # absorbed into this group
-                corner_group[corner_comp == other] = comp
-                stack.extend(reversed(frontier.get(other, [])))
+                processed[info] = 1  # absorbed into this group
+                group_of_comp[info] = comp
+                stack.extend((d, -1) for d in reversed(frontier.get(info, [])))
+    healthy_corner = corner_comp >= 0
+    corner_group[healthy_corner] = group_of_comp[corner_comp[healthy_corner]]
+    if gwa_group:
+        corners = np.fromiter(gwa_group.keys(), dtype=np.int64, count=len(gwa_group))
+        groups = np.fromiter(gwa_group.values(), dtype=np.int64, count=len(gwa_group))
+        corner_group[corners] = groups
 
 
 def _reference_cosines(mesh: _Mesh, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
