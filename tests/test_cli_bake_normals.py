@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 
 import numpy as np
 import pytest
@@ -425,3 +426,21 @@ def test_real_jpeg_height_end_to_end(tmp_path):
     err_gl = float(np.degrees(angular_error(ours[sub], theirs[sub])).mean())
     err_dx = float(np.degrees(angular_error(ours[sub], dx[sub])).mean())
     assert err_gl < 4.6 and err_dx > 1.3 * err_gl, (err_gl, err_dx)  # measured 4.2 vs 6.4
+
+
+def test_heights_are_read_as_data_not_srgb(tmp_path):
+    # codes 0, 10, 20, ... along x: a constant slope of 10 / 255 per texel, unless
+    # something sRGB-decoded them (then the slope would grow along x)
+    codes = np.arange(0, 250, 10, dtype=np.float64)[None, :].repeat(6, 0)
+    src = tmp_path / "ramp.png"
+    write_image(src, codes / 255, bits=8, colorspace="data")
+    out = tmp_path / "n.exr"
+    ok(src, "-o", out, "--raw", "--wrap", "clamp", "--strength", "25.5")
+    n = read_image(out, colorspace="data").pixels[:, 1:-1]
+    expected = np.array([-1.0, 0.0, 1.0]) / math.sqrt(2)  # 25.5 * 10 / 255 = 1: 45 degrees
+    assert np.degrees(angular_error(n, np.broadcast_to(expected, n.shape))).max() < 1e-4
+
+
+def test_folder_as_input(tmp_path):
+    (tmp_path / "dir.png").mkdir()
+    assert_fails(tmp_path, tmp_path / "dir.png", "-o", tmp_path / "n.png", code=1, match="folder")
