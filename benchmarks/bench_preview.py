@@ -48,7 +48,9 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    return (
+        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    )
 
 
 def main() -> None:
@@ -84,18 +86,35 @@ def main() -> None:
             )
             return render.display_to_srgb8(render.tone_map(out.radiance))
 
-        a = render.tone_map(render.render_mirror_sphere(lambda d: sample_cube(faces, d), camera)
-                            .radiance)
-        b = render.tone_map(render.render_mirror_sphere(
-            lambda d: sample_projection(source, "latlong", d), camera).radiance)
-        rows.append((
-            f"skybox + mirror sphere, cube 512, {view.name}",
-            best_of(cube_view, args.repeat), 0.5,
-        ))
-        rows.append((f"skybox + mirror sphere, lat-long 1024x512, {view.name}",
-                     best_of(source_view, args.repeat), None))
-        rows.append((f"FLIP (OpenImageIO), {view.name}",
-                     best_of(lambda a=a, b=b: flip_error(a, b), args.repeat), None))
+        a = render.tone_map(
+            render.render_mirror_sphere(lambda d: sample_cube(faces, d), camera).radiance
+        )
+        b = render.tone_map(
+            render.render_mirror_sphere(
+                lambda d: sample_projection(source, "latlong", d), camera
+            ).radiance
+        )
+        rows.append(
+            (
+                f"skybox + mirror sphere, cube 512, {view.name}",
+                best_of(cube_view, args.repeat),
+                0.5,
+            )
+        )
+        rows.append(
+            (
+                f"skybox + mirror sphere, lat-long 1024x512, {view.name}",
+                best_of(source_view, args.repeat),
+                None,
+            )
+        )
+        rows.append(
+            (
+                f"FLIP (OpenImageIO), {view.name}",
+                best_of(lambda a=a, b=b: flip_error(a, b), args.repeat),
+                None,
+            )
+        )
 
     from envtool.core import render_mesh
     from envtool.core.render_raster import torus_mesh
@@ -104,27 +123,52 @@ def main() -> None:
     mesh = torus_mesh()
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
     bumps = render_mesh.procedural_bump_normals()
-    segments = render_mesh.frame_segments(mesh.positions[mesh.faces].reshape(-1, 3),
-                                          frames.normals, frames.tangents, length=0.08)
+    segments = render_mesh.frame_segments(
+        mesh.positions[mesh.faces].reshape(-1, 3), frames.normals, frames.tangents, length=0.08
+    )
     camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=args.size)
 
     def torus_view(with_frames: bool):
         out = render_mesh.render_normal_mapped(
-            mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3),
-            frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, camera)
+            mesh.positions,
+            mesh.faces,
+            frames.normals.reshape(-1, 3, 3),
+            frames.tangents.reshape(-1, 3, 4),
+            mesh.uvs[mesh.faces],
+            bumps,
+            camera,
+        )
         picture = np.where(out.mask[..., None], out.shading[..., None], 0.18) * np.ones(3)
         if with_frames:
             picture = render_mesh.draw_frames(picture, *segments, camera, out.buffer)
         return render.display_to_srgb8(picture)
 
     triangles = mesh.faces.shape[0]
-    rows.append((f"torus, {triangles} triangles: z-buffer, normal map through MikkTSpace frames",
-                 best_of(lambda: torus_view(False), args.repeat), 2.0))
-    rows.append((f"torus, {triangles} triangles: the same plus {len(segments[0])} frame lines "
-                 "composited with over", best_of(lambda: torus_view(True), args.repeat), 2.0))
-    rows.append((f"MikkTSpace tangents of the torus ({triangles} triangles, once per mesh)",
-                 best_of(lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs,
-                                                 mesh.faces), args.repeat), None))
+    rows.append(
+        (
+            f"torus, {triangles} triangles: z-buffer, normal map through MikkTSpace frames",
+            best_of(lambda: torus_view(False), args.repeat),
+            2.0,
+        )
+    )
+    rows.append(
+        (
+            f"torus, {triangles} triangles: the same plus {len(segments[0])} frame lines "
+            "composited with over",
+            best_of(lambda: torus_view(True), args.repeat),
+            2.0,
+        )
+    )
+    rows.append(
+        (
+            f"MikkTSpace tangents of the torus ({triangles} triangles, once per mesh)",
+            best_of(
+                lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
+                args.repeat,
+            ),
+            None,
+        )
+    )
 
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",

@@ -46,7 +46,7 @@ def view_flips(source, faces, size=96):
     for view in render.PREVIEW_VIEWS:
         cam = render.view_camera(view, size=size)
         ref = render.render_mirror_sphere(lambda d: sample_projection(source, "latlong", d), cam)
-        got = render.render_mirror_sphere(lambda d: sample_cube(faces, d), cam)
+        got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
         flips.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance))[0])
     return np.array(flips)
 
@@ -79,12 +79,14 @@ def test_a_face_shifted_by_three_texels_shows_in_the_seam_band(venice, venice_cu
     shifted = venice_cube.copy()
     shifted[0] = np.roll(venice_cube[0], 3, axis=1)  # +X moved sideways by 3 texels
     cam = render.view_camera(render.PREVIEW_VIEWS[1], size=96)  # edge +X/+Z at the centre column
-    ref = render.tone_map(render.render_mirror_sphere(
-        lambda d: sample_projection(venice, "latlong", d), cam).radiance)
+    ref = render.tone_map(
+        render.render_mirror_sphere(lambda d: sample_projection(venice, "latlong", d), cam).radiance
+    )
     maps = {}
     for name, faces in (("good", venice_cube), ("shifted", shifted)):
-        got = render.tone_map(render.render_mirror_sphere(lambda d: sample_cube(faces, d), cam)
-                              .radiance)
+        got = render.tone_map(
+            render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam).radiance
+        )
         maps[name] = flip_error(ref, got)[2]
     band = slice(44, 52)  # 8 columns around the +X/+Z edge (it runs down the centre)
     assert maps["good"][:, band].max() < 0.15  # measured 0.07
@@ -94,10 +96,11 @@ def test_a_face_shifted_by_three_texels_shows_in_the_seam_band(venice, venice_cu
 
 # ------------------------------------------------------------------- the CLI
 
+
 def write_cube(folder: Path, faces: np.ndarray, name="cube") -> str:
     from envtool.io.images import write_image
 
-    for token, face in zip(FACE_TOKENS, faces):
+    for token, face in zip(FACE_TOKENS, faces, strict=True):
         write_image(folder / f"{name}_{token}.exr", face, float_type="float")
     return str(folder / f"{name}_{{face}}.exr")
 
@@ -237,10 +240,21 @@ def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
 
 
 def test_cli_normals_several_strengths_pick_the_best(chip_crops):
-    result = CliRunner().invoke(cli, [
-        "preview", "normals", str(chip_crops["NormalGL"]), "--height",
-        str(chip_crops["Displacement"]), "--strength", "0.5", "--strength", "4", "--json",
-    ])
+    result = CliRunner().invoke(
+        cli,
+        [
+            "preview",
+            "normals",
+            str(chip_crops["NormalGL"]),
+            "--height",
+            str(chip_crops["Displacement"]),
+            "--strength",
+            "0.5",
+            "--strength",
+            "4",
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert [s["strength"] for s in report["strengths"]] == [0.5, 4.0]
@@ -253,8 +267,9 @@ def test_cli_normals_bad_input(chip_crops, tmp_path):
     small = tmp_path / "small.png"
     write_image(small, np.zeros((8, 8, 1), np.float32), colorspace="data")
     runner = CliRunner()
-    result = runner.invoke(cli, ["preview", "normals", str(chip_crops["NormalGL"]),
-                                 "--height", str(small)])
+    result = runner.invoke(
+        cli, ["preview", "normals", str(chip_crops["NormalGL"]), "--height", str(small)]
+    )
     assert result.exit_code == 1 and "same size" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     result = runner.invoke(cli, ["preview", "normals", str(small), "--height", str(small)])
@@ -278,8 +293,9 @@ def test_cli_normals_bad_input(chip_crops, tmp_path):
     result = runner.invoke(cli, ["preview", "normals", str(inf_map), "--height", str(zero_height)])
     assert result.exit_code == 1 and "NaN or infinite" in result.stderr
     # a flat map over a flat height: nothing to fit, no error at all
-    result = runner.invoke(cli, ["preview", "normals", str(flat_map), "--height",
-                                 str(zero_height), "--json"])
+    result = runner.invoke(
+        cli, ["preview", "normals", str(flat_map), "--height", str(zero_height), "--json"]
+    )
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert all(li["rmse"] == 0 for li in report["strengths"][0]["lights"])
@@ -298,8 +314,21 @@ def test_cli_tangents_file_frames_agree_with_envtool_and_broken_ones_do_not(tmp_
     runner = CliRunner()
     normal_map = MIRROR.with_name("NormalTangentMirrorTest_Normal.png")
     sheet = tmp_path / "t.png"
-    result = runner.invoke(cli, ["preview", "tangents", str(MIRROR), "--normal-map",
-                                 str(normal_map), "--size", "96", "--json", "-o", str(sheet)])
+    result = runner.invoke(
+        cli,
+        [
+            "preview",
+            "tangents",
+            str(MIRROR),
+            "--normal-map",
+            str(normal_map),
+            "--size",
+            "96",
+            "--json",
+            "-o",
+            str(sheet),
+        ],
+    )
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     assert report["tangents"] == "file" and report["mirrored_triangles"] > 0
@@ -313,8 +342,19 @@ def test_cli_tangents_file_frames_agree_with_envtool_and_broken_ones_do_not(tmp_
     broken = tmp_path / "broken.gltf"
     uv = np.stack([a["TEXCOORD_0"][:, 0], 1 - a["TEXCOORD_0"][:, 1]], axis=1)
     write_gltf(broken, a["POSITION"], a["NORMAL"], uv, tangents, prim.faces)
-    result = runner.invoke(cli, ["preview", "tangents", str(broken), "--normal-map",
-                                 str(normal_map), "--size", "96", "--json"])
+    result = runner.invoke(
+        cli,
+        [
+            "preview",
+            "tangents",
+            str(broken),
+            "--normal-map",
+            str(normal_map),
+            "--size",
+            "96",
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     broken_report = json.loads(result.stdout)
     assert min(v["flip_mean_vs_mikktspace"] for v in broken_report["views"]) > 0.05
@@ -356,20 +396,37 @@ def test_cli_preview_help_lists_the_subcommands():
 
 def test_cli_tangents_sheet_is_byte_identical_between_runs(tmp_path):
     from envtool.core.render_raster import torus_mesh
-    from envtool.io.meshes import write_gltf
     from envtool.core.tangents import vertex_tangents
+    from envtool.io.meshes import write_gltf
 
     mesh = torus_mesh(ring_segments=16, tube_segments=8)
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
     # per-corner frames written as a glTF with one vertex per corner
     corners = mesh.faces.reshape(-1)
     path = tmp_path / "torus.gltf"
-    write_gltf(path, mesh.positions[corners], frames.normals, mesh.uvs[corners], frames.tangents,
-               np.arange(corners.size).reshape(-1, 3))
+    write_gltf(
+        path,
+        mesh.positions[corners],
+        frames.normals,
+        mesh.uvs[corners],
+        frames.tangents,
+        np.arange(corners.size).reshape(-1, 3),
+    )
     outputs = []
     for name in ("a.png", "b.png"):
-        result = CliRunner().invoke(cli, ["preview", "tangents", str(path), "--size", "40",
-                                          "-o", str(tmp_path / name), "--json"])
+        result = CliRunner().invoke(
+            cli,
+            [
+                "preview",
+                "tangents",
+                str(path),
+                "--size",
+                "40",
+                "-o",
+                str(tmp_path / name),
+                "--json",
+            ],
+        )
         assert result.exit_code == 0, result.output
         outputs.append((tmp_path / name).read_bytes())
         report = json.loads(result.stdout)

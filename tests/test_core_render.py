@@ -61,7 +61,9 @@ def test_camera_rays_centre_corners_and_fov():
     assert rays.shape == (3, 3, 3) and rays.dtype == np.float32
     np.testing.assert_allclose(rays[1, 1], [0, 0, -1], atol=1e-7)
     # pixel centres of a 3-pixel row at +-2/3 of the half-width tan(45 deg) = 1
-    np.testing.assert_allclose(rays[0, 2], np.array([2 / 3, 2 / 3, -1]) / np.sqrt(17 / 9), rtol=1e-6)
+    np.testing.assert_allclose(
+        rays[0, 2], np.array([2 / 3, 2 / 3, -1]) / np.sqrt(17 / 9), rtol=1e-6
+    )
     np.testing.assert_allclose(np.linalg.norm(rays, axis=-1), 1, rtol=1e-6)
     one = render.camera_rays(render.Camera(eye=(0.0, 0.0, 1.0), width=1, height=1))
     np.testing.assert_allclose(one[0, 0], [0, 0, -1], atol=1e-7)
@@ -128,10 +130,12 @@ def test_constant_environment_gives_a_constant_image_and_same_bytes_every_run():
     a = render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance
     assert np.all(a == np.float32(0.25))
     faces = np.abs(face_directions(16)).astype(np.float32)
-    b1 = render.display_to_srgb8(render.tone_map(
-        render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance))
-    b2 = render.display_to_srgb8(render.tone_map(
-        render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance))
+    b1 = render.display_to_srgb8(
+        render.tone_map(render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance)
+    )
+    b2 = render.display_to_srgb8(
+        render.tone_map(render.render_mirror_sphere(nearest_cube_lookup(faces), cam).radiance)
+    )
     assert b1.tobytes() == b2.tobytes()
 
 
@@ -278,8 +282,9 @@ def test_shading_error_and_normal_map_shading_extremes():
     assert np.all(down == 0)  # facing away from every light: black, not negative
 
 
-@pytest.mark.skipif(not CHIP.with_name("Chip005_1K_NormalGL.jpg").exists(),
-                    reason=f"test asset missing: {CHIP}")
+@pytest.mark.skipif(
+    not CHIP.with_name("Chip005_1K_NormalGL.jpg").exists(), reason=f"test asset missing: {CHIP}"
+)
 def test_real_normal_map_scores_clearly_better_than_its_green_flip():
     from envtool.core.normals import decode_normals
     from envtool.io.images import read_image
@@ -306,13 +311,17 @@ def test_downsample_to_box_filters_by_an_integer_factor():
 # ------------------------------------------------------------- rasteriser
 
 
-
 def test_perspective_correct_interpolation_matches_ray_plane_intersection():
     # a tilted quad; interpolated world positions must lie where the pixel rays hit its plane
     quad = np.array([[-2.0, -1.0, -1.0], [2.0, -1.0, -1.0], [2.0, 1.5, -6.0], [-2.0, 1.5, -6.0]])
     faces = np.array([[0, 1, 2], [0, 2, 3]])
-    cam = render.Camera(eye=(0.0, 0.0, 2.0), target=(0.0, 0.0, -3.0), width=48, height=40,
-                        vertical_fov=np.radians(70))
+    cam = render.Camera(
+        eye=(0.0, 0.0, 2.0),
+        target=(0.0, 0.0, -3.0),
+        width=48,
+        height=40,
+        vertical_fov=np.radians(70),
+    )
     buf = rr.rasterize(rr.project_vertices(quad, cam), faces, cam.width, cam.height)
     hit = buf.triangle >= 0
     assert hit.mean() > 0.15
@@ -334,8 +343,10 @@ def test_shared_edges_leave_no_holes_and_the_nearest_triangle_wins():
     assert np.all(buf.triangle >= 0)  # a screen-filling quad split in two: every pixel
     near = big * 0.1 + np.array([0.0, 0.0, 1.0])
     both = np.concatenate([near, big])
-    for faces in ([[4, 5, 6], [4, 6, 7], [0, 1, 2], [0, 2, 3]],
-                  [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]]):
+    for faces in (
+        [[4, 5, 6], [4, 6, 7], [0, 1, 2], [0, 2, 3]],
+        [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+    ):
         buf = rr.rasterize(rr.project_vertices(both, cam), faces, 31, 29)
         centre = buf.triangle[14, 15]
         assert min(faces[centre]) == 0  # the small near quad, whatever the order
@@ -402,22 +413,26 @@ def test_normal_mapping_through_frames_flat_map_equals_plain_lambert_and_flipped
     cam = rm.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=96)
     args = (mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3))
     flat_map = np.broadcast_to([0.0, 0.0, 1.0], (4, 4, 3))
-    flat = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
-                                   flat_map, cam, ambient=0.0)
+    flat = rm.render_normal_mapped(
+        *args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], flat_map, cam, ambient=0.0
+    )
     n = rr.interpolate(frames.normals.reshape(-1, 3, 3), flat.buffer)[flat.mask]
     n /= np.linalg.norm(n, axis=1, keepdims=True)
     light = np.array([0.4, 0.8, 0.45]) / np.linalg.norm([0.4, 0.8, 0.45])
     np.testing.assert_allclose(flat.shading[flat.mask], np.maximum(n @ light, 0), atol=1e-6)
     bumps = rm.procedural_bump_normals(64, bumps=4)
-    good = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
-                                   bumps, cam)
+    good = rm.render_normal_mapped(
+        *args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, cam
+    )
     wrong_t = frames.tangents.copy()
     wrong_t[:, 3] *= -1  # bitangents flipped: bumps lit from the wrong side
-    wrong = rm.render_normal_mapped(*args, wrong_t.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
-                                    bumps, cam)
+    wrong = rm.render_normal_mapped(
+        *args, wrong_t.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, cam
+    )
     assert render.psnr_db(good.shading, wrong.shading) < 30
-    a = rm.render_normal_mapped(*args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces],
-                                bumps, cam)
+    a = rm.render_normal_mapped(
+        *args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, cam
+    )
     assert a.shading.tobytes() == good.shading.tobytes()  # deterministic
 
 
@@ -426,9 +441,13 @@ def test_frame_lines_are_composited_over_the_picture():
     from envtool.core.tangents import vertex_tangents
 
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
-    starts, ends, kind = rm.frame_segments(mesh.positions[mesh.faces].reshape(-1, 3),
-                                           frames.normals, frames.tangents, length=0.1,
-                                           max_frames=50)
+    starts, ends, kind = rm.frame_segments(
+        mesh.positions[mesh.faces].reshape(-1, 3),
+        frames.normals,
+        frames.tangents,
+        length=0.1,
+        max_frames=50,
+    )
     assert 0 < len(starts) // 3 <= 50 and kind.tolist()[:3] == [0, 1, 2]
     np.testing.assert_allclose(np.linalg.norm(ends - starts, axis=1), 0.1, rtol=1e-9)
     cam = rm.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=64)

@@ -94,12 +94,17 @@ def _check_output(output: str | None) -> None:
         raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
     folder = Path(output).parent
     if not folder.is_dir():
-        raise ImageIOError(f"cannot write here: the folder {str(folder)!r} does not exist; "
-                           "create it first or choose another output path", path=str(output))
+        raise ImageIOError(
+            f"cannot write here: the folder {str(folder)!r} does not exist; "
+            "create it first or choose another output path",
+            path=str(output),
+        )
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ImageIOError(f"cannot write here: the folder {str(folder)!r} is not writable; "
-                           "check its permissions or choose another output path",
-                           path=str(output))
+        raise ImageIOError(
+            f"cannot write here: the folder {str(folder)!r} is not writable; "
+            "check its permissions or choose another output path",
+            path=str(output),
+        )
 
 
 def _source_projection(shape, projection: str, path: str) -> str:
@@ -131,26 +136,60 @@ def preview():
 
 @preview.command("cube")
 @click.argument("cube")
-@click.option("--against", "source", default=None, metavar="SOURCE",
-              help="Source lat-long / sphere / angular map the cube was made from.")
-@click.option("--source-projection", type=click.Choice(["auto", "latlong", "sphere", "angular"]),
-              default="auto", show_default=True,
-              help="Projection of SOURCE (auto: 2:1 is lat-long).")
-@click.option("--convention", default="cmft", show_default=True,
-              help="Lat-long convention of SOURCE (see docs/conventions.md).")
-@click.option("--max-flip", type=click.FloatRange(0, 1), default=None,
-              help="Exit 1 when the mean FLIP of any view is above this (needs --against).")
-@click.option("--exposure", type=float, default=0.0, show_default=True,
-              help="Exposure in EV (stops) before tone mapping.")
-@click.option("--tone", type=click.Choice(["clip", "aces"]), default="clip", show_default=True,
-              help="Tone mapping to display: clip, or the ACES filmic fit.")
-@click.option("--size", type=click.IntRange(16, 4096), default=512, show_default=True,
-              help="Width and height of each view in pixels.")
-@click.option("-o", "--output", default=None, metavar="SHEET.png",
-              help="Write the contact sheet here (PNG).")
+@click.option(
+    "--against",
+    "source",
+    default=None,
+    metavar="SOURCE",
+    help="Source lat-long / sphere / angular map the cube was made from.",
+)
+@click.option(
+    "--source-projection",
+    type=click.Choice(["auto", "latlong", "sphere", "angular"]),
+    default="auto",
+    show_default=True,
+    help="Projection of SOURCE (auto: 2:1 is lat-long).",
+)
+@click.option(
+    "--convention",
+    default="cmft",
+    show_default=True,
+    help="Lat-long convention of SOURCE (see docs/conventions.md).",
+)
+@click.option(
+    "--max-flip",
+    type=click.FloatRange(0, 1),
+    default=None,
+    help="Exit 1 when the mean FLIP of any view is above this (needs --against).",
+)
+@click.option(
+    "--exposure",
+    type=float,
+    default=0.0,
+    show_default=True,
+    help="Exposure in EV (stops) before tone mapping.",
+)
+@click.option(
+    "--tone",
+    type=click.Choice(["clip", "aces"]),
+    default="clip",
+    show_default=True,
+    help="Tone mapping to display: clip, or the ACES filmic fit.",
+)
+@click.option(
+    "--size",
+    type=click.IntRange(16, 4096),
+    default=512,
+    show_default=True,
+    help="Width and height of each view in pixels.",
+)
+@click.option(
+    "-o", "--output", default=None, metavar="SHEET.png", help="Write the contact sheet here (PNG)."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
-def preview_cube(cube, source, source_projection, convention, max_flip, exposure, tone, size,
-                 output, as_json):
+def preview_cube(
+    cube, source, source_projection, convention, max_flip, exposure, tone, size, output, as_json
+):
     """Skybox + mirror sphere of CUBE from six views (faces, edges, corners).
 
     CUBE is anything `envtool convert` writes or reads as a cube map. With
@@ -189,7 +228,8 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         camera = render.view_camera(view, size=size)
         shown = render.tone_map(
             render.render_mirror_sphere(cube_lookup, camera).radiance,
-            exposure_ev=exposure, operator=tone,
+            exposure_ev=exposure,
+            operator=tone,
         )
         record = {"view": view.name, "forward": list(view.forward)}
         panels.append(shown)
@@ -197,12 +237,16 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         if source_lookup is not None:
             reference = render.tone_map(
                 render.render_mirror_sphere(source_lookup, camera).radiance,
-                exposure_ev=exposure, operator=tone,
+                exposure_ev=exposure,
+                operator=tone,
             )
             flip_mean, flip_max, flip_map = flip_error(reference, shown)
             psnr = render.psnr_db(reference, shown)
-            record.update(psnr_db=_json_number(psnr), flip_mean=_json_number(flip_mean),
-                          flip_max=_json_number(flip_max))
+            record.update(
+                psnr_db=_json_number(psnr),
+                flip_mean=_json_number(flip_mean),
+                flip_max=_json_number(flip_max),
+            )
             panels += [reference, render_sheet.error_heat(flip_map)]
             labels += [f"{view.name} source", f"FLIP {flip_mean:.4f} PSNR {psnr:.1f}"]
         views.append(record)
@@ -214,32 +258,47 @@ def preview_cube(cube, source, source_projection, convention, max_flip, exposure
         # one column per view: cube render, source render, FLIP map underneath each other
         order = [i * per_view + k for k in range(per_view) for i in range(len(views))]
         sheet = render_sheet.contact_sheet(
-            [panels[i] for i in order], [labels[i] for i in order],
-            columns=len(views) if per_view > 1 else 3, label_scale=max(1, size // 256),
+            [panels[i] for i in order],
+            [labels[i] for i in order],
+            columns=len(views) if per_view > 1 else 3,
+            label_scale=max(1, size // 256),
             title=f"envtool preview cube {cube}" + (f" against {source}" if source else ""),
         )
         _write_sheet(output, sheet)
     summary = {
-        "cube": str(cube), "against": source, "size": size, "exposure_ev": exposure,
-        "tone": tone, "views": views, "worst_flip_mean": worst, "max_flip": max_flip,
-        "passed": passed, "sheet": output,
+        "cube": str(cube),
+        "against": source,
+        "size": size,
+        "exposure_ev": exposure,
+        "tone": tone,
+        "views": views,
+        "worst_flip_mean": worst,
+        "max_flip": max_flip,
+        "passed": passed,
+        "sheet": output,
     }
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     elif not source:
-        click.echo(f"{cube}: {len(views)} views rendered"
-                   + (f", sheet {output}" if output else " (give -o SHEET.png to see them)"))
+        click.echo(
+            f"{cube}: {len(views)} views rendered"
+            + (f", sheet {output}" if output else " (give -o SHEET.png to see them)")
+        )
     else:
         for v in views:
             figures = ""
             if source:
                 psnr = "inf" if v["psnr_db"] is None else f"{v['psnr_db']:.2f}"
-                figures = (f"  PSNR {psnr:>6} dB  FLIP mean {v['flip_mean']:.4f}"
-                           f"  max {v['flip_max']:.4f}")
+                figures = (
+                    f"  PSNR {psnr:>6} dB  FLIP mean {v['flip_mean']:.4f}  max {v['flip_max']:.4f}"
+                )
             click.echo(f"{v['view']:<16}{figures}")
     if not passed:
-        click.echo(f"envtool: error: {cube}: mean FLIP {worst:.4f} is above --max-flip "
-                   f"{max_flip}; look at the sheet for the view that fails", err=True)
+        click.echo(
+            f"envtool: error: {cube}: mean FLIP {worst:.4f} is above --max-flip "
+            f"{max_flip}; look at the sheet for the view that fails",
+            err=True,
+        )
         click.get_current_context().exit(1)
 
 
@@ -268,10 +327,19 @@ def _torus_pair(normals, height, strength, size):
     pictures, masks = [], []
     for texture in (normals, height_to_normals(height, strength=strength)):
         out = render_mesh.render_normal_mapped(
-            mesh.positions, mesh.faces, frames.normals.reshape(-1, 3, 3),
-            frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], texture, camera)
-        pictures.append((np.where(out.mask[..., None], out.shading[..., None], 0.18)
-                         * np.ones(3)).astype(np.float32))
+            mesh.positions,
+            mesh.faces,
+            frames.normals.reshape(-1, 3, 3),
+            frames.tangents.reshape(-1, 3, 4),
+            mesh.uvs[mesh.faces],
+            texture,
+            camera,
+        )
+        pictures.append(
+            (np.where(out.mask[..., None], out.shading[..., None], 0.18) * np.ones(3)).astype(
+                np.float32
+            )
+        )
         masks.append(out.mask)
     flip_map = flip_error(pictures[1], pictures[0])[2]
     covered = masks[0] | masks[1]
@@ -280,17 +348,39 @@ def _torus_pair(normals, height, strength, size):
 
 @preview.command("normals")
 @click.argument("normal_map", metavar="NORMALMAP")
-@click.option("--height", "height_path", required=True, metavar="HEIGHT",
-              help="The height (displacement) map the normal map stands for.")
-@click.option("--strength", "strengths", type=float, multiple=True, metavar="K",
-              help="Height scale k (z = k h, one texel = 1 unit); repeat to compare several. "
-                   "Default: fitted to the normal map's red channel.")
-@click.option("--convention", type=click.Choice(["opengl", "directx"]), default="opengl",
-              show_default=True, help="Green channel of NORMALMAP: up (OpenGL) or down (DirectX).")
-@click.option("--size", type=click.IntRange(16, 4096), default=256, show_default=True,
-              help="Largest panel size in the sheet (maps are box-filtered down to fit).")
-@click.option("-o", "--output", default=None, metavar="SHEET.png",
-              help="Write the contact sheet here (PNG).")
+@click.option(
+    "--height",
+    "height_path",
+    required=True,
+    metavar="HEIGHT",
+    help="The height (displacement) map the normal map stands for.",
+)
+@click.option(
+    "--strength",
+    "strengths",
+    type=float,
+    multiple=True,
+    metavar="K",
+    help="Height scale k (z = k h, one texel = 1 unit); repeat to compare several. "
+    "Default: fitted to the normal map's red channel.",
+)
+@click.option(
+    "--convention",
+    type=click.Choice(["opengl", "directx"]),
+    default="opengl",
+    show_default=True,
+    help="Green channel of NORMALMAP: up (OpenGL) or down (DirectX).",
+)
+@click.option(
+    "--size",
+    type=click.IntRange(16, 4096),
+    default=256,
+    show_default=True,
+    help="Largest panel size in the sheet (maps are box-filtered down to fit).",
+)
+@click.option(
+    "-o", "--output", default=None, metavar="SHEET.png", help="Write the contact sheet here (PNG)."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
 def preview_normals(normal_map, height_path, strengths, convention, size, output, as_json):
     """Shade HEIGHT as real displaced geometry beside a flat surface wearing NORMALMAP.
@@ -337,16 +427,23 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
             grey_ref = np.repeat(geometry[index][..., None], 3, axis=-1)
             grey_test = np.repeat(flat[index][..., None], 3, axis=-1)
             flip_mean = flip_error(grey_ref, grey_test)[0]
-            per_light.append({
-                "light": light.name,
-                "azimuth_deg": round(math.degrees(light.azimuth), 3),
-                "elevation_deg": round(math.degrees(light.elevation), 3),
-                "rmse": _json_number(err.rmse[index]),
-                "psnr_db": _json_number(err.psnr_db[index]),
-                "flip_mean": _json_number(flip_mean),
-            })
-        records.append({"strength": _json_number(k), "lights": per_light,
-                        "mean_rmse": _json_number(float(np.mean(err.rmse)))})
+            per_light.append(
+                {
+                    "light": light.name,
+                    "azimuth_deg": round(math.degrees(light.azimuth), 3),
+                    "elevation_deg": round(math.degrees(light.elevation), 3),
+                    "rmse": _json_number(err.rmse[index]),
+                    "psnr_db": _json_number(err.psnr_db[index]),
+                    "flip_mean": _json_number(flip_mean),
+                }
+            )
+        records.append(
+            {
+                "strength": _json_number(k),
+                "lights": per_light,
+                "mean_rmse": _json_number(float(np.mean(err.rmse))),
+            }
+        )
         shadings.append(geometry)
     best = int(np.argmin([r["mean_rmse"] for r in records]))
     green_flipped = fit.ky < 0 < fit.kx
@@ -356,25 +453,37 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
         panels, labels = [], []
         for index, light in enumerate(lights):
             diff = np.abs(geometry[index] - flat[index])
-            panels += [render_sheet.downsample_to(geometry[index], size),
-                       render_sheet.downsample_to(flat[index], size),
-                       render_sheet.error_heat(render_sheet.downsample_to(diff, size), vmax=0.25)]
+            panels += [
+                render_sheet.downsample_to(geometry[index], size),
+                render_sheet.downsample_to(flat[index], size),
+                render_sheet.error_heat(render_sheet.downsample_to(diff, size), vmax=0.25),
+            ]
             rmse = records[best]["lights"][index]["rmse"]
-            labels += [f"{light.name}: geometry k={strengths[best]:.3g}",
-                       f"{light.name}: normal map", f"error x4  RMSE {rmse:.4f}"]
+            labels += [
+                f"{light.name}: geometry k={strengths[best]:.3g}",
+                f"{light.name}: normal map",
+                f"error x4  RMSE {rmse:.4f}",
+            ]
         panels += [torus_map, torus_height]
         labels += ["torus: normal map", f"torus: from height k={strengths[best]:.3g}"]
         sheet = render_sheet.contact_sheet(
-            panels, labels, columns=3, label_scale=max(1, size // 256),
+            panels,
+            labels,
+            columns=3,
+            label_scale=max(1, size // 256),
             title=f"envtool preview normals {normal_map} --height {height_path}",
         )
         _write_sheet(output, sheet)
     summary = {
-        "normal_map": str(normal_map), "height": str(height_path), "convention": convention,
+        "normal_map": str(normal_map),
+        "height": str(height_path),
+        "convention": convention,
         "fitted_strength": {"kx": _json_number(fit.kx), "ky": _json_number(fit.ky)},
-        "green_looks_flipped": bool(green_flipped), "strengths": records,
+        "green_looks_flipped": bool(green_flipped),
+        "strengths": records,
         "best_strength": records[best]["strength"],
-        "torus_flip_mean_vs_height": _json_number(torus_flip), "sheet": output,
+        "torus_flip_mean_vs_height": _json_number(torus_flip),
+        "sheet": output,
     }
     if as_json:
         click.echo(json.dumps(summary, indent=2))
@@ -382,19 +491,27 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
         click.echo(f"fitted strength: kx {fit.kx:.4g} (red), ky {fit.ky:.4g} (green)")
         for record in records:
             for light in record["lights"]:
-                click.echo(f"k={record['strength']:<10g} {light['light']:<14} RMSE "
-                           f"{light['rmse']:.4f}  PSNR {light['psnr_db']:6.2f} dB  "
-                           f"FLIP {light['flip_mean']:.4f}")
+                click.echo(
+                    f"k={record['strength']:<10g} {light['light']:<14} RMSE "
+                    f"{light['rmse']:.4f}  PSNR {light['psnr_db']:6.2f} dB  "
+                    f"FLIP {light['flip_mean']:.4f}"
+                )
     if green_flipped:
         other = "directx" if convention == "opengl" else "opengl"
-        click.echo(f"envtool: warning: {normal_map}: the green channel runs against the height "
-                   f"map (ky {fit.ky:.3g} < 0); it looks like a {other} map: try "
-                   f"--convention {other}", err=True)
+        click.echo(
+            f"envtool: warning: {normal_map}: the green channel runs against the height "
+            f"map (ky {fit.ky:.3g} < 0); it looks like a {other} map: try "
+            f"--convention {other}",
+            err=True,
+        )
 
 
 #: viewing directions of ``preview tangents`` (front, three-quarter from above, back)
-MESH_VIEWS = (("front", (0.0, 0.0, -1.0)), ("above", (-0.6, -0.7, -0.5)),
-              ("back", (0.0, -0.2, 1.0)))
+MESH_VIEWS = (
+    ("front", (0.0, 0.0, -1.0)),
+    ("above", (-0.6, -0.7, -0.5)),
+    ("back", (0.0, -0.2, 1.0)),
+)
 
 
 def _mesh_with_tangents(path: str):
@@ -410,8 +527,11 @@ def _mesh_with_tangents(path: str):
         if all("TANGENT" in p.attributes for p in prims):
             file_tangents = np.concatenate([p.attributes["TANGENT"] for p in prims])
     if mesh.uvs is None:
-        raise MeshIOError("the mesh has no UVs, so it cannot wear a normal map; give it UVs "
-                          "(envtool tangents can unwrap it)", path=str(path))
+        raise MeshIOError(
+            "the mesh has no UVs, so it cannot wear a normal map; give it UVs "
+            "(envtool tangents can unwrap it)",
+            path=str(path),
+        )
     if mesh.faces.shape[0] == 0:
         raise MeshIOError("the mesh has no triangles", path=str(path))
     normals = mesh.normals
@@ -440,18 +560,37 @@ def _read_normal_map(path: str, convention: str) -> np.ndarray:
 
 @preview.command("tangents")
 @click.argument("mesh")
-@click.option("--normal-map", default=None, metavar="MAP",
-              help="Tangent-space normal map (default: a procedural pattern of round bumps).")
-@click.option("--convention", type=click.Choice(["opengl", "directx"]), default="opengl",
-              show_default=True, help="Green channel of MAP: up (OpenGL) or down (DirectX).")
-@click.option("--tangents", "source", type=click.Choice(["auto", "file", "mikktspace", "lengyel"]),
-              default="auto", show_default=True,
-              help="Frames to shade with: the file's TANGENT (auto: when there is one) or "
-                   "envtool's own.")
-@click.option("--size", type=click.IntRange(16, 4096), default=512, show_default=True,
-              help="Width and height of each view in pixels.")
-@click.option("-o", "--output", default=None, metavar="SHEET.png",
-              help="Write the contact sheet here (PNG).")
+@click.option(
+    "--normal-map",
+    default=None,
+    metavar="MAP",
+    help="Tangent-space normal map (default: a procedural pattern of round bumps).",
+)
+@click.option(
+    "--convention",
+    type=click.Choice(["opengl", "directx"]),
+    default="opengl",
+    show_default=True,
+    help="Green channel of MAP: up (OpenGL) or down (DirectX).",
+)
+@click.option(
+    "--tangents",
+    "source",
+    type=click.Choice(["auto", "file", "mikktspace", "lengyel"]),
+    default="auto",
+    show_default=True,
+    help="Frames to shade with: the file's TANGENT (auto: when there is one) or envtool's own.",
+)
+@click.option(
+    "--size",
+    type=click.IntRange(16, 4096),
+    default=512,
+    show_default=True,
+    help="Width and height of each view in pixels.",
+)
+@click.option(
+    "-o", "--output", default=None, metavar="SHEET.png", help="Write the contact sheet here (PNG)."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the figures as JSON on stdout.")
 def preview_tangents(mesh, normal_map, convention, source, size, output, as_json):
     """Shade MESH through its tangent frames and draw the frames (T red, B green, N blue).
@@ -469,10 +608,14 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
     _check_output(output)
     positions, faces, normals, uvs, file_tangents = _mesh_with_tangents(mesh)
     if source == "file" and file_tangents is None:
-        raise UsageError(f"--tangents file: {mesh} has no TANGENT attribute; use --tangents "
-                         "mikktspace")
-    texture = (_read_normal_map(normal_map, convention) if normal_map is not None
-               else procedural_bump_normals())
+        raise UsageError(
+            f"--tangents file: {mesh} has no TANGENT attribute; use --tangents mikktspace"
+        )
+    texture = (
+        _read_normal_map(normal_map, convention)
+        if normal_map is not None
+        else procedural_bump_normals()
+    )
     reference = vertex_tangents(positions, normals, uvs, faces, method="mikktspace")
     if source in ("auto", "file") and file_tangents is not None:
         used = "file"
@@ -488,15 +631,22 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
     corner_uvs = uvs[faces]
     corner_positions = positions[faces].reshape(-1, 3)
     extent = np.ptp(positions, axis=0).max() if positions.size else 1.0
-    segments = render_mesh.frame_segments(corner_positions, corner_normals, corner_tangents,
-                                          length=0.04 * float(extent or 1.0))
+    segments = render_mesh.frame_segments(
+        corner_positions, corner_normals, corner_tangents, length=0.04 * float(extent or 1.0)
+    )
     compare = used != "mikktspace"
     views, panels, labels = [], [], []
     for name, forward in MESH_VIEWS:
         camera = render_mesh.frame_camera(positions, forward, size=size)
         shaded = render_mesh.render_normal_mapped(
-            positions, faces, corner_normals.reshape(-1, 3, 3),
-            corner_tangents.reshape(-1, 3, 4), corner_uvs, texture, camera)
+            positions,
+            faces,
+            corner_normals.reshape(-1, 3, 3),
+            corner_tangents.reshape(-1, 3, 4),
+            corner_uvs,
+            texture,
+            camera,
+        )
         picture = np.where(shaded.mask[..., None], shaded.shading[..., None], 0.18) * np.ones(3)
         picture = picture.astype(np.float32)
         with_frames = render_mesh.draw_frames(picture, *segments, camera, shaded.buffer)
@@ -505,37 +655,56 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
         labels += [f"{name}: {used} frames", f"{name}: T red B green N blue"]
         if compare:
             ref = render_mesh.render_normal_mapped(
-                positions, faces, reference.normals.reshape(-1, 3, 3),
-                reference.tangents.reshape(-1, 3, 4), corner_uvs, texture, camera)
-            ref_picture = (np.where(ref.mask[..., None], ref.shading[..., None], 0.18)
-                           * np.ones(3)).astype(np.float32)
+                positions,
+                faces,
+                reference.normals.reshape(-1, 3, 3),
+                reference.tangents.reshape(-1, 3, 4),
+                corner_uvs,
+                texture,
+                camera,
+            )
+            ref_picture = (
+                np.where(ref.mask[..., None], ref.shading[..., None], 0.18) * np.ones(3)
+            ).astype(np.float32)
             _, flip_max, flip_map = flip_error(ref_picture, picture)
             covered = shaded.mask | ref.mask  # the background would dilute the mean
             flip_mean = float(flip_map[covered].mean()) if covered.any() else 0.0
-            record.update(flip_mean_vs_mikktspace=_json_number(flip_mean),
-                          flip_max_vs_mikktspace=_json_number(flip_max),
-                          psnr_db_vs_mikktspace=_json_number(psnr_db(ref_picture, picture)))
+            record.update(
+                flip_mean_vs_mikktspace=_json_number(flip_mean),
+                flip_max_vs_mikktspace=_json_number(flip_max),
+                psnr_db_vs_mikktspace=_json_number(psnr_db(ref_picture, picture)),
+            )
             panels += [ref_picture, render_sheet.error_heat(flip_map)]
             labels += [f"{name}: envtool mikktspace", f"FLIP {flip_mean:.4f}"]
         views.append(record)
     if output is not None:
         per_view = 4 if compare else 2
         sheet = render_sheet.contact_sheet(
-            panels, labels, columns=per_view, label_scale=max(1, size // 256),
+            panels,
+            labels,
+            columns=per_view,
+            label_scale=max(1, size // 256),
             title=f"envtool preview tangents {mesh}"
             + (f" --normal-map {normal_map}" if normal_map else " (procedural bumps)"),
         )
         _write_sheet(output, sheet)
     summary = {
-        "mesh": str(mesh), "triangles": int(faces.shape[0]), "tangents": used,
-        "normal_map": normal_map, "views": views,
-        "mirrored_triangles": int(reference.report.mirrored_triangles), "sheet": output,
+        "mesh": str(mesh),
+        "triangles": int(faces.shape[0]),
+        "tangents": used,
+        "normal_map": normal_map,
+        "views": views,
+        "mirrored_triangles": int(reference.report.mirrored_triangles),
+        "sheet": output,
     }
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:
         click.echo(f"{mesh}: {faces.shape[0]} triangles, {used} tangent frames")
         for v in views:
-            extra = (f"  FLIP vs envtool mikktspace {v['flip_mean_vs_mikktspace']:.4f}"
-                     if compare else "")
+            extra = (
+                f"  FLIP vs envtool mikktspace {v['flip_mean_vs_mikktspace']:.4f}"
+                if compare
+                else ""
+            )
             click.echo(f"{v['view']:<8} coverage {v['coverage']:.3f}{extra}")

@@ -159,11 +159,7 @@ def _camera_rays(camera: Camera) -> np.ndarray:
     x = ((np.arange(camera.width) + 0.5) * (2.0 / camera.width) - 1.0) * (aspect * h)
     y = (1.0 - (np.arange(camera.height) + 0.5) * (2.0 / camera.height)) * h
     rot = camera.rotation
-    d = (
-        x[None, :, None] * rot[:, 0]
-        + y[:, None, None] * rot[:, 1]
-        - rot[:, 2][None, None, :]
-    )
+    d = x[None, :, None] * rot[:, 0] + y[:, None, None] * rot[:, 1] - rot[:, 2][None, None, :]
     rays = _unit(d).astype(np.float32)
     rays.setflags(write=False)
     return rays

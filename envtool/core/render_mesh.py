@@ -71,8 +71,11 @@ def frame_camera(
     distance = margin * radius / np.sin(np.radians(vertical_fov_deg) / 2)
     eye = centre - distance * f
     return Camera(
-        eye=tuple(eye.tolist()), target=tuple(centre.tolist()),
-        vertical_fov=np.radians(vertical_fov_deg), width=size, height=size,
+        eye=tuple(eye.tolist()),
+        target=tuple(centre.tolist()),
+        vertical_fov=np.radians(vertical_fov_deg),
+        width=size,
+        height=size,
     )
 
 
@@ -175,9 +178,9 @@ def render_normal_mapped(
     b = w * np.cross(n, t)
     nts = _unit(sample_texture(normal_map, uv))
     shaded_n = _unit(nts[:, :1] * t + nts[:, 1:2] * b + nts[:, 2:3] * n)
-    l = np.asarray(light, dtype=np.float64)
-    l = l / np.linalg.norm(l)
-    shading[mask] = ambient + (1 - ambient) * np.maximum(shaded_n @ l, 0.0)
+    to_light = np.asarray(light, dtype=np.float64)
+    to_light = to_light / np.linalg.norm(to_light)
+    shading[mask] = ambient + (1 - ambient) * np.maximum(shaded_n @ to_light, 0.0)
     return MeshRender(shading, mask, buffer)
 
 
@@ -201,8 +204,9 @@ def _spread_corners(p: np.ndarray, count: int) -> np.ndarray:
     return chosen
 
 
-def frame_segments(corner_positions, corner_normals, corner_tangents, *, length: float,
-                   max_frames: int = 400) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def frame_segments(
+    corner_positions, corner_normals, corner_tangents, *, length: float, max_frames: int = 400
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Line segments of the tangent frames at (a subset of) the corners.
 
     Parameters

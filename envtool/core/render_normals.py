@@ -149,9 +149,9 @@ def displaced_shading(height, lights, *, strength: float = 1.0) -> np.ndarray:
     upper, lower = triangle_normals(height, strength=strength)
     out = np.empty((len(lights),) + upper.shape[:2], dtype=np.float32)
     for index, light in enumerate(lights):
-        l = light_direction(light)
-        su = np.maximum(upper @ l, 0.0)
-        sl = np.maximum(lower @ l, 0.0)
+        to_light = light_direction(light)
+        su = np.maximum(upper @ to_light, 0.0)
+        sl = np.maximum(lower @ to_light, 0.0)
         both = su + sl
         shade = 0.125 * (both + np.roll(both, (1, 1), axis=(0, 1)))
         shade += 0.25 * np.roll(su, 1, axis=1) + 0.25 * np.roll(sl, 1, axis=0)

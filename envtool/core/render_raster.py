@@ -196,8 +196,12 @@ def rasterize(
             cx = px + 0.5
             cy = py + 0.5
             a = area[t, None]
-            l0 = ((x1[t, None] - cx) * (y2[t, None] - cy) - (x2[t, None] - cx) * (y1[t, None] - cy)) / a
-            l1 = ((x2[t, None] - cx) * (y0[t, None] - cy) - (x0[t, None] - cx) * (y2[t, None] - cy)) / a
+            l0 = (
+                (x1[t, None] - cx) * (y2[t, None] - cy) - (x2[t, None] - cx) * (y1[t, None] - cy)
+            ) / a
+            l1 = (
+                (x2[t, None] - cx) * (y0[t, None] - cy) - (x0[t, None] - cx) * (y2[t, None] - cy)
+            ) / a
             l2 = 1.0 - l0 - l1
             inside = in_box & (l0 >= 0) & (l1 >= 0) & (l2 >= 0)
             rows, cols = np.nonzero(inside)
@@ -364,8 +368,9 @@ def sample_texture(texture, uv) -> np.ndarray:
     return top * (1 - fy) + bottom * fy
 
 
-def rasterize_lines(starts, ends, camera: Camera, buffer: RasterBuffer | None = None, *,
-                    depth_bias: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def rasterize_lines(
+    starts, ends, camera: Camera, buffer: RasterBuffer | None = None, *, depth_bias: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Sample 3-D line segments into pixel fragments, depth-tested.
 
     Parameters

@@ -26,7 +26,9 @@ def _rgb(panel) -> np.ndarray:
     if p.ndim == 2:
         p = p[..., None]
     if p.ndim != 3 or p.shape[-1] not in (1, 3, 4):
-        raise ValueError(f"a panel must be (H, W), (H, W, 1), (H, W, 3) or (H, W, 4), got {p.shape}")
+        raise ValueError(
+            f"a panel must be (H, W), (H, W, 1), (H, W, 3) or (H, W, 4), got {p.shape}"
+        )
     if p.shape[-1] == 1:
         p = np.repeat(p, 3, axis=-1)
     return p[..., :3]
@@ -110,7 +112,7 @@ def contact_sheet(
     labels = list(labels) if labels is not None else [""] * len(panels)
     if len(labels) != len(panels):
         raise ValueError(f"{len(panels)} panels but {len(labels)} labels")
-    cells = [label_panel(p, lab, scale=label_scale) for p, lab in zip(panels, labels)]
+    cells = [label_panel(p, lab, scale=label_scale) for p, lab in zip(panels, labels, strict=True)]
     cell_h = max(c.shape[0] for c in cells)
     cell_w = max(c.shape[1] for c in cells)
     columns = max(1, min(int(columns), len(cells)))
@@ -180,6 +182,8 @@ def downsample_to(panel, size: int) -> np.ndarray:
         return p
     h, w = (p.shape[0] // f) * f, (p.shape[1] // f) * f
     p = p[:h, :w]
-    return p.reshape(h // f, f, w // f, f, *p.shape[2:]).mean(axis=(1, 3), dtype=np.float64).astype(
-        np.float32
+    return (
+        p.reshape(h // f, f, w // f, f, *p.shape[2:])
+        .mean(axis=(1, 3), dtype=np.float64)
+        .astype(np.float32)
     )
