@@ -38,7 +38,8 @@ def grid(nx, ny, *, z=None, uv_scale=(1.0, 1.0), offset=(0.0, 0.0, 0.0), size=1.
     p = np.stack([xs, ys, zs], -1).reshape(-1, 3) + np.asarray(offset)
     uv = np.stack([xs / size * uv_scale[0], ys / size * uv_scale[1]], -1).reshape(-1, 2)
     idx = np.arange((nx + 1) * (ny + 1)).reshape(ny + 1, nx + 1)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     return p, n, uv, faces
@@ -53,7 +54,8 @@ def cylinder(n_around=16, n_up=4, radius=1.0, height=2.0):
     n = np.stack([np.cos(pp), np.sin(pp), np.zeros_like(pp)], -1).reshape(-1, 3)
     uv = np.stack([pp / (2 * np.pi), zz / height], -1).reshape(-1, 2)
     idx = np.arange((n_around + 1) * (n_up + 1)).reshape(n_around + 1, n_up + 1)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     return p, n, uv, faces
 

@@ -461,9 +461,10 @@ def _prepare(positions, normals, uvs, faces) -> _Mesh:
             )
         faces = faces.astype(np.int64)
         if faces.size and (faces.min() < 0 or faces.max() >= n_vertices):
+            bad_index = int(faces.max()) if faces.max() >= n_vertices else int(faces.min())
             raise InvalidInputError(
-                f"parameter 'faces' refers to vertex {int(faces.max()) if faces.max() >= n_vertices else int(faces.min())}, "
-                f"but there are {n_vertices} vertices (valid indices 0..{n_vertices - 1})"
+                f"parameter 'faces' refers to vertex {bad_index}, but there are {n_vertices} "
+                f"vertices (valid indices 0..{n_vertices - 1})"
             )
     uv32 = uvs.dtype == np.float32
     pos64 = positions.astype(np.float64)
