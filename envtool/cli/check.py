@@ -1,8 +1,11 @@
 """``envtool check``: is an asset fit to ship?
 
-Today it checks cube maps (the seam check of :mod:`envtool.core.seams`); the
-rules are looked up per asset kind in :data:`RULES`, so other kinds (normal
-maps, meshes) slot in beside ``cube`` without touching the command.
+One cube PATH gets the detailed seam report of :mod:`envtool.core.seams`
+(:func:`check_cube`, as the command first did). Several paths, folders, globs
+or any other asset go through :mod:`envtool.io.assets` (finding, kinds,
+configuration), :mod:`envtool.core.rules` (the rules per kind),
+:mod:`envtool.batch` (serial, ``--jobs N`` processes or Dask) and
+:mod:`envtool.cli.report` (table, ``--json``, ``--junit``).
 
 Exit codes: 0 the check passed, 1 it failed (or the input is unusable),
 2 usage error.
@@ -122,14 +125,62 @@ def check_cube(path: str, options: dict) -> CheckResult:
 RULES: dict[str, Callable[[str, dict], CheckResult]] = {"cube": check_cube}
 
 
+def _is_single_cube(path: str, layout: str) -> bool:
+    """Whether one PATH is a cube spec, checked with the detailed per-edge report."""
+    if "{face}" in path or layout != "auto":
+        return True
+    if os.path.isdir(path):
+        from ..core.conventions import FACE_TOKEN_ALIASES
+        from ..io.cubes import IMAGE_EXTENSIONS
+
+        for entry in os.listdir(path):
+            stem, ext = os.path.splitext(entry)
+            if ext.lower() in IMAGE_EXTENSIONS and stem.lower() in FACE_TOKEN_ALIASES:
+                return True
+        return False
+    from ..core.layouts import layout_from_shape
+
+    shape = _image_shape(path)
+    return shape is not None and layout_from_shape(*shape) is not None
+
+
+def _image_shape(path: str):
+    # (height, width) from the file header, or None if it is no readable image.
+    from ..io.cubes import IMAGE_EXTENSIONS
+
+    if os.path.splitext(path)[1].lower() not in IMAGE_EXTENSIONS or not os.path.isfile(path):
+        return None
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        oiio.geterror()
+        return None
+    try:
+        spec = inp.spec()
+        return spec.height, spec.width
+    finally:
+        inp.close()
+
+
+def _jobs(value: str) -> int:
+    try:
+        jobs = int(value)
+    except (TypeError, ValueError):
+        jobs = 0
+    if jobs < 1:
+        raise UsageError(f"--jobs must be a whole number >= 1, got {value!r}")
+    return jobs
+
+
 @click.command("check")
-@click.argument("path", type=click.Path(path_type=str))
+@click.argument("paths", metavar="PATH...", nargs=-1, required=True, type=click.Path(path_type=str))
 @click.option(
     "--layout",
     default="auto",
     show_default=True,
     metavar="[" + "|".join(LAYOUT_CHOICES) + "]",
-    help="How the cube is stored: six face files, or one cross/strip image "
+    help="How a single cube PATH is stored: six face files, or one cross/strip image "
     "(auto: by the path and the aspect ratio).",
 )
 @click.option(
@@ -149,27 +200,69 @@ RULES: dict[str, Callable[[str, dict], CheckResult]] = {"cube": check_cube}
     default="auto",
     show_default=True,
     metavar="[" + "|".join(COLORSPACE_CHOICES) + "]",
-    help="How to read 8/16-bit files (auto: sRGB colour).",
+    help="How to read the 8/16-bit files of a single cube PATH (auto: sRGB colour).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
-def check(path, layout, threshold, corner_threshold, colorspace, as_json):
-    """Check an asset; today: the seams of a cube map.
+@click.option("--junit", "junit_path", default=None, metavar="FILE",
+              help="Also write a JUnit XML report (one test case per asset and rule).")
+@click.option("-j", "--jobs", default="1", metavar="N",
+              help="Check assets in N parallel processes (or N local Dask workers).")
+@click.option("--executor", default="local", show_default=True, metavar="[local|dask]",
+              help="Where tasks run: local processes, or Dask (a local cluster unless "
+              "--scheduler is given).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on this Dask scheduler (tcp://host:8786); assets must be on storage "
+              "the workers see under the same paths.")
+@click.option("--config", "config_path", default=None, metavar="FILE",
+              help="Configuration file (default: envtool.toml or pyproject.toml "
+              "[tool.envtool.check], found from the current folder upward).")
+@click.option("--no-config", is_flag=True, help="Ignore configuration files.")
+@click.option("--normal-convention", default=None, metavar="[opengl|directx]",
+              help="Expected normal-map convention (default: the configuration's, else opengl).")
+@click.option("-v", "--verbose", is_flag=True, help="List every rule, not only failures.")
+def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit_path, jobs,
+          executor, scheduler, config_path, no_config, normal_convention, verbose):
+    """Check assets: cube maps, lat-long maps, normal maps and meshes.
 
-    PATH is a folder with six face files (px nx py ny pz nz or posx ... negz),
-    a path template with {face} (sky/{face}.exr), or a cross or strip image
-    (hcross 4:3, vcross 3:4, hstrip 6:1, vstrip 1:6).
+    PATH is a file, a folder (searched recursively), a glob ('textures/**/*.png')
+    or a cube: a folder with six face files (px nx py ny pz nz or posx ...
+    negz), a template with {face} (sky/{face}.exr), or a cross or strip image
+    (hcross 4:3, vcross 3:4, hstrip 6:1, vstrip 1:6). Each asset's kind comes
+    from the file (layout, 2:1, normal-map content, mesh extension) or from the
+    configuration; files that are no asset (a glTF's .bin, licence texts) are
+    skipped. Rules, figures and thresholds: docs/check-ci.md.
 
-    For each of the 12 cube edges the jump across the edge is compared with
-    the variation inside the two faces beside it (the seam ratio); a rotated,
-    mirrored or swapped face makes it large. Exit codes: 0 passed, 1 failed or
-    unusable input, 2 usage error.
+    One cube PATH prints the per-edge seam table (as before); anything else a
+    table with one line per asset and one per failed rule.
+
+    Exit codes: 0 everything passed, 1 anything failed (or an input is
+    unusable), 2 usage error.
     """
     layout = _choice("--layout", layout, LAYOUT_CHOICES)
     colorspace = _choice("--colorspace", colorspace, COLORSPACE_CHOICES)
     threshold = _threshold("--threshold", threshold)
     corner_threshold = _threshold("--corner-threshold", corner_threshold)
-    if "{face}" not in path and not os.path.exists(path):
-        raise UsageError(f"{path}: no such file or folder")
+    jobs = _jobs(jobs)
+    executor = _choice("--executor", executor, ("local", "dask"))
+    if normal_convention is not None:
+        normal_convention = _choice("--normal-convention", normal_convention,
+                                    ("opengl", "directx"))
+    for path in paths:
+        if "{face}" not in path and not os.path.exists(path) and not any(
+                c in path for c in "*?["):
+            raise UsageError(f"{path}: no such file or folder")
+    batch_options = junit_path or jobs > 1 or executor != "local" or scheduler
+    if len(paths) == 1 and not batch_options and _is_single_cube(paths[0], layout):
+        _check_single_cube(paths[0], layout, threshold, corner_threshold, colorspace, as_json)
+        return
+    if layout != "auto":
+        raise UsageError("--layout applies to one cube PATH only; configure kinds per path "
+                         "pattern in the configuration instead")
+    _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, executor,
+                scheduler, config_path, no_config, normal_convention, verbose)
+
+
+def _check_single_cube(path, layout, threshold, corner_threshold, colorspace, as_json):
     options = {
         "layout": layout,
         "threshold": threshold,
@@ -185,4 +278,55 @@ def check(path, layout, threshold, corner_threshold, colorspace, as_json):
             click.echo(line)
     if not result.passed:
         click.echo(f"envtool: check failed: {path}: {result.problem}", err=True)
+        raise SystemExit(1)
+
+
+def _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, executor,
+                scheduler, config_path, no_config, normal_convention, verbose):
+    from ..batch import Progress, run_tasks
+    from ..errors import EnvtoolError
+    from ..io.assets import CheckTask, check_asset, find_assets, find_config, load_config
+    from . import report
+
+    if config_path is not None and not os.path.isfile(config_path):
+        raise UsageError(f"--config {config_path}: no such file")
+    config = load_config(None if no_config else (config_path or find_config()))
+    tasks = find_assets(paths, config)
+    overrides = {}
+    if threshold is not None:
+        overrides["cube.seams"] = threshold
+    if corner_threshold is not None:
+        overrides["cube.seams.corner"] = corner_threshold
+    if overrides or normal_convention:
+        changed = []
+        for t in tasks:
+            settings = dict(t.settings)
+            settings["thresholds"] = {**settings.get("thresholds", {}), **overrides}
+            if normal_convention:
+                settings["normal_convention"] = normal_convention
+            changed.append(CheckTask(t.path, t.display, t.kind, settings, t.skip_reason))
+        tasks = changed
+    progress = Progress(len(tasks))
+    try:
+        reports = run_tasks(check_asset, tasks, jobs=jobs, executor=executor,
+                            scheduler=scheduler, progress=progress)
+    finally:
+        progress.close()
+    checked = [r for r in reports if r.status != "skipped"]
+    if len(paths) == 1 and len(reports) == 1 and reports[0].status == "error":
+        # one unusable input file: an input error, one line on stderr
+        raise EnvtoolError(reports[0].message, path=reports[0].path)
+    if junit_path:
+        report.write_junit(junit_path, reports)
+    click.echo(report.format_json(reports) if as_json
+               else report.format_table(reports, verbose=verbose))
+    s = report.summary(reports)
+    if not checked:
+        click.echo("envtool: warning: no asset to check was found (everything was skipped)",
+                   err=True)
+    if not s["ok"]:
+        bad = [r.path for r in reports if r.status in ("failed", "error")]
+        names = ", ".join(bad[:3]) + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
+        click.echo(f"envtool: check failed: {len(bad)} of {len(reports)} asset(s): {names}",
+                   err=True)
         raise SystemExit(1)

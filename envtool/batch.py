@@ -1,0 +1,198 @@
+"""Running per-asset tasks: serially, in local processes, or on a Dask cluster.
+
+A task is small and self-contained (for ``check``: a
+:class:`envtool.io.assets.CheckTask`, i.e. a path and a few settings); the
+function that runs it reads the file itself, wherever it runs, and returns a
+small result. So what crosses a process or network boundary is a path out and
+a report back, never pixels: on a cluster the files must be on storage every
+worker sees under the same path (an NFS/SMB share, a mounted bucket).
+
+Results come back in the order of the tasks whatever order they finish in, so
+a report is the same byte for byte however it was computed.
+
+Executors
+---------
+``"local"`` with ``jobs=1``
+    In this process, one task after another.
+``"local"`` with ``jobs=N``
+    ``concurrent.futures.ProcessPoolExecutor`` with ``N`` processes (spawned,
+    so nothing of the parent's state leaks in).
+``"dask"``
+    ``distributed.Client(scheduler)`` on a running scheduler
+    (``tcp://host:8786``), or, without an address, a ``LocalCluster`` of
+    ``jobs`` single-threaded worker processes on 127.0.0.1. Needs the optional
+    extra ``dask[distributed]``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .errors import UsageError
+
+__all__ = ["EXECUTORS", "run_tasks", "Progress", "dask_available"]
+
+EXECUTORS = ("local", "dask")
+
+
+def dask_available() -> bool:
+    """True when ``distributed`` can be imported."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class Progress:
+    """A one-line progress bar on a stream (stderr), drawn only on a terminal.
+
+    Parameters
+    ----------
+    total : int
+    stream : file, optional
+        Default ``sys.stderr``.
+    enabled : bool, optional
+        Default: whether ``stream`` is a terminal.
+    """
+
+    def __init__(self, total: int, *, stream=None, enabled: bool | None = None, label="check"):
+        self.total = total
+        self.done = 0
+        self.stream = stream if stream is not None else sys.stderr
+        if enabled is None:
+            isatty = getattr(self.stream, "isatty", None)
+            enabled = bool(isatty and isatty())
+        self.enabled = enabled and total > 0
+        self.label = label
+        self.start = time.perf_counter()
+        self._last = 0.0
+
+    def advance(self, n: int = 1) -> None:
+        self.done += n
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if self.done < self.total and now - self._last < 0.1:
+            return
+        self._last = now
+        width = 30
+        filled = int(width * self.done / self.total)
+        rate = self.done / max(now - self.start, 1e-9)
+        self.stream.write(
+            f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] "
+            f"{self.done}/{self.total} {rate:.1f}/s"
+        )
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_tasks(
+    func: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    *,
+    jobs: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    progress: Progress | None = None,
+) -> list:
+    """``[func(t) for t in tasks]``, run serially, in processes or on Dask.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level function (it is pickled by reference).
+    tasks : sequence
+        Picklable, small arguments (paths, not arrays).
+    jobs : int
+        Local processes, or workers of the local Dask cluster (>= 1).
+    executor : {"local", "dask"}
+    scheduler : str, optional
+        Address of a running Dask scheduler (implies ``executor="dask"``).
+    progress : Progress, optional
+        Advanced once per finished task.
+
+    Returns
+    -------
+    list
+        The results in the order of ``tasks``.
+
+    Raises
+    ------
+    UsageError
+        ``jobs < 1``, an unknown executor, Dask asked for but not installed,
+        or a scheduler that cannot be reached.
+    """
+    if not isinstance(jobs, int) or jobs < 1:
+        raise UsageError(f"--jobs must be a whole number >= 1; got {jobs!r}")
+    if scheduler:
+        executor = "dask"
+    if executor not in EXECUTORS:
+        raise UsageError(f"unknown executor {executor!r}; use one of {', '.join(EXECUTORS)}")
+    tasks = list(tasks)
+    if executor == "dask":
+        return _run_dask(func, tasks, jobs, scheduler, progress)
+    if jobs == 1 or len(tasks) <= 1:
+        out = []
+        for t in tasks:
+            out.append(func(t))
+            if progress:
+                progress.advance()
+        return out
+    return _run_processes(func, tasks, jobs, progress)
+
+
+def _run_processes(func, tasks, jobs, progress):
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    context = multiprocessing.get_context("spawn")
+    results: list = [None] * len(tasks)
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
+        futures = {pool.submit(func, t): i for i, t in enumerate(tasks)}
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            if progress:
+                progress.advance()
+    return results
+
+
+def _run_dask(func, tasks, jobs, scheduler, progress):
+    if not dask_available():
+        raise UsageError(
+            "the Dask executor needs the optional dependency: pip install 'envtool[dask]' "
+            "(dask[distributed])"
+        )
+    import contextlib
+
+    from distributed import Client, LocalCluster, as_completed
+
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="10s"))
+            except (OSError, TimeoutError) as exc:
+                raise UsageError(
+                    f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
+                ) from None
+        else:
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        # pure=False: a task is re-run if asked twice (the files may have changed)
+        futures = client.map(func, tasks, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list = [None] * len(tasks)
+        for fut in as_completed(futures):
+            results[index[fut.key]] = fut.result()
+            if progress:
+                progress.advance()
+        return results
