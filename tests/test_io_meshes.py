@@ -211,3 +211,13 @@ def test_mirror_test_asset_loads_with_tangent():
     assert prim.has_material
     assert prim.attributes["TANGENT"].shape == (2770, 4)
     assert set(np.unique(prim.attributes["TANGENT"][:, 3])) == {-1.0, 1.0}
+
+
+def test_compressed_gltf_is_refused_by_name(tmp_path):
+    p, n, uv, t, faces = quad_mesh()
+    path = tmp_path / "draco.gltf"
+    doc = write_gltf(path, p, n, uv, t, faces)
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    path.write_text(json.dumps(doc))
+    with pytest.raises(MeshIOError, match="KHR_draco_mesh_compression"):
+        load_mesh(path)

@@ -171,6 +171,8 @@ def _combine(path, positions, normals, uvs, faces) -> MeshData:
 
 _COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
               5126: np.float32}
+_COMPRESSION_EXTENSIONS = {"KHR_draco_mesh_compression", "EXT_meshopt_compression",
+                           "KHR_meshopt_compression"}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 
@@ -302,6 +304,13 @@ def read_gltf(path: str | os.PathLike) -> list[GltfPrimitive]:
         raise
     except (ValueError, KeyError, UnicodeDecodeError, struct.error) as exc:
         raise MeshIOError(f"not a valid glTF file ({exc})", path=str(path)) from exc
+    compressed = sorted(set(doc.get("extensionsRequired", [])) & _COMPRESSION_EXTENSIONS)
+    if compressed:
+        raise MeshIOError(
+            f"the file needs the extension {compressed[0]} (compressed geometry), which "
+            "envtool does not decode; decompress it first (e.g. gltf-transform copy)",
+            path=str(path),
+        )
     nodes = doc.get("nodes", [])
     scenes = doc.get("scenes", [])
     if scenes:
