@@ -167,3 +167,29 @@ def test_bad_files_give_one_line_and_no_output(tmp_path, name, make, message):
     assert len(result.output.strip().splitlines()) == 1 and "Traceback" not in result.output
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["good.glb", name])
+
+
+@pytest.mark.parametrize("method", ["mikktspace", "lengyel"])
+def test_far_millimetre_mesh_end_to_end(tmp_path, method):
+    # a 3 mm square strip 1e5 m from the origin, u along +x: T = +x, w = +1
+    xs = np.arange(4) * 1e-3 + 1e5
+    lines = [f"v {x:.4f} {y:.4f} -100000.0000" for y in (2e5, 2e5 + 1e-3) for x in xs]
+    lines += [f"vt {u} {v}" for v in (0, 1) for u in range(4)]
+    lines += ["vn 0 0 1"]
+    for i in range(3):
+        a, b, c, d = i + 1, i + 2, i + 6, i + 5
+        lines.append(f"f {a}/{a}/1 {b}/{b}/1 {c}/{c}/1")
+        lines.append(f"f {a}/{a}/1 {c}/{c}/1 {d}/{d}/1")
+    src = tmp_path / "far.obj"
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "far.glb"
+    result = run(src, "-o", out, "--method", method, "--json")
+    assert result.exit_code == 0, result.output
+    (prim,) = read_gltf(out)
+    corners = prim.faces.reshape(-1)
+    np.testing.assert_allclose(prim.attributes["TANGENT"][corners],
+                               np.tile([1, 0, 0, 1], (len(corners), 1)), atol=1e-6)
+    # millimetres survive: the written positions (node translation applied) are exact
+    np.testing.assert_allclose(np.unique(np.round(prim.attributes["POSITION"][:, 0] - 1e5, 6)),
+                               np.arange(4) * 1e-3, atol=1e-7)
+    assert validator_errors(out) == 0
