@@ -223,7 +223,9 @@ def test_core_render_does_not_import_click():
     import subprocess
 
     code = (
-        "import sys, envtool.core.render, envtool.core.render_sheet, envtool.core.blend;"
+        "import sys, envtool.core.render, envtool.core.render_sheet, envtool.core.blend,"
+        " envtool.core.render_normals, envtool.core.render_raster, envtool.core.render_mesh,"
+        " envtool.core.text;"
         "print('click' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
