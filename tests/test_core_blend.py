@@ -104,3 +104,10 @@ def test_composite_fragments_equals_sequential_loop():
             expected[rows[i], cols[i]] = over(colours[i], expected[rows[i], cols[i]])
     np.testing.assert_array_equal(got, expected)
     assert composite_fragments(image, [], [], np.zeros((0, 4)), []).tolist() == image.tolist()
+
+
+def test_the_public_api_exposes_over():
+    import envtool
+
+    assert envtool.over is over
+    assert envtool.over(GREEN, envtool.over(RED, WHITE)).tolist() == [0.25, 0.8125, 0.0625, 1.0]
