@@ -131,12 +131,18 @@ def test_missing_face(good):
 
 
 def test_wrong_aspect(tmp_path):
+    # a 2:1 image is a lat-long asset of its own; as a cube layout it has the wrong aspect
     path = tmp_path / "pano.exr"
     write_image(path, np.ones((16, 32, 3), np.float32))
-    result = run(path)
+    for layout, needle in (("hcross", "hcross image must be 4:3"),
+                           ("vstrip", "vstrip image must be 1:6")):
+        result = run(path, "--layout", layout)
+        assert result.exit_code == 1
+        line = one_error_line(result)
+        assert str(path) in line and "32x16" in line and needle in line
+    result = run(path, "--layout", "faces")
     assert result.exit_code == 1
-    line = one_error_line(result)
-    assert str(path) in line and "32x16" in line and "no cube layout" in line
+    assert "six face files" in one_error_line(result)
 
 
 def test_corrupt_file(tmp_path):

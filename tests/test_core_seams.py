@@ -247,6 +247,14 @@ def test_hdri_sampled_at_texel_centres_passes(venice, mode, n):
     assert r.passed, [e.as_dict() for e in r.edges if not e.passed]
 
 
+def test_blocky_nearest_lookup_near_a_content_edge_passes():
+    # nearest lookups repeat source pixels near cube edges (texels are smallest there);
+    # a wall edge runs beside -X|+Z here: only the 2-texel scale sees the cube as continuous
+    img = read_float(need(ASSETS / "equirect_hdr" / "blender_studiolight_interior.exr"))
+    r = check_cube_seams(latlong_lookup(img, 256, "nearest"))
+    assert r.passed, r.worst_edge.as_dict()
+
+
 def test_hdri_broken_variants_fail(venice):
     assert_all_broken_fail(latlong_lookup(venice, 128, "bilinear"))
 

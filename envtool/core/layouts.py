@@ -134,7 +134,7 @@ def layout_from_shape(height: int, width: int) -> str | None:
     return None
 
 
-def pack_layout(faces: np.ndarray, layout: str) -> np.ndarray:
+def pack_layout(faces: np.ndarray, layout: LayoutName) -> np.ndarray:
     """Place six cube faces into one image in ``layout``.
 
     Parameters
@@ -170,7 +170,7 @@ def pack_layout(faces: np.ndarray, layout: str) -> np.ndarray:
     return out
 
 
-def unpack_layout(image: np.ndarray, layout: str) -> np.ndarray:
+def unpack_layout(image: np.ndarray, layout: LayoutName) -> np.ndarray:
     """Cut the six cube faces out of an image in ``layout``.
 
     Parameters

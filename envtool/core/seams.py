@@ -31,15 +31,17 @@ Metric (the "seam ratio")
    ``b0`` are ``w`` texels apart across the edge, like those of ``a0`` and
    ``a1``: on a correct cube the ratio is about 1 (about 0 with edge-inclusive
    sampling, where both faces store the edge itself).
-3. ``score = min(ratio(1), ratio(W))`` with ``W = N / 32`` (at least 2): the
-   one-texel ratio keeps a sharp content edge lying along a cube edge from
-   failing, the wide band keeps blocky (nearest-upsampled) and noisy faces
-   from failing. A broken face is unrelated to its neighbour at both scales.
-4. An edge passes when ``score <= threshold`` (default 1.9). Measured on real
-   HDRIs resampled to cubes (``docs/check.md``): correct cubes score at most
-   1.75, cubes with a face rotated, mirrored or swapped at least 2.0 (most
-   above 2.5), except on star fields, whose mirrored faces look alike.
-5. Corners: the same two-scale ratio on ``w x w`` blocks at the corner of each
+3. ``score = min(ratio(1), ratio(2), ratio(W))`` with ``W = N / 32`` (at least
+   2): the one-texel ratio keeps a sharp content edge lying along a cube edge
+   from failing, the wider bands keep blocky faces (nearest lookups repeat
+   source pixels near cube edges, where texels are smallest) and noisy ones
+   from failing. A broken face is unrelated to its neighbour at every scale.
+4. An edge passes when ``score <= threshold`` (default 1.9). Measured on seven
+   real HDRIs resampled to cubes in five ways (``docs/check.md``): correct
+   cubes score at most 1.75, cubes with one face rotated, mirrored or swapped
+   at least 2.02 (the median is far higher), except on star fields, whose
+   rotated or mirrored faces look alike (about 1.5).
+5. Corners: the same multi-scale ratio on ``w x w`` blocks at the corner of each
    of the three faces (``cross``: mean difference between the three corner
    blocks; ``inner``: between each corner block and the next block inward
    along either edge). A single corner patch is noisier than a whole edge, so
@@ -63,6 +65,7 @@ __all__ = [
     "DEFAULT_SEAM_THRESHOLD",
     "DEFAULT_CORNER_THRESHOLD",
     "band_width",
+    "band_widths",
     "SEAM_FLOOR",
     "SIDES",
     "CubeEdge",
@@ -341,7 +344,7 @@ class SeamReport:
     size: int
     passed: bool
     metric: str = field(
-        default="seam ratio min over w in {1, N/32} of mean|a0-b0| / "
+        default="seam ratio min over w in {1, 2, N/32} of mean|a0-b0| / "
         "(mean(|a0-a1|+|b0-b1|)/2 + 1e-3), p = y/(1+y), y = x / median luminance"
     )
 
@@ -438,6 +441,12 @@ def _corner_measure(p: _Toned, corner: CubeCorner, b: int) -> tuple[float, float
     return cross, float(np.mean(inner_d))
 
 
+def band_widths(size: int) -> tuple[int, ...]:
+    """The band widths ``w`` the seam ratio is taken at: 1, 2 and ``N / 32``
+    (each at most ``N / 2``, so that two bands fit in a face)."""
+    return tuple(sorted({1, max(1, min(2, size // 2)), band_width(size)}))
+
+
 def _best_scale(measures: list[tuple[float, float]]) -> tuple[float, float, float]:
     scores = [c / (i + SEAM_FLOOR) for c, i in measures]
     k = int(np.argmin(scores))
@@ -478,7 +487,7 @@ def check_cube_seams(
 
     Notes
     -----
-    ``score = min over w in {1, N/32} of mean|a0 - b0| / (mean(|a0 - a1| +
+    ``score = min over w in {1, 2, N/32} of mean|a0 - b0| / (mean(|a0 - a1| +
     |b0 - b1|) / 2 + 1e-3)`` in the domain ``p = y / (1 + y)``,
     ``y = x / median luminance``, with ``a0, a1`` (``b0, b1``) the first and
     second ``w``-line bands of one face (the other) from the edge, box-filtered
@@ -501,7 +510,7 @@ def check_cube_seams(
     n = f.shape[1]
     p = _Toned(_colour(f, alpha_channel))
     trivial = n == 1
-    widths = sorted({1, band_width(n)})
+    widths = band_widths(n)
     edge_reports = []
     for e in cube_edges():
         cross, inner, score = _best_scale([_edge_measure(p, e, w) for w in widths])
