@@ -189,3 +189,23 @@ def test_real_assets():
     suzanne = next(a for a in doc["assets"] if a["path"].endswith("Suzanne.gltf"))
     failed = {r["rule"] for r in suzanne["rules"] if not r["passed"]}
     assert "mesh.tangent_orthogonal" in failed
+
+
+def test_single_cube_keeps_its_table_and_runs_the_other_rules(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    cube = smooth_cube(12)
+    cube[1, 0, 0, 0] = -0.5
+    write_cube(tmp_path / "sky" / "{face}.exr", cube) if (tmp_path / "sky").mkdir() is None \
+        else None
+    result = run("sky")
+    assert result.exit_code == 0, result.output
+    lines = result.stdout.splitlines()
+    assert lines[-1].startswith("seam check: passed")
+    assert "cube.non_negative: warn (1 negative sample(s), lowest -0.5)" in lines
+    Path("envtool.toml").write_text("[check]\npower_of_two = true\n")
+    result = run("sky", "--json")
+    assert result.exit_code == 1
+    doc = json.loads(result.stdout)
+    rules = {r["rule"]: r for r in doc["rules"]}
+    assert doc["passed"] is False and rules["cube.power_of_two"]["figure"] == 12
+    assert "cube.power_of_two" in result.stderr

@@ -105,6 +105,22 @@ def check_cube(path: str, options: dict) -> CheckResult:
         f"(threshold {seam.corner_threshold:g}), "
         + (f"{len(bad_corners)} failed" if bad_corners else "all ok")
     )
+    # the other cube rules (envtool.core.rules), with the configuration's settings
+    from ..core.rules import cube_rules
+
+    settings = options.get("settings") or {}
+    skip = {"cube.seams", "cube.finite", *settings.get("skip_rules", ())}
+    others = cube_rules(cube.faces, alpha_channel=cube.alpha_channel,
+                        power_of_two=bool(settings.get("power_of_two")),
+                        sizes=settings.get("sizes"), max_size=settings.get("max_size"),
+                        skip=skip)
+    report["rules"] = [r.as_dict() for r in others]
+    for r in others:
+        mark = "ok" if r.passed else ("FAIL" if r.severity == "error" else "warn")
+        lines.append(f"{r.rule}: {mark} ({r.message})")
+    failed_rules = [r for r in others if not r.passed and r.severity == "error"]
+    passed = seam.passed and not failed_rules
+    report["passed"] = passed
     worst = seam.worst_edge
     verdict = "passed" if seam.passed else "FAILED"
     lines.append(
@@ -118,7 +134,10 @@ def check_cube(path: str, options: dict) -> CheckResult:
             f"seam check failed beside faces {faces}: a face may be rotated, mirrored or "
             "swapped; see the per-edge table"
         )
-    return CheckResult("cube", seam.passed, report, lines, problem)
+    if failed_rules:
+        problem = "; ".join(filter(None, [problem, *(f"{r.rule}: {r.message}"
+                                                      for r in failed_rules)]))
+    return CheckResult("cube", passed, report, lines, problem)
 
 
 #: asset kind -> the function that checks it: ``(path, options) -> CheckResult``
@@ -253,7 +272,8 @@ def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit
             raise UsageError(f"{path}: no such file or folder")
     batch_options = junit_path or jobs > 1 or executor != "local" or scheduler
     if len(paths) == 1 and not batch_options and _is_single_cube(paths[0], layout):
-        _check_single_cube(paths[0], layout, threshold, corner_threshold, colorspace, as_json)
+        _check_single_cube(paths[0], layout, threshold, corner_threshold, colorspace, as_json,
+                           config_path, no_config)
         return
     if layout != "auto":
         raise UsageError("--layout applies to one cube PATH only; configure kinds per path "
@@ -262,8 +282,20 @@ def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit
                 scheduler, config_path, no_config, normal_convention, verbose)
 
 
-def _check_single_cube(path, layout, threshold, corner_threshold, colorspace, as_json):
+def _check_single_cube(path, layout, threshold, corner_threshold, colorspace, as_json,
+                       config_path=None, no_config=False):
+    from ..io.assets import find_config, load_config
+
+    if config_path is not None and not os.path.isfile(config_path):
+        raise UsageError(f"--config {config_path}: no such file")
+    config = load_config(None if no_config else (config_path or find_config()))
+    settings = config.settings_for(os.path.abspath(path))[1]
+    if threshold is None and "cube.seams" in settings["thresholds"]:
+        threshold = float(settings["thresholds"]["cube.seams"])
+    if corner_threshold is None and "cube.seams.corner" in settings["thresholds"]:
+        corner_threshold = float(settings["thresholds"]["cube.seams.corner"])
     options = {
+        "settings": settings,
         "layout": layout,
         "threshold": threshold,
         "corner_threshold": corner_threshold,
