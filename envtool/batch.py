@@ -8,7 +8,9 @@ a report back, never pixels: on a cluster the files must be on storage every
 worker sees under the same path (an NFS/SMB share, a mounted bucket).
 
 Results come back in the order of the tasks whatever order they finish in, so
-a report is the same byte for byte however it was computed.
+a report is the same byte for byte however it was computed. Small tasks are
+sent in chunks of up to 8 (at least four chunks per worker), so that one round
+trip carries several assets.
 
 Executors
 ---------
@@ -149,18 +151,47 @@ def run_tasks(
     return _run_processes(func, tasks, jobs, progress)
 
 
+def _apply_chunk(func, chunk):
+    # One round trip for several small tasks.
+    return [func(t) for t in chunk]
+
+
+def _worker_init():
+    # One thread per worker process: the processes are the parallelism, and
+    # OpenImageIO's own thread pool (one thread per core by default) would
+    # oversubscribe the cores N times over.
+    try:
+        import OpenImageIO
+
+        OpenImageIO.attribute("threads", 1)
+    except ImportError:  # pragma: no cover - OpenImageIO is a dependency
+        pass
+
+
+def _chunks(tasks, workers: int) -> list[list[int]]:
+    # Indices of tasks in chunks of at most 8, at least 4 chunks per worker
+    # (so a slow chunk cannot leave the other workers idle for long).
+    size = max(1, min(8, len(tasks) // (4 * workers)))
+    return [list(range(i, min(i + size, len(tasks)))) for i in range(0, len(tasks), size)]
+
+
 def _run_processes(func, tasks, jobs, progress):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")
     results: list = [None] * len(tasks)
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        futures = {pool.submit(func, t): i for i, t in enumerate(tasks)}
+    workers = min(jobs, len(tasks))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                             initializer=_worker_init) as pool:
+        futures = {pool.submit(_apply_chunk, func, [tasks[i] for i in idx]): idx
+                   for idx in _chunks(tasks, workers)}
         for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()
+            idx = futures[fut]
+            for i, r in zip(idx, fut.result()):
+                results[i] = r
             if progress:
-                progress.advance()
+                progress.advance(len(idx))
     return results
 
 
@@ -187,12 +218,17 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
                 n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
                 dashboard_address=None))
             client = stack.enter_context(Client(cluster))
+        workers = max(1, len(client.scheduler_info().get("workers", {})) or jobs)
+        chunks = _chunks(tasks, workers)
         # pure=False: a task is re-run if asked twice (the files may have changed)
-        futures = client.map(func, tasks, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
+        futures = client.map(_apply_chunk, [func] * len(chunks),
+                             [[tasks[i] for i in idx] for idx in chunks], pure=False)
+        index = {f.key: idx for f, idx in zip(futures, chunks)}
         results: list = [None] * len(tasks)
         for fut in as_completed(futures):
-            results[index[fut.key]] = fut.result()
+            idx = index[fut.key]
+            for i, r in zip(idx, fut.result()):
+                results[i] = r
             if progress:
-                progress.advance()
+                progress.advance(len(idx))
         return results
