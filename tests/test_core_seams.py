@@ -236,6 +236,23 @@ def test_real_cube_broken_variants_fail():
     assert_all_broken_fail(cube[:, ::2, ::2])  # 256 faces, to keep the test fast
 
 
+def test_star_field_broken_variants_fail():
+    # star fields are noise-like at the texel scale: the coarse band has to see it
+    from envtool.io.cubes import read_cube
+
+    cube = read_cube(need(ASSETS / "cubemaps" / "eso_milkyway_1024")).faces
+    wanted = {"ny rotated 90", "py mirrored up-down", "py mirrored left-right",
+              "ny rotated 180", "ny swapped with nz",
+              "py swapped with pz", "px rotated 270"}
+    seen = 0
+    for name, broken in broken_variants(cube):
+        if name in wanted:
+            seen += 1
+            r = check_cube_seams(broken)
+            assert not r.passed, (name, r.worst_edge.as_dict())
+    assert seen == len(wanted)
+
+
 @pytest.fixture(scope="module")
 def venice():
     return read_float(need(ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"))

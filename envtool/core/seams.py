@@ -31,16 +31,21 @@ Metric (the "seam ratio")
    ``b0`` are ``w`` texels apart across the edge, like those of ``a0`` and
    ``a1``: on a correct cube the ratio is about 1 (about 0 with edge-inclusive
    sampling, where both faces store the edge itself).
-3. ``score = min(ratio(1), ratio(2), ratio(W))`` with ``W = N / 32`` (at least
-   2): the one-texel ratio keeps a sharp content edge lying along a cube edge
-   from failing, the wider bands keep blocky faces (nearest lookups repeat
-   source pixels near cube edges, where texels are smallest) and noisy ones
-   from failing. A broken face is unrelated to its neighbour at every scale.
+3. ``score = min(2 min(ratio(1), ratio(2)), ratio(W))`` with ``W = N / 32``
+   (at least 2; for ``N < 64`` the scales are 1 and 2, and ``W = 2``). The
+   fine scales keep a sharp content edge lying along a cube edge, and blocky
+   faces (nearest lookups repeat source pixels near cube edges, where texels
+   are smallest), from failing at the coarse scale; the coarse scale sees a
+   broken face in content that is noise-like at the texel scale. The fine
+   ratios count double because unrelated lines of a star field already differ
+   by only about 1.4 times the variation inside a face at 1-2 texels: only a
+   fine ratio below 0.95 (threshold / 2) is evidence of continuity there.
+   ``cross`` and ``inner`` are reported at the scale that gave the score.
 4. An edge passes when ``score <= threshold`` (default 1.9). Measured on seven
    real HDRIs resampled to cubes in five ways (``docs/check.md``): correct
    cubes score at most 1.75, cubes with one face rotated, mirrored or swapped
-   at least 2.02 (the median is far higher), except on star fields, whose
-   rotated or mirrored faces look alike (about 1.5).
+   at least 2.02 (the median is far higher); the edge-inclusive real cubes
+   score 0, their broken variants at least 2.3.
 5. Corners: the same multi-scale ratio on ``w x w`` blocks at the corner of each
    of the three faces (``cross``: mean difference between the three corner
    blocks; ``inner``: between each corner block and the next block inward
@@ -67,6 +72,7 @@ __all__ = [
     "band_width",
     "band_widths",
     "SEAM_FLOOR",
+    "FINE_WEIGHT",
     "SIDES",
     "CubeEdge",
     "CubeCorner",
@@ -84,6 +90,8 @@ __all__ = [
 DEFAULT_SEAM_THRESHOLD = 1.9
 #: Default pass threshold of the corner ratio (corners are single small patches, noisier).
 DEFAULT_CORNER_THRESHOLD = 4.0
+#: Weight of the fine-scale (1- and 2-texel) ratios against the coarse one (see step 3).
+FINE_WEIGHT = 2.0
 #: Floor added to the inner variation, in perceptual units (``p`` in [0, 1)).
 SEAM_FLOOR = 1e-3
 
@@ -344,8 +352,8 @@ class SeamReport:
     size: int
     passed: bool
     metric: str = field(
-        default="seam ratio min over w in {1, 2, N/32} of mean|a0-b0| / "
-        "(mean(|a0-a1|+|b0-b1|)/2 + 1e-3), p = y/(1+y), y = x / median luminance"
+        default="seam ratio r(w) = mean|a0-b0| / (mean(|a0-a1|+|b0-b1|)/2 + 1e-3), "
+        "score = min(2 min(r(1), r(2)), r(N/32)), p = y/(1+y), y = x / median luminance"
     )
 
     @property
@@ -448,9 +456,15 @@ def band_widths(size: int) -> tuple[int, ...]:
 
 
 def _best_scale(measures: list[tuple[float, float]]) -> tuple[float, float, float]:
-    scores = [c / (i + SEAM_FLOOR) for c, i in measures]
-    k = int(np.argmin(scores))
-    return measures[k][0], measures[k][1], scores[k]
+    # measures: (cross, inner) at band_widths(N) in increasing order; the last is the
+    # coarse scale. score = min(FINE_WEIGHT * min(fine ratios), coarse ratio).
+    ratios = [c / (i + SEAM_FLOOR) for c, i in measures]
+    if len(ratios) == 1:
+        return measures[0][0], measures[0][1], ratios[0]
+    k_fine = int(np.argmin(ratios[:-1]))
+    fine, coarse = FINE_WEIGHT * ratios[k_fine], ratios[-1]
+    k = k_fine if fine < coarse else len(ratios) - 1
+    return measures[k][0], measures[k][1], min(fine, coarse)
 
 
 def check_cube_seams(
@@ -487,8 +501,8 @@ def check_cube_seams(
 
     Notes
     -----
-    ``score = min over w in {1, 2, N/32} of mean|a0 - b0| / (mean(|a0 - a1| +
-    |b0 - b1|) / 2 + 1e-3)`` in the domain ``p = y / (1 + y)``,
+    ``ratio(w) = mean|a0 - b0| / (mean(|a0 - a1| + |b0 - b1|) / 2 + 1e-3)`` and
+    ``score = min(2 min(ratio(1), ratio(2)), ratio(N/32))`` in the domain ``p = y / (1 + y)``,
     ``y = x / median luminance``, with ``a0, a1`` (``b0, b1``) the first and
     second ``w``-line bands of one face (the other) from the edge, box-filtered
     along it. See the module docstring.
