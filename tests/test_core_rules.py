@@ -318,3 +318,13 @@ def test_core_imports_no_click_or_oiio():
             "print('click' in sys.modules, 'OpenImageIO' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_normal_power_of_two_checks_both_edges():
+    enc = np.full((16, 24, 3), (0.5, 0.5, 1.0), np.float32)
+    r = {x.rule: x for x in rules.normal_map_rules(enc, power_of_two=True)}["normal.power_of_two"]
+    assert not r.passed and r.figure == 24
+    sq = rules.normal_map_rules(enc[:, :16], power_of_two=True, sizes=[16], max_size=16)
+    assert all(x.passed for x in sq if x.rule in ("normal.power_of_two", "normal.size"))
+    big = rules.rule_allowed_size("normal", 32, sizes=[16, 64], max_size=16)
+    assert not big.passed and "not one of [16, 64]" in big.message and "above" in big.message

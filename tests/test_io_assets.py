@@ -218,3 +218,21 @@ def test_meshes(tmp_path):
     plain = reports["plain.obj"]
     assert plain.status == "failed" and plain.results[0].rule == "mesh.tangent_present"
     assert reports["bare.obj"].status == "skipped"
+
+
+def test_symlink_loop_and_nested_cube_folder(tmp_path):
+    from test_core_rules import smooth_cube
+
+    (tmp_path / "a" / "sky" / "extra").mkdir(parents=True)
+    write_cube(tmp_path / "a" / "sky" / "{face}.exr", smooth_cube(4))
+    write_image(tmp_path / "a" / "sky" / "extra" / "pano.exr", np.ones((4, 8, 3), np.float32))
+    os.symlink(tmp_path / "a", tmp_path / "a" / "sky" / "extra" / "loop")
+    shown = [Path(t.display).relative_to(tmp_path).as_posix()
+             for t in assets.find_assets([tmp_path])]
+    assert shown == ["a/sky", "a/sky/extra/pano.exr"]
+
+
+def test_literal_path_with_glob_characters(tmp_path):
+    odd = tmp_path / "sky[1].exr"
+    write_image(odd, np.ones((4, 8, 3), np.float32))
+    assert [t.path for t in assets.find_assets([str(odd)])] == [str(odd)]

@@ -688,8 +688,11 @@ def normal_map_rules(encoded: np.ndarray, *, bits: int = 8, colour_tags=(),
     out = []
     size = max(x.shape[:2])
     if power_of_two and "normal.power_of_two" not in skip:
-        out.append(rule_power_of_two("normal", max(x.shape[:2])))
-        out.append(rule_power_of_two("normal", min(x.shape[:2])))
+        h, w = (int(v) for v in x.shape[:2])
+        ok = _is_power_of_two(h) and _is_power_of_two(w)
+        bad_edge = w if not _is_power_of_two(w) else h
+        out.append(_result("normal.power_of_two", ok, w if ok else bad_edge, 0,
+                           f"{w} x {h} is {'' if ok else 'not '}a power of two on both edges"))
     if (sizes or max_size is not None) and "normal.size" not in skip:
         out.append(rule_allowed_size("normal", size, sizes=sizes, max_size=max_size))
     if "normal.length" not in skip:

@@ -21,7 +21,10 @@ Kinds
 ``cube`` (a face folder, or an image in a cross or strip layout: 4:3, 3:4,
 6:1, 1:6), ``latlong`` (an image of 2:1), ``normal`` (an integer image whose
 content is mostly blue with red and green about 0.5 on average; names are
-not trusted: a model called "NormalTest" has a base colour map too), ``mesh`` (by extension; a
+not trusted: a model called "NormalTest" has a base colour map too; the
+decoded length is not used to decide, since real maps are often far from unit
+length: ambientCG's Moss002 has a median of 0.48, and ``normal.length`` is the
+rule that reports it), ``mesh`` (by extension; a
 mesh with neither UVs nor TANGENT is skipped, having no tangent space). An
 image of none of these kinds (a base colour, a height map) is skipped. A
 configured pattern's ``kind`` overrides all of this.
@@ -392,23 +395,26 @@ def _display(path: Path, given: str, given_path: Path) -> str:
         return str(path)
 
 
-def _walk(folder: Path):
-    # Files and cube folders under ``folder``, hidden entries left out, sorted.
-    if _cube_folder(folder):
-        yield folder, True
-        # other files in a cube folder are still candidates
-        for entry in sorted(folder.iterdir()):
-            stem = os.path.splitext(entry.name)[0].lower()
-            if entry.is_file() and not entry.name.startswith(".") and \
-                    stem not in FACE_TOKEN_ALIASES:
-                yield entry, False
+def _walk(folder: Path, seen: set | None = None):
+    # Files and cube folders under ``folder``, hidden entries left out, sorted;
+    # each real folder once (symbolic-link loops end).
+    seen = set() if seen is None else seen
+    real = os.path.realpath(folder)
+    if real in seen:
         return
+    seen.add(real)
+    cube = _cube_folder(folder)
+    if cube:
+        yield folder, True
     for entry in sorted(folder.iterdir()):
         if entry.name.startswith(".") or entry.name in _SKIP_DIRS:
             continue
         if entry.is_dir():
-            yield from _walk(entry)
+            yield from _walk(entry, seen)
         elif entry.is_file():
+            stem, ext = os.path.splitext(entry.name)
+            if cube and ext.lower() in IMAGE_EXTENSIONS and stem.lower() in FACE_TOKEN_ALIASES:
+                continue  # a face of the cube already yielded
             yield entry, False
 
 
@@ -451,7 +457,7 @@ def find_assets(paths, config: CheckConfig | None = None) -> list[CheckTask]:
         if "{face}" in given:
             add(Path(given), given, True)
             continue
-        if glob.has_magic(given):
+        if glob.has_magic(given) and not os.path.exists(given):
             matches = sorted(glob.glob(given, recursive=True))
             if not matches:
                 raise UsageError(f"{given}: the pattern matches no file; check the path")
