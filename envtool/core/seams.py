@@ -11,7 +11,8 @@ variation inside.
 Metric (the "seam ratio")
 -------------------------
 1. Perceptual domain. Colour channels (alpha left out) are clamped to ``>= 0``,
-   divided by the median luminance ``m`` of the cube (exposure invariance) and
+   divided by the median luminance ``m`` of the cube (the mean of the colour
+   channels, over at most ~65,000 texels at a fixed stride; exposure invariance) and
    compressed with ``p = y / (1 + y)`` (Reinhard): ``p`` is in ``[0, 1)``, the
    median sits at 0.5, and a sun of 50,000 weighs at most 1 like any other
    saturated texel, so it cannot dominate an edge.
@@ -43,7 +44,7 @@ Metric (the "seam ratio")
    ``cross`` and ``inner`` are reported at the scale that gave the score.
 4. An edge passes when ``score <= threshold`` (default 1.9). Measured on seven
    real HDRIs resampled to cubes in five ways (``docs/check.md``): correct
-   cubes score at most 1.75, cubes with one face rotated, mirrored or swapped
+   cubes score at most 1.76, cubes with one face rotated, mirrored or swapped
    at least 2.02 (the median is far higher); the edge-inclusive real cubes
    score 0, their broken variants at least 2.3.
 5. Corners: the same multi-scale ratio on ``w x w`` blocks at the corner of each
@@ -274,9 +275,10 @@ def perceptual(faces: np.ndarray, *, alpha_channel: int | None = None) -> np.nda
     Returns
     -------
     ndarray, shape ``(6, N, N, C')``, float64, in ``[0, 1)``
-        ``p = y / (1 + y)``, ``y = max(x, 0) / m``, ``m`` the median over the
-        texels of the mean of the colour channels (their mean if the median
-        is 0, 1 if that is 0 too). ``C' = C`` without alpha.
+        ``p = y / (1 + y)``, ``y = max(x, 0) / m``, ``m`` the median of the
+        mean of the colour channels over the texels (at most ~65,000 of them,
+        taken at a fixed stride; their mean if the median is 0, 1 if that is
+        0 too). ``C' = C`` without alpha.
     """
     x = _colour(np.asarray(faces), alpha_channel)
     return _tone(x, _exposure(x))
