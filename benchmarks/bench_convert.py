@@ -526,7 +526,8 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
         "error over all texels and channels divided by the truth's RMS over all texels; "
         f"*edge RMSE*: the same error over the texels within {BAND} texels of any face edge, "
         "divided by the same all-texel RMS (in brackets: divided by the RMS of the truth in "
-        "that band). *RMSE without the sun*: the same over the texels the sun's support does not "
+        "that band; the band holds more than its share of the narrow lobes and stripes, "
+        "placed on edges and corners on purpose, so every method's error is larger there). *RMSE without the sun*: the same over the texels the sun's support does not "
         "touch, divided by the truth's RMS there (the sun, 0.008 rad across, is about half a "
         "texel at 128 faces: "
         "what a point sampler gets there is luck). *energy*: |sum texel x Omega / sum pixel x Omega - 1| over all channels.",
