@@ -188,7 +188,7 @@ def _run_processes(func, tasks, jobs, progress):
                    for idx in _chunks(tasks, workers)}
         for fut in as_completed(futures):
             idx = futures[fut]
-            for i, r in zip(idx, fut.result()):
+            for i, r in zip(idx, fut.result(), strict=True):
                 results[i] = r
             if progress:
                 progress.advance(len(idx))
@@ -223,11 +223,11 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
         # pure=False: a task is re-run if asked twice (the files may have changed)
         futures = client.map(_apply_chunk, [func] * len(chunks),
                              [[tasks[i] for i in idx] for idx in chunks], pure=False)
-        index = {f.key: idx for f, idx in zip(futures, chunks)}
+        index = {f.key: idx for f, idx in zip(futures, chunks, strict=True)}
         results: list = [None] * len(tasks)
         for fut in as_completed(futures):
             idx = index[fut.key]
-            for i, r in zip(idx, fut.result()):
+            for i, r in zip(idx, fut.result(), strict=True):
                 results[i] = r
             if progress:
                 progress.advance(len(idx))

@@ -150,6 +150,7 @@ def test_only_skipped_warns(tmp_path):
     (["--normal-convention", "metal"], "--normal-convention"),
     (["--config", "nowhere.toml"], "nowhere.toml"),
     (["--layout", "hcross", "good/pano.exr"], "one cube PATH"),
+    (["--colorspace", "srgb", "good/pano.exr"], "--colorspace applies to one cube PATH"),
 ])
 def test_usage_errors(good, args, needle):
     result = run(good, *args)
@@ -195,8 +196,8 @@ def test_single_cube_keeps_its_table_and_runs_the_other_rules(tmp_path, monkeypa
     monkeypatch.chdir(tmp_path)
     cube = smooth_cube(12)
     cube[1, 0, 0, 0] = -0.5
-    write_cube(tmp_path / "sky" / "{face}.exr", cube) if (tmp_path / "sky").mkdir() is None \
-        else None
+    (tmp_path / "sky").mkdir()
+    write_cube(tmp_path / "sky" / "{face}.exr", cube)
     result = run("sky")
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()

@@ -224,7 +224,8 @@ def grid(n=4):
     p = np.stack([xs, ys, 0.1 * np.sin(3 * xs)], -1).reshape(-1, 3)
     uv = np.stack([xs, ys], -1).reshape(-1, 2)
     idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     from envtool.core.tangents import angle_weighted_normals
 

@@ -7,14 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_core_rules import smooth_cube, smooth_latlong
 
 from envtool.core.normals import encode_normals, gaussian_prefilter, height_to_normals
 from envtool.errors import UsageError
 from envtool.io import assets
 from envtool.io.cubes import write_cube
 from envtool.io.images import write_image
-
-from test_core_rules import smooth_cube, smooth_latlong
 
 
 def normal_map(convention="opengl", n=32, seed=0):
@@ -200,9 +199,9 @@ def test_unreadable_file_is_an_error_report(tmp_path):
 
 
 def test_meshes(tmp_path):
-    from envtool.io.meshes import write_gltf
-
     from test_core_rules import grid, per_vertex_tangents
+
+    from envtool.io.meshes import write_gltf
 
     p, n, uv, f = grid()
     t = per_vertex_tangents(p, n, uv, f)

@@ -275,8 +275,9 @@ def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit
         _check_single_cube(paths[0], layout, threshold, corner_threshold, colorspace, as_json,
                            config_path, no_config)
         return
-    if layout != "auto":
-        raise UsageError("--layout applies to one cube PATH only; configure kinds per path "
+    if layout != "auto" or colorspace != "auto":
+        option = "--layout" if layout != "auto" else "--colorspace"
+        raise UsageError(f"{option} applies to one cube PATH only; configure kinds per path "
                          "pattern in the configuration instead")
     _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, executor,
                 scheduler, config_path, no_config, normal_convention, verbose)
