@@ -268,7 +268,7 @@ def test_batch_goes_on_after_a_bad_input_and_fails(tmp_path):
     (tmp_path / "good.hdr").write_bytes(SAMPLE.read_bytes())
     (tmp_path / "bad.hdr").write_bytes(b"garbage")
     r = run("convert", tmp_path / "bad.hdr", tmp_path / "good.hdr",
-            "-o", tmp_path / "{stem}.exr", "--to", "hcross", "--size", "8")
+            "-o", tmp_path / "{stem}.exr", "--to", "hcross", "--size", "8", "--no-check")
     assert r.exit_code == 1
     assert "bad.hdr" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert (tmp_path / "good.exr").exists() and not (tmp_path / "bad.exr").exists()

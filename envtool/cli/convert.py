@@ -365,9 +365,13 @@ def _run_batch(items, options: ConvertOptions, jobs: int):
     tasks = [(inp, out, options) for inp, out in items]
     if jobs == 1 or len(tasks) == 1:
         return [_convert_task(t) for t in tasks]
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as pool:
+    # "spawn", not fork: OpenImageIO and the resamplers keep threads, and a
+    # forked child can inherit a lock held by one of them and hang
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
         return list(pool.map(_convert_task, tasks))  # in input order: deterministic report
 
 
