@@ -185,11 +185,20 @@ def test_result_does_not_depend_on_thread_count(monkeypatch):
     rng = np.random.default_rng(3)
     image = rng.random((64, 128, 3), dtype=np.float32)
     monkeypatch.setattr(P, "_BLOCK_SAMPLES", 64)  # many small blocks
-    monkeypatch.setattr(P, "worker_count", lambda: 1)
-    one = P.latlong_to_cube(image, 16, filter="area")
-    monkeypatch.setattr(P, "worker_count", lambda: 4)
-    four = P.latlong_to_cube(image, 16, filter="area")
-    assert one.tobytes() == four.tobytes()
+    from envtool.core import parallel
+
+    results = []
+    for workers in (1, 4):
+        monkeypatch.setattr(parallel, "worker_count", lambda w=workers: w)
+        results.append(
+            [
+                P.latlong_to_cube(image, 16, filter="area").tobytes(),  # exact, per face
+                P.latlong_to_cube(image, 16, filter="bilinear").tobytes(),  # row blocks
+                P.angular_to_cube(image[:, :64], 16, filter="area").tobytes(),  # sub-texels
+                P.cube_to_latlong(np.ones((6, 8, 8, 3), np.float32) * image[0, 0], 16).tobytes(),
+            ]
+        )
+    assert results[0] == results[1]
 
 
 def test_bad_arguments():

@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from . import conventions
+from . import conventions, parallel
 
 __all__ = ["latlong_to_cube_area"]
 
@@ -220,6 +220,7 @@ def latlong_to_cube_area(
     convention: conventions.LatLongConvention,
     *,
     canonical_to_world,
+    progress=None,
 ) -> np.ndarray:
     """Exact box-filtered cube faces of a lat-long image.
 
@@ -244,11 +245,12 @@ def latlong_to_cube_area(
     integral = _ColumnIntegral(np.asarray(image, dtype=np.float32), inclusive)
     col_lo, col_hi = _column_bounds_u(width, inclusive)
     # polar texels near the face edge are ~1.4 / N wide in longitude: give
-    # each at least about four rays
-    rays = max(1, int(math.ceil(4.0 * 2 * math.pi / width / (1.4 / n))))
+    # each at least two rays
+    rays = max(1, int(math.ceil(2.0 * 2 * math.pi / width / (1.4 / n))))
     rays = min(rays, 64)
-    canonical = []
-    for g in range(6):
+    canonical: list = [None] * 6
+
+    def run_face(g: int) -> None:
         if g in (2, 3):
             mass, omega = _polar_face(integral, n, g == 2, col_lo, col_hi, rays)
         else:
@@ -256,5 +258,8 @@ def latlong_to_cube_area(
             mass, omega = _side_face(integral, n, offset, col_lo, col_hi)
         with np.errstate(invalid="ignore", divide="ignore"):
             face = mass / omega[..., None]
-        canonical.append(face.astype(np.float32))
+        canonical[g] = face.astype(np.float32)
+
+    # the polar faces are the longest tasks: start them first
+    parallel.run_parallel(run_face, [(2,), (3,), (0,), (1,), (4,), (5,)], progress)
     return canonical_to_world(canonical)

@@ -26,15 +26,13 @@ Filters
 from __future__ import annotations
 
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
 
 from ..errors import InvalidInputError, UsageError
-from . import conventions, sampling
+from . import conventions, parallel, sampling
 
 __all__ = [
     "RESAMPLE_FILTERS",
@@ -62,38 +60,6 @@ AREA_RATIO = 1.5
 _BLOCK_SAMPLES = 1 << 18
 
 Progress = Callable[[float], None] | None
-
-
-def worker_count() -> int:
-    """Threads used by the resamplers: the CPUs this process may run on, at most 8."""
-    try:
-        available = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        available = os.cpu_count() or 1
-    return max(1, min(8, available))
-
-
-def _run_parallel(func, tasks, progress: Progress) -> None:
-    """Run ``func(*task)`` for every task on a thread pool (numpy releases the GIL).
-
-    Tasks write disjoint parts of a preallocated output, so the result does not
-    depend on the number of threads or the order in which they finish.
-    """
-    workers = worker_count()
-    done = 0
-    if workers == 1 or len(tasks) == 1:
-        for task in tasks:
-            func(*task)
-            done += 1
-            if progress is not None:
-                progress(done / len(tasks))
-        return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for future in as_completed([pool.submit(func, *task) for task in tasks]):
-            future.result()
-            done += 1
-            if progress is not None:
-                progress(done / len(tasks))
 
 
 # ------------------------------------------------------------------ resolution
@@ -373,12 +339,13 @@ def projection_to_cube(
     ):
         from .area import latlong_to_cube_area
 
-        faces = latlong_to_cube_area(
-            img, n, conv, canonical_to_world=lambda c: _canonical_to_world(c, conv.to_canonical)
+        return latlong_to_cube_area(
+            img,
+            n,
+            conv,
+            canonical_to_world=lambda c: _canonical_to_world(c, conv.to_canonical),
+            progress=progress,
         )
-        if progress is not None:
-            progress(1.0)
-        return faces
     if projection == "latlong":
         tables = _latlong_face_xy(fine, img.shape[:2], conv)
         boundary = "clamp" if conv.edge_inclusive else "latlong"
@@ -401,7 +368,7 @@ def projection_to_cube(
             faces[f, r0:r1] = np.einsum("aibjc,aibj->abc", block, weights[r0:r1])
 
     tasks = [(f, r0) for f in range(6) for r0 in range(0, n, rows_per_block)]
-    _run_parallel(run_block, tasks, progress)
+    parallel.run_parallel(run_block, tasks, progress)
     return faces
 
 
@@ -580,7 +547,7 @@ def cube_to_projection(
         else:  # uniform sub-pixel weights; the disc mask already applied
             out[r0:r1] = block.mean(axis=(1, 3))
 
-    _run_parallel(run_block, [(r0,) for r0 in range(0, height, rows_per_block)], progress)
+    parallel.run_parallel(run_block, [(r0,) for r0 in range(0, height, rows_per_block)], progress)
     return out
 
 
