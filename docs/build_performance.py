@@ -1,0 +1,59 @@
+"""Assemble docs/performance.md from the benchmark fragments docs/_perf_*.md.
+
+Each benchmark script writes its own fragment (its table, machine, date and
+load); this script puts the summary on top and the fragments below it:
+
+    python docs/build_performance.py
+"""
+
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ORDER = ["convert", "normals", "tangents", "preview", "check"]
+
+HEAD = """# Performance
+
+Every quality knob has a measured cost and a measured error. The figures below
+were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
+on 2026-12-13, by the scripts in `benchmarks/` (one per command, each writing
+the section below it). The machine was shared with other work while they ran;
+each section gives the load it saw, and single-run process figures vary by up
+to 2x with it. Compute timings are best of 3 in one process.
+
+## Targets
+
+| command | target | measured | |
+|---|---|---|---|
+| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.158 s vs 0.846 s = 0.19 x | PASS |
+| convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
+| convert | whole process 4096x2048 -> 1024 under 600 MiB | 413 MiB, 2.2 s (py360convert script: 601 MiB, 3.1 s) | PASS |
+| bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.23 s; sobel 0.28, scharr 0.29, prewitt 0.42 s | PASS |
+| bake-normals | whole process peak <= 4 x the float32 output | 339-403 MiB = 1.8-2.1 x | PASS |
+| tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB | PASS |
+| tangents | Lengyel 1M triangles <= 2 s | 1.3 s | PASS |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.054-0.063 s | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.47 s (0.71 s with frame lines) | PASS |
+
+For context (from the brief, same machine): cmft converts a 4096x2048 HDR to
+six 1024 faces in 0.41 s whole process (227 MiB) but samples texel corners and
+clamps the seam; py360convert takes about 1 s (505 MiB).
+
+"""
+
+
+def main() -> None:
+    parts = [HEAD]
+    for name in ORDER:
+        fragment = DOCS / f"_perf_{name}.md"
+        if fragment.exists():
+            text = fragment.read_text().strip()
+            text = "\n".join(line for line in text.splitlines() if not line.startswith("<!--"))
+            if text.startswith("### "):
+                text = "## " + text[4:]
+            parts.append(text + "\n")
+    (DOCS / "performance.md").write_text("\n".join(parts))
+    print("wrote", DOCS / "performance.md")
+
+
+if __name__ == "__main__":
+    main()
