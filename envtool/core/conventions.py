@@ -34,6 +34,20 @@ table 8.19), identical in Vulkan (section 16.5.4), Direct3D and KTX2: face order
 
 with ``t = 0`` on the first (top) row of the face image and ``s = 0`` on its
 first column. Texel centres are at ``(i + 1/2) / N``.
+
+Normal maps
+-----------
+Tangent-space x runs to the right along the image's columns, y *up* the image
+(towards row 0), z out of the surface; stored as ``[R, G, B] = (n + 1) / 2``.
+OpenGL (the default: glTF, Blender, Unity) stores y, DirectX (Unreal, 3ds
+Max) stores -y: ``NORMAL_MAP_CONVENTIONS`` holds the sign of green.
+
+Tangents
+--------
+MikkTSpace, as glTF 2.0 prescribes for TANGENT: UVs with v up (a glTF or OBJ
+coordinate (u, v) enters as (u, 1 - v)), T follows +u, the bitangent is
+``B = w cross(N, T)`` with ``w = -1`` where the triangle's signed UV area is
+negative (mirrored UVs) and ``+1`` elsewhere.
 """
 
 from __future__ import annotations
@@ -63,6 +77,8 @@ __all__ = [
     "directions_to_sphere",
     "angular_directions",
     "directions_to_angular",
+    "NORMAL_MAP_CONVENTIONS",
+    "DEFAULT_NORMAL_MAP_CONVENTION",
 ]
 
 # --------------------------------------------------------------------------- cube
@@ -514,3 +530,14 @@ def directions_to_angular(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     rim = singular & (z > 0)
     q = np.where(rim, -1.0, q)
     return np.clip((p + 1) * 0.5, 0, 1), np.clip((1 - q) * 0.5, 0, 1)
+
+
+# ------------------------------------------------------------ normal maps, tangents
+
+#: Sign of the stored green (y) component per convention. Tangent-space x runs
+#: to the right along the image's columns, y *up* the image (towards row 0),
+#: z out of the surface. OpenGL (glTF, Blender, Unity) stores that y; DirectX
+#: (Unreal, 3ds Max, Substance's default) stores -y.
+NORMAL_MAP_CONVENTIONS: dict[str, float] = {"opengl": 1.0, "directx": -1.0}
+DEFAULT_NORMAL_MAP_CONVENTION = "opengl"
+

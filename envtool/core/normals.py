@@ -26,6 +26,7 @@ from typing import Literal
 import numpy as np
 
 from ..errors import InvalidInputError, UsageError
+from . import conventions
 
 __all__ = [
     "KERNELS",
@@ -89,10 +90,10 @@ KERNELS: dict[str, Kernel] = {
 }
 WRAP_MODES: tuple[str, ...] = ("repeat", "clamp", "mirror")
 #: Sign of the stored y component relative to the "y up" normal.
-NORMAL_MAP_CONVENTIONS: dict[str, float] = {"opengl": 1.0, "directx": -1.0}
+NORMAL_MAP_CONVENTIONS = conventions.NORMAL_MAP_CONVENTIONS  # written once, in conventions
 DEFAULT_KERNEL = "central"
 DEFAULT_WRAP = "repeat"
-DEFAULT_CONVENTION = "opengl"
+DEFAULT_CONVENTION = conventions.DEFAULT_NORMAL_MAP_CONVENTION
 
 #: Rows per chunk: temporaries stay ~a few MB whatever the image size.
 _CHUNK_ELEMENTS = 1 << 19
