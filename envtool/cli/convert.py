@@ -76,6 +76,9 @@ def fix_nonfinite(pixels, path: str, fix: bool):
     """Refuse NaN/Inf pixels with a count, or replace them with 0 (``--fix-nonfinite``)."""
     import numpy as np
 
+    # one float64 sum is finite exactly when every sample is (no float32 sum overflows it)
+    if np.isfinite(pixels.sum(dtype=np.float64)):
+        return pixels, 0
     bad = ~np.isfinite(pixels)
     count = int(bad.any(axis=-1).sum())
     if count == 0:

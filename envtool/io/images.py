@@ -344,7 +344,8 @@ def _decode(stored, *, native: bool, bits: int, decode: str, alpha, unassociated
         if srgb and alpha is not None:
             values[..., alpha] = _int_lut(bits, False)[stored[..., alpha]]
     else:
-        values = _int_lut(bits, False)[stored] if native else np.array(stored, np.float32)
+        # OpenImageIO hands over a fresh float array: use it in place, no copy
+        values = _int_lut(bits, False)[stored] if native else np.asarray(stored, np.float32)
         if srgb:
             if alpha is not None and not unassociated:
                 # associated alpha in an sRGB-encoded file stores encode(c) * a
