@@ -279,3 +279,37 @@ def test_batch_needs_stem_in_the_output(tmp_path):
     assert r.exit_code == 2 and "{stem}" in r.stderr
     r = run("convert", str(tmp_path / "*.nothing"), "-o", tmp_path / "{stem}.exr")
     assert r.exit_code == 2 and "matches no file" in r.stderr
+
+
+# ------------------------------------------------------------------ extremes
+
+
+def test_two_by_one_latlong_and_one_pixel_sphere(tmp_path):
+    tiny = write(tmp_path / "tiny.exr", [[[1.0, 2.0, 3.0], [3.0, 2.0, 1.0]]])
+    r = run("convert", tiny, "-o", tmp_path / "t_{face}.exr", "--json", "--float", "float")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["size"] == 1
+    faces = np.stack([read(tmp_path / f"t_{t}.exr") for t in C.FACE_TOKENS])
+    assert faces.shape == (6, 1, 1, 3) and np.isfinite(faces).all()
+    one = write(tmp_path / "one.exr", [[[0.5, 0.25, 4.0]]])
+    r = run("convert", one, "-o", tmp_path / "s.exr", "--from", "sphere", "--to", "hstrip",
+            "--size", "3", "--float", "float", "--no-check")
+    assert r.exit_code == 0, r.output
+    np.testing.assert_allclose(read(tmp_path / "s.exr"), np.broadcast_to([0.5, 0.25, 4.0], (3, 18, 3)))
+
+
+def test_huge_values_pass_through_float_output(tmp_path):
+    pixels = np.ones((16, 32, 3), np.float32)
+    pixels[5, 7] = 1e30
+    pixels[9, 20] = -1e30
+    src = write(tmp_path / "huge.exr", pixels)
+    r = run("convert", src, "-o", tmp_path / "h.exr", "--to", "hstrip", "--size", "32",
+            "--filter", "nearest", "--float", "float", "--no-check")
+    assert r.exit_code == 0, r.output
+    out = read(tmp_path / "h.exr")
+    assert out.max() == np.float32(1e30) and out.min() == np.float32(-1e30)
+    # the default half EXR saturates at the largest half instead of turning them into inf
+    r = run("convert", src, "-o", tmp_path / "half.exr", "--to", "hstrip", "--size", "32",
+            "--filter", "nearest", "--no-check")
+    assert r.exit_code == 0, r.output
+    assert read(tmp_path / "half.exr").max() == 65504
