@@ -301,6 +301,19 @@ def test_report_is_json_ready_and_names_faces():
     assert d["threshold"] == DEFAULT_SEAM_THRESHOLD
 
 
+def test_suspect_faces_name_the_broken_face():
+    cube = analytic_cube(32)
+    for f in range(6):
+        for k in (1, 2, 3):
+            b = cube.copy()
+            b[f] = np.rot90(cube[f], k)
+            assert check_cube_seams(b).suspect_faces == (cv.FACE_NAMES[f],)
+    b = cube.copy()
+    b[0], b[1] = cube[1], cube[0]  # opposite faces swapped: both fail on all four edges
+    assert check_cube_seams(b).suspect_faces == ("+X", "-X")
+    assert check_cube_seams(cube).suspect_faces == ()
+
+
 def test_threshold_changes_the_verdict():
     cube = analytic_cube(16)
     worst = check_cube_seams(cube).worst_edge.score

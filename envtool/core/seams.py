@@ -371,9 +371,25 @@ class SeamReport:
                 bad.update((r.edge.face_a, r.edge.face_b))
         return tuple(FACE_NAMES[f] for f in sorted(bad))
 
+    @property
+    def suspect_faces(self) -> tuple[str, ...]:
+        """The faces most likely to be the broken ones: those with the most failed
+        edges (at least two of their four), in face order. A rotated or mirrored
+        face fails on its own edges, while each neighbour fails on one edge only."""
+        counts = [0] * 6
+        for r in self.edges:
+            if not r.passed:
+                counts[r.edge.face_a] += 1
+                counts[r.edge.face_b] += 1
+        top = max(counts)
+        if top < 2:
+            return ()
+        return tuple(FACE_NAMES[f] for f in range(6) if counts[f] == top)
+
     def as_dict(self) -> dict:
         return {
             "passed": self.passed,
+            "suspect_faces": list(self.suspect_faces),
             "threshold": self.threshold,
             "corner_threshold": self.corner_threshold,
             "size": self.size,
