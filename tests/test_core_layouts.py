@@ -180,3 +180,25 @@ def test_nan_and_huge_values_pass_through_untouched():
     for layout in LAYOUTS:
         back = unpack_layout(pack_layout(faces, layout), layout)
         np.testing.assert_array_equal(back, faces)  # NaN == NaN in assert_array_equal
+
+
+try:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover - hypothesis is in the test extra
+    given = None
+
+if given is not None:
+
+    @settings(max_examples=60, deadline=None)
+    @given(
+        layout=st.sampled_from(LAYOUTS),
+        n=st.integers(1, 9),
+        c=st.integers(1, 5),
+        seed=st.integers(0, 2**32 - 1),
+    )
+    def test_property_round_trip_and_detection(layout, n, c, seed):
+        faces = np.random.default_rng(seed).standard_normal((6, n, n, c)).astype(np.float32)
+        image = pack_layout(faces, layout)
+        assert layout_from_shape(*image.shape[:2]) == layout
+        np.testing.assert_array_equal(unpack_layout(image, layout), faces)

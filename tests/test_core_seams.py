@@ -179,10 +179,20 @@ def test_analytic_cube_broken_variants_fail():
 
 
 def test_constant_and_black_cubes_pass_without_dividing_by_zero():
-    for value in (0.0, 1.0, 1e6):
+    for value in (0.0, 1.0, 1e6, 3e38):
         r = check_cube_seams(np.full((6, 8, 8, 3), value, np.float32))
         assert r.passed
         assert all(e.score == 0.0 and np.isfinite(e.score) for e in r.edges)
+
+
+def test_huge_and_tiny_values_stay_finite():
+    cube = analytic_cube(16)
+    for scale in (1e-30, 1e30):
+        r = check_cube_seams((cube * scale).astype(np.float32))
+        assert r.passed and all(np.isfinite(e.score) for e in r.edges + r.corners)
+    b = cube.copy()
+    b[2] = np.rot90(cube[2])
+    assert not check_cube_seams((b * np.float32(1e30)).astype(np.float32)).passed
 
 
 def test_one_texel_faces_pass_with_score_zero():
