@@ -247,11 +247,14 @@ def edge_texels(size: int, face: int, side: str, depth: int = 0) -> tuple[np.nda
     raise ValueError(f"unknown side {side!r}")
 
 
-def _exposure(x: np.ndarray) -> float:
-    # Median of the per-texel mean of the (clamped) colour channels, on at most ~65k texels.
-    lum = np.maximum(x, 0.0).mean(axis=-1, dtype=np.float64).reshape(-1)
-    step = max(1, lum.size // 65536)
-    m = float(np.median(lum[::step]))
+def _exposure(x: np.ndarray, keep: list[int] | None = None) -> float:
+    # Median of the per-texel mean of the (clamped) colour channels, on at most ~65k
+    # texels taken at a fixed stride (no full-size temporaries).
+    flat = x.reshape(-1, x.shape[-1])
+    step = max(1, flat.shape[0] // 65536)
+    sample = flat[::step] if keep is None else flat[::step][:, keep]
+    lum = np.maximum(sample.astype(np.float64), 0.0).mean(axis=-1)
+    m = float(np.median(lum))
     if not m > 0:
         m = float(lum.mean())
     return m if m > 0 else 1.0
@@ -280,13 +283,16 @@ def perceptual(faces: np.ndarray, *, alpha_channel: int | None = None) -> np.nda
         taken at a fixed stride; their mean if the median is 0, 1 if that is
         0 too). ``C' = C`` without alpha.
     """
-    x = _colour(np.asarray(faces), alpha_channel)
+    f = np.asarray(faces)
+    keep = _colour_channels(f.shape[-1], alpha_channel)
+    x = f if keep is None else f[..., keep]
     return _tone(x, _exposure(x))
 
 
-def _colour(f: np.ndarray, alpha_channel: int | None) -> np.ndarray:
-    keep = [c for c in range(f.shape[-1]) if c != alpha_channel] or list(range(f.shape[-1]))
-    return f if len(keep) == f.shape[-1] else f[..., keep]
+def _colour_channels(channels: int, alpha_channel: int | None) -> list[int] | None:
+    # Indices of the colour channels, or None for all of them.
+    keep = [c for c in range(channels) if c != alpha_channel] or list(range(channels))
+    return None if len(keep) == channels else keep
 
 
 @dataclass(frozen=True)
@@ -403,13 +409,15 @@ class SeamReport:
 
 class _Toned:
     # The cube in the perceptual domain, computed only where it is looked at.
-    def __init__(self, x: np.ndarray):
+    def __init__(self, x: np.ndarray, keep: list[int] | None):
         self.x = x
-        self.m = _exposure(x)
+        self.keep = keep
+        self.m = _exposure(x, keep)
         self.shape = x.shape
 
     def __getitem__(self, key):
-        return _tone(self.x[key], self.m)
+        part = self.x[key]
+        return _tone(part if self.keep is None else part[..., self.keep], self.m)
 
 
 def _band(p: _Toned, face: int, side: str, start: int, width: int, reverse: bool) -> np.ndarray:
@@ -540,7 +548,7 @@ def check_cube_seams(
             "(replace them first, e.g. with --fix-nonfinite when converting)"
         )
     n = f.shape[1]
-    p = _Toned(_colour(f, alpha_channel))
+    p = _Toned(f, _colour_channels(f.shape[-1], alpha_channel))
     trivial = n == 1
     widths = band_widths(n)
     edge_reports = []
