@@ -26,8 +26,12 @@ def smooth_cube(n=32) -> np.ndarray:
     d = cv.face_directions(n, dtype=np.float64)
     x, y, z = d[..., 0], d[..., 1], d[..., 2]
     return np.stack(
-        [np.exp(np.sin(2.1 * x + 0.7 * y) + 0.5 * z), np.exp(0.8 * np.cos(1.7 * z - 0.9 * x)),
-         0.2 + np.exp(y + 0.3 * x)], axis=-1
+        [
+            np.exp(np.sin(2.1 * x + 0.7 * y) + 0.5 * z),
+            np.exp(0.8 * np.cos(1.7 * z - 0.9 * x)),
+            0.2 + np.exp(y + 0.3 * x),
+        ],
+        axis=-1,
     ).astype(np.float32)
 
 
@@ -134,8 +138,10 @@ def test_wrong_aspect(tmp_path):
     # a 2:1 image is a lat-long asset of its own; as a cube layout it has the wrong aspect
     path = tmp_path / "pano.exr"
     write_image(path, np.ones((16, 32, 3), np.float32))
-    for layout, needle in (("hcross", "hcross image must be 4:3"),
-                           ("vstrip", "vstrip image must be 1:6")):
+    for layout, needle in (
+        ("hcross", "hcross image must be 4:3"),
+        ("vstrip", "vstrip image must be 1:6"),
+    ):
         result = run(path, "--layout", layout)
         assert result.exit_code == 1
         line = one_error_line(result)

@@ -75,7 +75,12 @@ def test_cells_match_the_documented_pictures():
     assert cells == {py: (0, 1), nx: (1, 0), pz: (1, 1), px: (1, 2), nz: (1, 3), ny: (2, 1)}
     v = get_layout("vcross").cells
     assert {f: (c.row, c.column) for f, c in enumerate(v)} == {
-        py: (0, 1), nx: (1, 0), pz: (1, 1), px: (1, 2), ny: (2, 1), nz: (3, 1)
+        py: (0, 1),
+        nx: (1, 0),
+        pz: (1, 1),
+        px: (1, 2),
+        ny: (2, 1),
+        nz: (3, 1),
     }
     assert [c.quarter_turns for c in v] == [0, 0, 0, 0, 0, 2]
     for strip in ("hstrip", "vstrip"):

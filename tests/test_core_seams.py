@@ -251,9 +251,15 @@ def test_star_field_broken_variants_fail():
     from envtool.io.cubes import read_cube
 
     cube = read_cube(need(ASSETS / "cubemaps" / "eso_milkyway_1024")).faces
-    wanted = {"ny rotated 90", "py mirrored up-down", "py mirrored left-right",
-              "ny rotated 180", "ny swapped with nz",
-              "py swapped with pz", "px rotated 270"}
+    wanted = {
+        "ny rotated 90",
+        "py mirrored up-down",
+        "py mirrored left-right",
+        "ny rotated 180",
+        "ny swapped with nz",
+        "py swapped with pz",
+        "px rotated 270",
+    }
     seen = 0
     for name, broken in broken_variants(cube):
         if name in wanted:

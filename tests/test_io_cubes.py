@@ -50,9 +50,7 @@ def test_without_face_token_suffix_goes_before_extension(tmp_path):
 def test_layout_round_trip_and_detection(tmp_path, layout):
     cube = random_cube(6, 4)  # RGBA: empty cells get alpha 0
     path = tmp_path / f"cube_{layout}.exr"
-    assert write_cube(path, cube, layout=layout, float_type="float", alpha_channel=3) == [
-        str(path)
-    ]
+    assert write_cube(path, cube, layout=layout, float_type="float", alpha_channel=3) == [str(path)]
     stored = read_image(path).pixels
     np.testing.assert_array_equal(stored, pack_layout(cube, layout))
     back = read_cube(path)  # layout from the aspect ratio
@@ -185,5 +183,5 @@ def test_writes_are_deterministic(tmp_path):
     cube = random_cube(8)
     a = write_cube(tmp_path / "a_{face}.exr", cube)
     b = write_cube(tmp_path / "b_{face}.exr", cube)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert Path(x).read_bytes() == Path(y).read_bytes()

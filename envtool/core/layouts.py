@@ -158,14 +158,12 @@ def pack_layout(faces: np.ndarray, layout: LayoutName) -> np.ndarray:
     lay = get_layout(layout)
     f = np.asarray(faces)
     if f.ndim != 4 or f.shape[0] != 6 or f.shape[1] != f.shape[2] or f.shape[1] < 1:
-        raise InvalidInputError(
-            f"cube faces must have shape (6, N, N, C); got {tuple(f.shape)}"
-        )
+        raise InvalidInputError(f"cube faces must have shape (6, N, N, C); got {tuple(f.shape)}")
     n = f.shape[1]
     out = np.zeros((lay.rows * n, lay.columns * n, f.shape[3]), dtype=f.dtype)
     for face, cell in enumerate(lay.cells):
-        out[cell.row * n : (cell.row + 1) * n, cell.column * n : (cell.column + 1) * n] = (
-            np.rot90(f[face], cell.quarter_turns, axes=(0, 1))
+        out[cell.row * n : (cell.row + 1) * n, cell.column * n : (cell.column + 1) * n] = np.rot90(
+            f[face], cell.quarter_turns, axes=(0, 1)
         )
     return out
 
@@ -203,8 +201,7 @@ def unpack_layout(image: np.ndarray, layout: LayoutName) -> np.ndarray:
         found = layout_from_shape(h, w)
         hint = f" (it looks like {found})" if found else ""
         raise InvalidInputError(
-            f"a {layout} image must be {lay.columns}:{lay.rows} (width:height); "
-            f"got {w}x{h}{hint}"
+            f"a {layout} image must be {lay.columns}:{lay.rows} (width:height); got {w}x{h}{hint}"
         )
     n = h // lay.rows
     out = np.empty((6, n, n, img.shape[2]), dtype=img.dtype)

@@ -134,9 +134,12 @@ class CubeCorner:
 
     @property
     def name(self) -> str:
-        return "".join("+" if c > 0 else "-" for c in self.position) + " (" + ",".join(
-            FACE_NAMES[f] for f, _, _ in self.texels
-        ) + ")"
+        return (
+            "".join("+" if c > 0 else "-" for c in self.position)
+            + " ("
+            + ",".join(FACE_NAMES[f] for f, _, _ in self.texels)
+            + ")"
+        )
 
 
 def _side_endpoints(face: int, side: str) -> tuple[np.ndarray, np.ndarray]:
@@ -469,7 +472,7 @@ def _corner_measure(p: _Toned, corner: CubeCorner, b: int) -> tuple[float, float
     if n < 2 * b:
         return cross, 0.0
     inner_d = []
-    for t, c in zip(corner.texels, at):
+    for t, c in zip(corner.texels, at, strict=True):
         inner_d.append(np.abs(c - block(*t, dr=1)).mean())
         inner_d.append(np.abs(c - block(*t, dc=1)).mean())
     return cross, float(np.mean(inner_d))
@@ -537,9 +540,7 @@ def check_cube_seams(
     if f.ndim != 4 or f.shape[0] != 6 or f.shape[1] != f.shape[2] or f.shape[1] < 1:
         raise InvalidInputError(f"cube faces must have shape (6, N, N, C); got {tuple(f.shape)}")
     for name, value in (("threshold", threshold), ("corner threshold", corner_threshold)):
-        if not (
-            isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value > 0
-        ):
+        if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value > 0):
             raise InvalidInputError(f"the seam {name} must be a positive number; got {value!r}")
     bad = int(np.count_nonzero(~np.isfinite(f)))
     if bad:
@@ -560,9 +561,7 @@ def check_cube_seams(
     for c in cube_corners():
         cross, inner, score = _best_scale([_corner_measure(p, c, w) for w in widths])
         score = 0.0 if trivial else score
-        corner_reports.append(
-            CornerReport(c, cross, inner, score, bool(score <= corner_threshold))
-        )
+        corner_reports.append(CornerReport(c, cross, inner, score, bool(score <= corner_threshold)))
     passed = all(r.passed for r in edge_reports) and all(r.passed for r in corner_reports)
     return SeamReport(
         tuple(edge_reports),
