@@ -82,15 +82,22 @@ class _ColumnIntegral:
             np.add(prefix[i], row, out=prefix[i + 1])
         self.prefix = prefix.reshape((height + 1) * width, channels)
         self.neg_s_edges = -self.s_edges  # increasing, for searchsorted
+        self.uniform_rows = not inclusive
 
     def __call__(self, s: np.ndarray, column: np.ndarray) -> np.ndarray:
         """``F`` at ``s`` (any shape) in ``column`` (broadcastable): ``(..., C)``."""
-        row = np.searchsorted(self.neg_s_edges, -s, side="right") - 1
+        if self.uniform_rows:
+            # v = 1/2 - asin(s) / pi; rounding at a row edge is harmless: F is continuous
+            v = 0.5 - np.arcsin(np.clip(s, -1.0, 1.0)) * (1 / np.pi)
+            row = (v * self.height).astype(np.intp)
+        else:
+            row = np.searchsorted(self.neg_s_edges, -s, side="right") - 1
         np.clip(row, 0, self.height - 1, out=row)
-        flat = row * self.width + column
-        out = self.prefix[flat]
-        out += (self.s_edges[row] - s)[..., None] * self.values[flat]
-        return out
+        flat = (row * self.width + column).reshape(-1)
+        out = self.prefix.take(flat, axis=0)  # take releases the GIL; fancy indexing may not
+        frac = (self.s_edges.take(row) - s).reshape(-1, 1)
+        out += frac * self.values.take(flat, axis=0)
+        return out.reshape(row.shape + (out.shape[-1],))
 
 
 def _side_face(
@@ -183,32 +190,30 @@ def _polar_rays(integral, n, north, u_mid, du, column, out_mass, out_omega):
     # +Y: (sc, tc) = t (sin phi, cos phi); -Y: (sc, tc) = t (sin phi, -cos phi); lat = +-atan(1/t)
     ds = np.sin(phi)
     dt = np.cos(phi) if north else -np.cos(phi)
+    # a ray from the centre crosses only the grid lines on its own side: |edge| / |direction|
     edges = np.linspace(-1.0, 1.0, n + 1)
+    edges = edges[edges > 1e-12]
     with np.errstate(divide="ignore", invalid="ignore"):
         t_exit = 1.0 / np.maximum(np.abs(ds), np.abs(dt))
-        ts = edges[None, :] / ds[:, None]
-        tt = edges[None, :] / dt[:, None]
+        ts = edges[None, :] / np.abs(ds)[:, None]
+        tt = edges[None, :] / np.abs(dt)[:, None]
     cand = np.concatenate([np.zeros((ds.size, 1)), ts, tt, t_exit[:, None]], axis=1)
-    cand = np.where(np.isfinite(cand) & (cand > 0) & (cand < t_exit[:, None]), cand, t_exit[:, None])
-    cand[:, 0] = 0.0
+    cand = np.where(np.isfinite(cand) & (cand < t_exit[:, None]), cand, t_exit[:, None])
     cand.sort(axis=1)
+    # F once per crossing: a segment's mass is the difference of F at its two ends
+    sign = 1.0 if north else -1.0
+    s_at = sign / np.sqrt(1.0 + cand * cand)  # sin(latitude) along each ray
+    f = integral(s_at, column[:, None])  # (rays, crossings, C)
     t0, t1 = cand[:, :-1], cand[:, 1:]
     tm = 0.5 * (t0 + t1)
     jj = np.clip(np.floor((tm * ds[:, None] + 1) * 0.5 * n), 0, n - 1).astype(np.int64)
     ii = np.clip(np.floor((tm * dt[:, None] + 1) * 0.5 * n), 0, n - 1).astype(np.int64)
-    # keep the segments of non-zero length (most candidates sit at t_exit)
-    real = t1 > t0
-    t0, t1, ii, jj = t0[real], t1[real], ii[real], jj[real]
-    col = np.broadcast_to(column[:, None], real.shape)[real]
-    width_u = np.broadcast_to(du[:, None], real.shape)[real]
-    sign = 1.0 if north else -1.0
-    s0 = sign / np.sqrt(1.0 + t0 * t0)
-    s1 = sign / np.sqrt(1.0 + t1 * t1)
-    s_hi = np.maximum(s0, s1)
-    s_lo = np.minimum(s0, s1)
-    m = (integral(s_lo, col) - integral(s_hi, col)) * width_u[:, None]
-    omega = (s_hi - s_lo) * width_u
-    texel = ii * n + jj
+    # north: F grows along the ray (away from the pole); south: it shrinks
+    m = (sign * du[:, None, None]) * (f[:, 1:] - f[:, :-1])
+    omega = (sign * du[:, None]) * (s_at[:, :-1] - s_at[:, 1:])
+    m = m.reshape(-1, channels)
+    omega = omega.reshape(-1)
+    texel = (ii * n + jj).reshape(-1)
     for c in range(channels):
         out_mass[:, c] += np.bincount(texel, weights=m[:, c], minlength=n * n)
     out_omega += np.bincount(texel, weights=omega.reshape(-1), minlength=n * n)
