@@ -22,7 +22,7 @@ def run(*args):
     return CliRunner().invoke(cli, ["check", *map(str, args)])
 
 
-def smooth_cube(n=32) -> np.ndarray:
+def smooth_cube(n=64) -> np.ndarray:
     d = cv.face_directions(n, dtype=np.float64)
     x, y, z = d[..., 0], d[..., 1], d[..., 2]
     return np.stack(
@@ -63,7 +63,7 @@ def test_passing_folder(good):
     result = run(good)
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
-    assert lines[0].startswith(f"cube: {good} (faces, 32x32 faces")
+    assert lines[0].startswith(f"cube: {good} (faces, 64x64 faces")
     table = [line for line in lines if "|" in line and not line.startswith("seam check")]
     assert len(table) == 12 and all(line.endswith("ok") for line in table)
     assert lines[-1].startswith("seam check: passed")
@@ -95,7 +95,7 @@ def test_json_report(good, rotated):
     result = run(good, "--json")
     assert result.exit_code == 0
     report = json.loads(result.stdout)
-    assert report["passed"] is True and report["kind"] == "cube" and report["size"] == 32
+    assert report["passed"] is True and report["kind"] == "cube" and report["size"] == 64
     assert len(report["edges"]) == 12 and len(report["corners"]) == 8
     assert len(report["files"]) == 6
     assert {"name", "faces", "score", "passed", "cross", "inner"} <= set(report["edges"][0])

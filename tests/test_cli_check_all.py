@@ -201,7 +201,7 @@ def test_single_cube_keeps_its_table_and_runs_the_other_rules(tmp_path, monkeypa
     result = run("sky")
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
-    assert lines[-1].startswith("seam check: passed")
+    assert lines[-1].startswith("seam check: not judged (faces under 64 texels")
     assert "cube.non_negative: warn (1 negative sample(s), lowest -0.5)" in lines
     Path("envtool.toml").write_text("[check]\npower_of_two = true\n")
     result = run("sky", "--json")

@@ -193,10 +193,14 @@ def test_cube_rules():
     assert all(r.passed for r in good.values())
     assert set(good) == {"cube.faces_square", "cube.power_of_two", "cube.finite",
                          "cube.non_negative", "cube.seams"}
-    bad = smooth_cube()
+    bad = smooth_cube(64)
     bad[2] = np.rot90(bad[2])
     seams = rules.rule_cube_seams(bad)
     assert not seams.passed and "+Y" in seams.message and seams.figure > 1.9
+    small = smooth_cube(16)
+    small[2] = np.rot90(small[2])
+    seams = rules.rule_cube_seams(small)  # measured, but too small to fail
+    assert seams.passed and seams.severity == "warning" and "conclusive" in seams.message
     assert not rules.rule_power_of_two("cube", 24).passed
     assert rules.rule_power_of_two("cube", 1).passed
 

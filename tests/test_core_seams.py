@@ -98,7 +98,7 @@ def assert_all_broken_fail(cube: np.ndarray, *, threshold=DEFAULT_SEAM_THRESHOLD
     passed = [
         f"{name} ({r.worst_edge.score:.2f})"
         for name, b in broken_variants(cube)
-        if (r := check_cube_seams(b, threshold=threshold)).passed
+        if (r := check_cube_seams(b, threshold=threshold, min_size=1)).passed
     ]
     assert not passed, f"broken cubes that passed: {passed}"
 
@@ -188,11 +188,11 @@ def test_constant_and_black_cubes_pass_without_dividing_by_zero():
 def test_huge_and_tiny_values_stay_finite():
     cube = analytic_cube(16)
     for scale in (1e-30, 1e30):
-        r = check_cube_seams((cube * scale).astype(np.float32))
+        r = check_cube_seams((cube * scale).astype(np.float32), min_size=1)
         assert r.passed and all(np.isfinite(e.score) for e in r.edges + r.corners)
     b = cube.copy()
     b[2] = np.rot90(cube[2])
-    assert not check_cube_seams((b * np.float32(1e30)).astype(np.float32)).passed
+    assert not check_cube_seams((b * np.float32(1e30)).astype(np.float32), min_size=1).passed
 
 
 def test_one_texel_faces_pass_with_score_zero():
@@ -307,7 +307,7 @@ def test_envtool_converted_hdri_passes_and_broken_fails(asset):
 def test_report_is_json_ready_and_names_faces():
     cube = analytic_cube(16)
     cube[4] = np.rot90(cube[4])
-    r = check_cube_seams(cube)
+    r = check_cube_seams(cube, min_size=1)
     assert not r.passed
     assert "+Z" in r.failed_faces
     d = json.loads(json.dumps(r.as_dict()))
@@ -323,18 +323,18 @@ def test_suspect_faces_name_the_broken_face():
         for k in (1, 2, 3):
             b = cube.copy()
             b[f] = np.rot90(cube[f], k)
-            assert check_cube_seams(b).suspect_faces == (cv.FACE_NAMES[f],)
+            assert check_cube_seams(b, min_size=1).suspect_faces == (cv.FACE_NAMES[f],)
     b = cube.copy()
     b[0], b[1] = cube[1], cube[0]  # opposite faces swapped: both fail on all four edges
-    assert check_cube_seams(b).suspect_faces == ("+X", "-X")
+    assert check_cube_seams(b, min_size=1).suspect_faces == ("+X", "-X")
     assert check_cube_seams(cube).suspect_faces == ()
 
 
 def test_threshold_changes_the_verdict():
     cube = analytic_cube(16)
     worst = check_cube_seams(cube).worst_edge.score
-    assert not check_cube_seams(cube, threshold=worst * 0.5).passed
-    assert check_cube_seams(cube, threshold=worst * 1.01).passed
+    assert not check_cube_seams(cube, threshold=worst * 0.5, min_size=1).passed
+    assert check_cube_seams(cube, threshold=worst * 1.01, min_size=1).passed
 
 
 def test_errors():
@@ -359,3 +359,21 @@ def test_core_imports_no_click_or_openimageio():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_small_cubes_are_measured_but_not_failed():
+    # studio_small_03's floor meets its backdrop along the -Y|+Z cube edge: at 16
+    # texels a face, that content edge spans whole texels on both sides and the
+    # correct cube scores like a broken one; from 64 texels up it passes
+    from envtool.core.projections import latlong_to_cube
+
+    image = read_float(need(ASSETS / "equirect_hdr" / "studio_small_03_1k.hdr"))
+    small = latlong_to_cube(image, 16)
+    judged = check_cube_seams(small, min_size=1)
+    assert not judged.passed and judged.worst_edge.edge.name == "-Y.top|+Z.bottom"
+    default = check_cube_seams(small)
+    assert default.passed and not default.conclusive
+    assert default.worst_edge.score == judged.worst_edge.score  # still measured
+    assert default.as_dict()["conclusive"] is False
+    large = check_cube_seams(latlong_to_cube(image, 64))
+    assert large.passed and large.conclusive

@@ -63,7 +63,7 @@ def asset_kind(path: str, options: dict) -> str:
 
 def check_cube(path: str, options: dict) -> CheckResult:
     """Read a cube map (folder, ``{face}`` template, cross or strip) and check its seams."""
-    from ..core.seams import check_cube_seams
+    from ..core.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams
     from ..io.cubes import read_cube
 
     layout = options.get("layout")
@@ -122,7 +122,8 @@ def check_cube(path: str, options: dict) -> CheckResult:
     passed = seam.passed and not failed_rules
     report["passed"] = passed
     worst = seam.worst_edge
-    verdict = "passed" if seam.passed else "FAILED"
+    verdict = "FAILED" if not seam.passed else "passed" if seam.conclusive else (
+        f"not judged (faces under {MIN_CONCLUSIVE_SIZE} texels are measured, not failed)")
     lines.append(
         f"seam check: {verdict} (worst edge {worst.edge.name} score {worst.score:.2f}, "
         f"threshold {seam.threshold:g})"

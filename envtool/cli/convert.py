@@ -18,6 +18,7 @@ from pathlib import Path
 import click
 
 from ..core import conventions, projections
+from ..core.seams import MIN_CONCLUSIVE_SIZE
 from ..errors import EnvtoolError, InvalidInputError, UsageError
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
@@ -387,7 +388,10 @@ def _report(summary: dict, output: str, as_json: bool) -> None:
         passed = None if seam is None else seam.passed
         text = None if seam is None else _seam_summary(seam)
     if passed is False:
-        click.echo(f"envtool: warning: {output}: seam check failed ({text})", err=True)
+        suspects = (seam.suspect_faces if seam is not None
+                    else summary["seam_check"].get("suspect_faces", ()))
+        blame = f" (suspect faces {', '.join(suspects)})" if suspects else ""
+        click.echo(f"envtool: warning: {output}: seam check failed{blame}: {text}", err=True)
     if as_json:
         click.echo(json.dumps({k: v for k, v in summary.items() if not k.startswith("_")}, indent=2))
         return
@@ -395,15 +399,20 @@ def _report(summary: dict, output: str, as_json: bool) -> None:
     click.echo(f"{summary['input']} ({summary['from']}) -> {output} "
                f"({summary['to']}, {shape_text}, {summary['filter_used']})")
     if passed is not None:
-        click.echo(f"seam check: {'passed' if passed else 'FAILED'} ({text})")
+        conclusive = seam.conclusive if seam is not None else summary["seam_check"]["conclusive"]
+        verdict = ("passed" if conclusive else "not judged") if passed else "FAILED"
+        click.echo(f"seam check: {verdict} ({text})")
 
 
 def _seam_summary(seam) -> str:
     worst = seam.worst_edge
-    return (
+    text = (
         f"worst edge {worst.edge.name} score {worst.score:.2f}, "
         f"threshold {seam.threshold:g}, 12 edges, 8 corners"
     )
+    if not seam.conclusive:
+        text += f"; faces under {MIN_CONCLUSIVE_SIZE} texels are measured, not judged"
+    return text
 
 
 def _filter_used(filter_: str, source: str, target: str, shape, result) -> str:

@@ -28,6 +28,7 @@ from .seams import (
     DEFAULT_CORNER_THRESHOLD,
     DEFAULT_SEAM_THRESHOLD,
     SEAM_FLOOR,
+    MIN_CONCLUSIVE_SIZE,
     check_cube_seams,
     perceptual,
 )
@@ -299,6 +300,10 @@ def rule_cube_seams(faces: np.ndarray, *, threshold: float = DEFAULT_SEAM_THRESH
                               alpha_channel=alpha_channel)
     worst = report.worst_edge
     figure = worst.score
+    if not report.conclusive:
+        msg = (f"worst edge {worst.edge.name} ratio {figure:.3g}; faces of {report.size} texels "
+               f"are below {MIN_CONCLUSIVE_SIZE}, too small for a conclusive seam check")
+        return _result("cube.seams", True, figure, threshold, msg, severity="warning")
     if report.passed:
         msg = f"worst edge {worst.edge.name} ratio {figure:.3g} <= {threshold:g}"
     else:

@@ -70,6 +70,7 @@ from .conventions import FACE_AXES, FACE_NAMES
 __all__ = [
     "DEFAULT_SEAM_THRESHOLD",
     "DEFAULT_CORNER_THRESHOLD",
+    "MIN_CONCLUSIVE_SIZE",
     "band_width",
     "band_widths",
     "SEAM_FLOOR",
@@ -89,6 +90,10 @@ __all__ = [
 
 #: Default pass threshold of the seam ratio (see the module docstring).
 DEFAULT_SEAM_THRESHOLD = 1.9
+#: Smallest face size whose verdict is conclusive: below it, a content edge lying
+#: along a cube edge spans whole texels on both sides and correct real cubes
+#: score up to 7 (docs/check.md), so smaller cubes are measured but not failed.
+MIN_CONCLUSIVE_SIZE = 64
 #: Default pass threshold of the corner ratio (corners are single small patches, noisier).
 DEFAULT_CORNER_THRESHOLD = 4.0
 #: Weight of the fine-scale (1- and 2-texel) ratios against the coarse one (see step 3).
@@ -362,6 +367,7 @@ class SeamReport:
     corner_threshold: float
     size: int
     passed: bool
+    conclusive: bool = True
     metric: str = field(
         default="seam ratio r(w) = mean|a0-b0| / (mean(|a0-a1|+|b0-b1|)/2 + 1e-3), "
         "score = min(2 min(r(1), r(2)), r(N/32)), p = y/(1+y), y = x / median luminance"
@@ -398,6 +404,7 @@ class SeamReport:
     def as_dict(self) -> dict:
         return {
             "passed": self.passed,
+            "conclusive": self.conclusive,
             "suspect_faces": list(self.suspect_faces),
             "threshold": self.threshold,
             "corner_threshold": self.corner_threshold,
@@ -502,6 +509,7 @@ def check_cube_seams(
     threshold: float = DEFAULT_SEAM_THRESHOLD,
     corner_threshold: float = DEFAULT_CORNER_THRESHOLD,
     alpha_channel: int | None = None,
+    min_size: int = MIN_CONCLUSIVE_SIZE,
 ) -> SeamReport:
     """Check that the faces of a cube map continue each other across every edge.
 
@@ -515,12 +523,18 @@ def check_cube_seams(
         Largest seam ratio a corner may have and pass (default 4.0).
     alpha_channel : int, optional, keyword-only
         Channel index of alpha, left out of the check.
+    min_size : int, keyword-only
+        Faces smaller than this (default 64) are measured, but the verdict is
+        not conclusive: ``conclusive`` is False and ``passed`` True whatever the
+        scores (each edge and corner still says whether it passed its
+        threshold). Pass 1 to judge every size.
 
     Returns
     -------
     SeamReport
         Per edge and per corner ``cross``, ``inner``, ``score``, ``passed``;
-        overall ``passed`` (every edge and every corner passes).
+        overall ``passed`` (every edge and every corner passes, or the faces
+        are smaller than ``min_size``) and ``conclusive``.
 
     Raises
     ------
@@ -563,11 +577,13 @@ def check_cube_seams(
         score = 0.0 if trivial else score
         corner_reports.append(CornerReport(c, cross, inner, score, bool(score <= corner_threshold)))
     passed = all(r.passed for r in edge_reports) and all(r.passed for r in corner_reports)
+    conclusive = n >= min_size or trivial
     return SeamReport(
         tuple(edge_reports),
         tuple(corner_reports),
         float(threshold),
         float(corner_threshold),
         n,
-        passed,
+        passed or not conclusive,
+        conclusive,
     )
