@@ -27,10 +27,11 @@ def main() -> None:
     pixels = buf.get_pixels(oiio.FLOAT)
     if pixels is None or buf.has_error:
         raise SystemExit(f"{source}: {buf.geterror()}")
-    faces = py360convert.e2c(np.ascontiguousarray(pixels[..., :3]), face_w=size, mode="bilinear",
-                             cube_format="list")
+    faces = py360convert.e2c(
+        np.ascontiguousarray(pixels[..., :3]), face_w=size, mode="bilinear", cube_format="list"
+    )
     out_dir.mkdir(parents=True, exist_ok=True)
-    for token, index in zip(TOKENS, PY360_INDEX):
+    for token, index in zip(TOKENS, PY360_INDEX, strict=True):
         face = np.ascontiguousarray(faces[index])
         spec = oiio.ImageSpec(size, size, face.shape[2], oiio.HALF)
         spec.attribute("compression", "zip")

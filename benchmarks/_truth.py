@@ -167,7 +167,9 @@ def environment(source_width: int = 4096) -> list:
         a = np.asarray(seed_axis, dtype=np.float64)
         a = _unit(a - (a @ c) * c)
         k = 2 * math.pi / (period * pixel)
-        features.append(Pattern(tuple(c), tuple(a), k, 0.45, colour(0.8), float(rng.uniform(0, 6.3))))
+        features.append(
+            Pattern(tuple(c), tuple(a), k, 0.45, colour(0.8), float(rng.uniform(0, 6.3)))
+        )
     return features
 
 
@@ -300,8 +302,9 @@ def _support_cells(grid, feature) -> np.ndarray | None:
     return cache[feature]
 
 
-def area_means(features, grid, *, extra_order: int = 0, cells: np.ndarray | None = None,
-               progress=None) -> np.ndarray:
+def area_means(
+    features, grid, *, extra_order: int = 0, cells: np.ndarray | None = None, progress=None
+) -> np.ndarray:
     """Solid-angle mean of the environment over every cell of ``grid``.
 
     Parameters

@@ -86,17 +86,27 @@ def main() -> None:
     overhead = {}
     overhead["serial (1 process)"] = timed(lambda: run_tasks(noop, list(range(len(tasks)))))[0]
     overhead["--jobs 2 (processes)"] = timed(
-        lambda: run_tasks(noop, list(range(len(tasks))), jobs=2))[0]
+        lambda: run_tasks(noop, list(range(len(tasks))), jobs=2)
+    )[0]
     try:
         from distributed import Client, LocalCluster
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None) as cluster, Client(cluster):
+        with (
+            LocalCluster(
+                n_workers=2,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            ) as cluster,
+            Client(cluster),
+        ):
             addr = cluster.scheduler_address
             run_tasks(check_asset, tasks[:4], scheduler=addr)  # warm the workers' imports
             measure("Dask, 2 workers (running cluster)", scheduler=addr)
             overhead["Dask, 2 workers (running cluster)"] = timed(
-                lambda: run_tasks(noop, list(range(len(tasks))), scheduler=addr))[0]
+                lambda: run_tasks(noop, list(range(len(tasks))), scheduler=addr)
+            )[0]
         measure("--executor dask -j 2 (cluster started per run)", executor="dask", jobs=2)
     except ImportError:
         pass
@@ -122,9 +132,11 @@ def main() -> None:
         steady = n / max(t_all - t_half, 1e-9)
         startup = max(0.0, t_half - n / steady)
         over = overhead.get(name)
-        lines.append(f"| {name} | {t_half:.2f} | {n / t_half:.0f} | {t_all:.2f} | "
-                     f"{steady:.0f} | {startup:.2f} | "
-                     + (f"{1e3 * over / n:.2f} ms |" if over is not None else "- |"))
+        lines.append(
+            f"| {name} | {t_half:.2f} | {n / t_half:.0f} | {t_all:.2f} | "
+            f"{steady:.0f} | {startup:.2f} | "
+            + (f"{1e3 * over / n:.2f} ms |" if over is not None else "- |")
+        )
     lines += [
         "",
         "*Whole run*: what one `envtool check` invocation sees, start-up included "

@@ -322,13 +322,28 @@ def whole_process(source_exr: Path, sizes: tuple[int, int], work: Path) -> dict:
     big, small = sizes
 
     def envtool(size, *extra):
-        return [sys.executable, "-m", "envtool", "convert", str(source_exr),
-                "-o", str(work / "out_envtool" / "{face}.exr"), "--size", str(size), *extra]
+        return [
+            sys.executable,
+            "-m",
+            "envtool",
+            "convert",
+            str(source_exr),
+            "-o",
+            str(work / "out_envtool" / "{face}.exr"),
+            "--size",
+            str(size),
+            *extra,
+        ]
 
     commands = {
         "envtool convert": envtool(big),
-        "py360convert script": [sys.executable, str(ROOT / "benchmarks" / "_py360_e2c.py"),
-                                str(source_exr), str(work / "out_py360"), str(big)],
+        "py360convert script": [
+            sys.executable,
+            str(ROOT / "benchmarks" / "_py360_e2c.py"),
+            str(source_exr),
+            str(work / "out_py360"),
+            str(big),
+        ],
         f"envtool convert {small}": envtool(small),
         "envtool convert area": envtool(big, "--filter", "area"),
     }
@@ -362,9 +377,15 @@ def whole_process(source_exr: Path, sizes: tuple[int, int], work: Path) -> dict:
             run = subprocess.run(command, capture_output=True, text=True)
             wall = time.perf_counter() - start
             usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-            results[name] = {"ok": run.returncode == 0, "wall": wall, "cpu": None,
-                             "rss_mib": usage.ru_maxrss / 1024, "tool": "getrusage (max over children)",
-                             "stderr": run.stderr[-2000:], "files": sorted(p.name for p in target.iterdir())}
+            results[name] = {
+                "ok": run.returncode == 0,
+                "wall": wall,
+                "cpu": None,
+                "rss_mib": usage.ru_maxrss / 1024,
+                "tool": "getrusage (max over children)",
+                "stderr": run.stderr[-2000:],
+                "files": sorted(p.name for p in target.iterdir()),
+            }
         shown = ["envtool", *command[3:]] if command[1] == "-m" else ["python", *command[1:]]
         results[name]["command"] = " ".join(
             os.path.relpath(part, ROOT) if part.startswith(str(ROOT)) else part for part in shown
@@ -385,8 +406,13 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
     height = panel_h + margin_b + margin_t + 80
     canvas = np.ones((height, width, 3), np.float32)
     colours = {"envtool": (0.10, 0.35, 0.80), "py360convert": (0.85, 0.30, 0.10)}
-    shapes = {"nearest": "square", "bilinear": "disc", "bicubic": "diamond", "area": "triangle",
-              "auto": "ring"}
+    shapes = {
+        "nearest": "square",
+        "bilinear": "disc",
+        "bicubic": "diamond",
+        "area": "triangle",
+        "auto": "ring",
+    }
 
     def text(x, y, string, colour=(0, 0, 0), scale=2, centre=False):
         mask = text_mask(string, scale=scale).astype(np.float32)
@@ -430,7 +456,7 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
         ox = margin_l + p * (panel_w + margin_l + 20)
         oy = margin_t + 30
 
-        def to_px(s, e):
+        def to_px(s, e, ox=ox, oy=oy, lx0=lx0, lx1=lx1, ly0=ly0, ly1=ly1):
             x = ox + (math.log10(s) - lx0) / (lx1 - lx0) * panel_w
             y = oy + panel_h - (math.log10(e) - ly0) / (ly1 - ly0) * panel_h
             return int(round(x)), int(round(y))
@@ -439,7 +465,7 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
         for k in range(lx0, lx1 + 1):  # vertical grid lines at decades of seconds
             x, _ = to_px(10.0**k, 10.0**ly0)
             canvas[oy : oy + panel_h, x] = 0.8
-            text(x, oy + panel_h + 8, f"{10.0 ** k:g}", centre=True)
+            text(x, oy + panel_h + 8, f"{10.0**k:g}", centre=True)
         for k in range(ly0, ly1 + 1):
             _, y = to_px(10.0**lx0, 10.0**k)
             canvas[y, ox : ox + panel_w] = 0.8
@@ -474,8 +500,20 @@ def verdict(ok: bool) -> str:
     return "**PASS**" if ok else "**FAIL**"
 
 
-def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orient, process,
-           loads, elapsed, plot_name) -> str:
+def report(
+    info: dict,
+    args,
+    sizes,
+    rows,
+    conv,
+    source_conv,
+    truth_energy,
+    orient,
+    process,
+    loads,
+    elapsed,
+    plot_name,
+) -> str:
     h, w = args.height, 2 * args.height
     by = {(r["library"], r["method"], r["size"]): r for r in rows}
     big, small = sizes
@@ -554,13 +592,17 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
                 f"({r['band_rmse_own']:.4f}) | {r['rmse_no_sun']:.4f} | {r['energy']:.1e} |"
             )
         lines.append("")
-    lines += [f"![seconds against RMSE per method](img/{plot_name})", "",
-              "(Plot drawn with numpy by the benchmark itself; matplotlib is not installed.)", ""]
+    lines += [
+        f"![seconds against RMSE per method](img/{plot_name})",
+        "",
+        "(Plot drawn with numpy by the benchmark itself; matplotlib is not installed.)",
+        "",
+    ]
     o = orient
     lines += [
         "### py360convert's faces, mapped and measured",
         "",
-        "From its source (`py360convert/utils.py`, `xyzcube`): `e2c(..., cube_format=\"list\")` "
+        'From its source (`py360convert/utils.py`, `xyzcube`): `e2c(..., cube_format="list")` '
         "returns F R B L U D = +Z +X -Z -X +Y -Y, each already in the OpenGL orientation "
         "(no flip or rotation), so envtool's px nx py ny pz nz are its entries 1 3 4 5 0 2. "
         "Its lat-long convention is envtool's default (cmft). It samples "
@@ -604,16 +646,22 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
             "| command | wall seconds | CPU seconds | peak RSS MiB | measured with |",
             "|---|---:|---:|---:|---|",
         ]
-        for name, m in process.items():
+        for m in process.values():
             status = "" if m["ok"] else " (FAILED)"
             cpu = f"{m['cpu']:.1f}" if m["cpu"] is not None else "-"
-            lines.append(f"| `{m['command']}`{status} | {m['wall']:.2f} | {cpu} | "
-                         f"{m['rss_mib']:.0f} | {m['tool']} |")
+            lines.append(
+                f"| `{m['command']}`{status} | {m['wall']:.2f} | {cpu} | "
+                f"{m['rss_mib']:.0f} | {m['tool']} |"
+            )
         lines.append("")
     notes = []
     auto_big = by[("envtool", "auto", big)]
-    if projections.choose_filter("auto", projections.source_ratio((h, w), "latlong", "cube", big))[0] \
-            == "bilinear":
+    if (
+        projections.choose_filter("auto", projections.source_ratio((h, w), "latlong", "cube", big))[
+            0
+        ]
+        == "bilinear"
+    ):
         bil = by[("envtool", "bilinear", big)]
         notes.append(
             f"At {big} faces `auto` is `bilinear`, the same work: its {auto_big['seconds']:.3f} s "
@@ -629,8 +677,10 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
     )
     if process and "envtool convert area" in process:
         m = process["envtool convert area"]
-        notes.append(f"The whole `envtool convert --filter area --size {big}` process peaks at "
-                     f"{m['rss_mib']:.0f} MiB in {m['wall']:.1f} s.")
+        notes.append(
+            f"The whole `envtool convert --filter area --size {big}` process peaks at "
+            f"{m['rss_mib']:.0f} MiB in {m['wall']:.1f} s."
+        )
     lines += ["### Notes", "", *[f"* {note}" for note in notes], ""]
     # targets
     env_bil = by[("envtool", "bilinear", big)]
@@ -661,12 +711,16 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
     if process:
         m = process["envtool convert"]
         ok = m["ok"] and m["rss_mib"] is not None and m["rss_mib"] < 600
-        lines.append(f"| whole `envtool convert` {w}x{h} -> {big} under 600 MiB peak | "
-                     f"{m['rss_mib']:.0f} MiB{'' if m['ok'] else ' (the command failed)'} | "
-                     f"{verdict(ok)} |")
+        lines.append(
+            f"| whole `envtool convert` {w}x{h} -> {big} under 600 MiB peak | "
+            f"{m['rss_mib']:.0f} MiB{'' if m['ok'] else ' (the command failed)'} | "
+            f"{verdict(ok)} |"
+        )
     else:
-        lines.append(f"| whole `envtool convert` {w}x{h} -> {big} under 600 MiB peak | "
-                     "not measured in this run | **NOT RUN** |")
+        lines.append(
+            f"| whole `envtool convert` {w}x{h} -> {big} under 600 MiB peak | "
+            "not measured in this run | **NOT RUN** |"
+        )
     lines.append("")
     return "\n".join(lines)
 
@@ -676,12 +730,18 @@ def report(info: dict, args, sizes, rows, conv, source_conv, truth_energy, orien
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke run: 1024x512 source, 256 and 32 faces, one repeat")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="smoke run: 1024x512 source, 256 and 32 faces, one repeat",
+    )
     parser.add_argument("--repeat", type=int, default=None)
     parser.add_argument("--no-process", action="store_true", help="skip the whole-process runs")
-    parser.add_argument("--report-only", action="store_true",
-                        help="rewrite the fragment and the plot from the last run's results")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rewrite the fragment and the plot from the last run's results",
+    )
     args = parser.parse_args()
     if args.quick:
         args.height, sizes, repeat = 512, (256, 32), args.repeat or 1
@@ -706,16 +766,25 @@ def main() -> None:
     conv_cache = json.loads(conv_path.read_text()) if conv_path.exists() else {}
     if "source" not in conv_cache:
         log("source convergence check")
-        conv_cache["source"] = convergence(features, _truth.LatLongGrid(h, w), source, 4,
-                                           200_000 if not args.quick else 20_000, 1)
+        conv_cache["source"] = convergence(
+            features, _truth.LatLongGrid(h, w), source, 4, 200_000 if not args.quick else 20_000, 1
+        )
     truths, conv = {}, {}
     for size in sizes:
         log(f"truth {size}")
-        truths[size] = cached(WORK / f"truth_{size}_{key}.npy", lambda s=size: make_truth(features, s))
+        truths[size] = cached(
+            WORK / f"truth_{size}_{key}.npy", lambda s=size: make_truth(features, s)
+        )
         if str(size) not in conv_cache:
             log(f"truth {size} convergence check")
-            conv_cache[str(size)] = convergence(features, _truth.CubeGrid(size), truths[size], 4,
-                                                200_000 if not args.quick else 20_000, 2)
+            conv_cache[str(size)] = convergence(
+                features,
+                _truth.CubeGrid(size),
+                truths[size],
+                4,
+                200_000 if not args.quick else 20_000,
+                2,
+            )
         conv[size] = conv_cache[str(size)]
     conv_path.write_text(json.dumps(conv_cache, indent=1))
     energy_src = source_energy(source)
@@ -725,8 +794,10 @@ def main() -> None:
         e = float(np.einsum("fijc,ij->", truths[size].astype(np.float64), omega))
         truth_energy[size] = abs(e / energy_src - 1)
 
-    log(f"orientation check ({args.orient_size} faces from {2 * args.orient_height}x"
-        f"{args.orient_height})")
+    log(
+        f"orientation check ({args.orient_size} faces from {2 * args.orient_height}x"
+        f"{args.orient_height})"
+    )
     orient = orientation_check(args.orient_height, args.orient_size)
     log(json.dumps(orient))
 
@@ -737,11 +808,13 @@ def main() -> None:
     rows = []
     for size in sizes:
         functions = {}
-        for library, methods, runner in (("envtool", ENVTOOL_FILTERS, run_envtool),
-                                          ("py360convert", PY360_MODES, run_py360)):
+        for library, methods, runner in (
+            ("envtool", ENVTOOL_FILTERS, run_envtool),
+            ("py360convert", PY360_MODES, run_py360),
+        ):
             for method in methods:
-                functions[library, method] = (
-                    lambda runner=runner, method=method: runner(source, size, method)
+                functions[library, method] = lambda runner=runner, method=method, size=size: runner(
+                    source, size, method
                 )
         log(f"{size} faces: {repeat} interleaved rounds of {len(functions)} methods")
         timings = timed_interleaved(functions, repeat)
@@ -750,13 +823,21 @@ def main() -> None:
             # envtool keeps no coordinate cache worth the name (1-D texel tables)
             warm = warm_seconds(function) if library == "py360convert" else None
             heap = peak_heap(function)
-            row = {"library": library, "method": method, "size": size, "seconds": seconds,
-                   "warm": warm, "heap": heap,
-                   **errors(faces, truths[size], energy_src, suns[size])}
+            row = {
+                "library": library,
+                "method": method,
+                "size": size,
+                "seconds": seconds,
+                "warm": warm,
+                "heap": heap,
+                **errors(faces, truths[size], energy_src, suns[size]),
+            }
             rows.append(row)
-            log(f"{library:12s} {method:8s} {size:5d}: {seconds:7.3f} s (warm {warm}), "
+            log(
+                f"{library:12s} {method:8s} {size:5d}: {seconds:7.3f} s (warm {warm}), "
                 f"heap {heap:6.0f} MiB, RMSE {row['rmse']:.4f}, edge {row['band_rmse']:.4f}, "
-                f"energy {row['energy']:.1e}")
+                f"energy {row['energy']:.1e}"
+            )
         del timings, faces
     loads.append(load())
 
@@ -774,15 +855,26 @@ def main() -> None:
         loads.append(load())
         log(f"whole process, load {loads[-1]}")
         process = whole_process(exr, sizes, WORK)
-        log(json.dumps({k: {kk: vv for kk, vv in v.items() if kk != "stderr"}
-                        for k, v in process.items()}))
+        log(
+            json.dumps(
+                {k: {kk: vv for kk, vv in v.items() if kk != "stderr"} for k, v in process.items()}
+            )
+        )
         for name, m in process.items():
             if not m["ok"]:
                 log(f"{name} FAILED:\n{m['stderr']}")
 
-    results = {"machine": info, "rows": rows, "convergence": conv_cache, "orientation": orient,
-               "process": process, "loads": loads, "truth_energy": truth_energy,
-               "repeat": repeat, "elapsed": time.perf_counter() - start_all}
+    results = {
+        "machine": info,
+        "rows": rows,
+        "convergence": conv_cache,
+        "orientation": orient,
+        "process": process,
+        "loads": loads,
+        "truth_energy": truth_energy,
+        "repeat": repeat,
+        "elapsed": time.perf_counter() - start_all,
+    }
     (WORK / f"results{suffix}.json").write_text(json.dumps(results, indent=1))
     write_outputs(args, sizes, suffix, results)
 
@@ -797,9 +889,20 @@ def write_outputs(args, sizes, suffix: str, results: dict) -> None:
     conv = {size: results["convergence"][str(size)] for size in sizes}
     energy = {int(k): v for k, v in results["truth_energy"].items()}
     plot(results["rows"], sizes, f"{w}X{h}", img_dir / plot_name)
-    text = report(results["machine"], args, sizes, results["rows"], conv,
-                  results["convergence"]["source"], energy, results["orientation"],
-                  results["process"], results["loads"], results["elapsed"], plot_name)
+    text = report(
+        results["machine"],
+        args,
+        sizes,
+        results["rows"],
+        conv,
+        results["convergence"]["source"],
+        energy,
+        results["orientation"],
+        results["process"],
+        results["loads"],
+        results["elapsed"],
+        plot_name,
+    )
     out = out_dir / f"_perf_convert{suffix}.md"
     out.write_text(text)
     log(f"wrote {out} and {img_dir / plot_name}")

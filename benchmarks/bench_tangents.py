@@ -48,8 +48,12 @@ def torus(n_triangles: int, *, mirrored: bool = False, major: float = 1.0, minor
     a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
     c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    return (p.reshape(-1, 3).astype(np.float32), n.reshape(-1, 3).astype(np.float32),
-            uv.reshape(-1, 2).astype(np.float32), faces)
+    return (
+        p.reshape(-1, 3).astype(np.float32),
+        n.reshape(-1, 3).astype(np.float32),
+        uv.reshape(-1, 2).astype(np.float32),
+        faces,
+    )
 
 
 def measure(args, method: str, repeat: int):
@@ -71,8 +75,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="10000,100000,1000000")
     parser.add_argument("--repeat", type=int, default=1)
-    parser.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs"
-                                            / "_perf_tangents.md"))
+    parser.add_argument(
+        "--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "_perf_tangents.md")
+    )
     opts = parser.parse_args()
     rows = []
     for size in [int(s) for s in opts.sizes.split(",")]:
@@ -80,13 +85,27 @@ def main() -> None:
             mesh = torus(size, mirrored=mirrored)
             m_res, m_time, m_cpu, m_peak = measure(mesh, "mikktspace", opts.repeat)
             l_res, l_time, l_cpu, l_peak = measure(mesh, "lengyel", opts.repeat)
-            cos = np.clip(np.einsum("ij,ij->i", m_res.tangents[:, :3], l_res.tangents[:, :3]),
-                          -1, 1)
+            cos = np.clip(
+                np.einsum("ij,ij->i", m_res.tangents[:, :3], l_res.tangents[:, :3]), -1, 1
+            )
             angle = np.degrees(np.arccos(cos))
             w_diff = float(np.mean(m_res.tangents[:, 3] != l_res.tangents[:, 3]))
-            rows.append((len(mesh[3]), "mirrored" if mirrored else "plain", m_time, m_cpu,
-                         m_peak / 2**20, l_time, l_cpu, l_peak / 2**20, np.median(angle),
-                         np.percentile(angle, 99), angle.max(), 100 * w_diff))
+            rows.append(
+                (
+                    len(mesh[3]),
+                    "mirrored" if mirrored else "plain",
+                    m_time,
+                    m_cpu,
+                    m_peak / 2**20,
+                    l_time,
+                    l_cpu,
+                    l_peak / 2**20,
+                    np.median(angle),
+                    np.percentile(angle, 99),
+                    angle.max(),
+                    100 * w_diff,
+                )
+            )
             print(rows[-1], flush=True)
     cpu = platform.processor() or platform.machine()
     try:
@@ -116,9 +135,11 @@ def main() -> None:
         "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        lines.append(f"| {r[0]:,} | {r[1]} | {r[2]:.2f} ({r[3]:.2f}) | {r[4]:.0f} "
-                     f"| {r[5]:.2f} ({r[6]:.2f}) | {r[7]:.0f} | {r[8]:.4f} | {r[9]:.4f} "
-                     f"| {r[10]:.1f} | {r[11]:.2f} |")
+        lines.append(
+            f"| {r[0]:,} | {r[1]} | {r[2]:.2f} ({r[3]:.2f}) | {r[4]:.0f} "
+            f"| {r[5]:.2f} ({r[6]:.2f}) | {r[7]:.0f} | {r[8]:.4f} | {r[9]:.4f} "
+            f"| {r[10]:.1f} | {r[11]:.2f} |"
+        )
     Path(opts.out).write_text("\n".join(lines) + "\n")
     print("wrote", opts.out)
 

@@ -24,8 +24,12 @@ from envtool.io.images import read_image, write_image
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
 AXES = {
-    "+X": (1, 0, 0), "-X": (-1, 0, 0), "+Y": (0, 1, 0),
-    "-Y": (0, -1, 0), "+Z": (0, 0, 1), "-Z": (0, 0, -1),
+    "+X": (1, 0, 0),
+    "-X": (-1, 0, 0),
+    "+Y": (0, 1, 0),
+    "-Y": (0, -1, 0),
+    "+Z": (0, 0, 1),
+    "-Z": (0, 0, -1),
 }
 
 

@@ -182,10 +182,13 @@ def _run_processes(func, tasks, jobs, progress):
     context = multiprocessing.get_context("spawn")
     results: list = [None] * len(tasks)
     workers = min(jobs, len(tasks))
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                             initializer=_worker_init) as pool:
-        futures = {pool.submit(_apply_chunk, func, [tasks[i] for i in idx]): idx
-                   for idx in _chunks(tasks, workers)}
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_worker_init
+    ) as pool:
+        futures = {
+            pool.submit(_apply_chunk, func, [tasks[i] for i in idx]): idx
+            for idx in _chunks(tasks, workers)
+        }
         for fut in as_completed(futures):
             idx = futures[fut]
             for i, r in zip(idx, fut.result(), strict=True):
@@ -214,15 +217,25 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
                     f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
                 ) from None
         else:
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None))
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                )
+            )
             client = stack.enter_context(Client(cluster))
         workers = max(1, len(client.scheduler_info().get("workers", {})) or jobs)
         chunks = _chunks(tasks, workers)
         # pure=False: a task is re-run if asked twice (the files may have changed)
-        futures = client.map(_apply_chunk, [func] * len(chunks),
-                             [[tasks[i] for i in idx] for idx in chunks], pure=False)
+        futures = client.map(
+            _apply_chunk,
+            [func] * len(chunks),
+            [[tasks[i] for i in idx] for idx in chunks],
+            pure=False,
+        )
         index = {f.key: idx for f, idx in zip(futures, chunks, strict=True)}
         results: list = [None] * len(tasks)
         for fut in as_completed(futures):

@@ -27,8 +27,11 @@ def folder(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("batch")
     for i in range(4):
-        write_image(root / f"n{i}.png", normal_map(seed=i,
-                    convention="opengl" if i % 2 else "directx"), colorspace="data")
+        write_image(
+            root / f"n{i}.png",
+            normal_map(seed=i, convention="opengl" if i % 2 else "directx"),
+            colorspace="data",
+        )
         write_image(root / f"pano{i}.exr", smooth_latlong(8) * (i + 1))
     (root / "notes.txt").write_text("x")
     return root
@@ -78,8 +81,9 @@ def test_bad_options():
 @pytest.fixture(scope="module")
 def cluster():
     distributed = pytest.importorskip("distributed", reason="dask[distributed] not installed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as c:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as c:
         yield c
 
 
@@ -88,8 +92,9 @@ def test_dask_cluster_gives_the_same_reports(folder, cluster):
     local = batch.run_tasks(assets.check_asset, tasks)
     remote = batch.run_tasks(assets.check_asset, tasks, scheduler=cluster.scheduler_address)
     assert remote == local
-    assert batch.run_tasks(slow_square, list(range(6)),
-                           scheduler=cluster.scheduler_address) == [x * x for x in range(6)]
+    assert batch.run_tasks(slow_square, list(range(6)), scheduler=cluster.scheduler_address) == [
+        x * x for x in range(6)
+    ]
 
 
 def test_unreachable_scheduler_is_a_usage_error():

@@ -41,8 +41,9 @@ def good(tmp_path, monkeypatch):
 @pytest.fixture
 def mixed(good):
     write_image(good / "rock_dx.png", normal_map("directx"), colorspace="data")
-    (good / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
-                                  "f 1/1 2/2 3/3\n")
+    (good / "tri.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"
+    )
     return good
 
 
@@ -52,9 +53,13 @@ def test_all_pass(good):
     lines = result.stdout.splitlines()
     assert lines[0].split() == ["asset", "kind", "result", "note"]
     rows = {line.split()[0]: line.split()[1:3] for line in lines[1:-1]}
-    assert rows == {"good/LICENSE": ["-", "skipped"], "good/pano.exr": ["latlong", "passed"],
-                    "good/plane.gltf": ["mesh", "passed"], "good/rock_n.png": ["normal", "passed"],
-                    "good/sky": ["cube", "passed"]}
+    assert rows == {
+        "good/LICENSE": ["-", "skipped"],
+        "good/pano.exr": ["latlong", "passed"],
+        "good/plane.gltf": ["mesh", "passed"],
+        "good/rock_n.png": ["normal", "passed"],
+        "good/sky": ["cube", "passed"],
+    }
     assert lines[-1].startswith("5 asset(s): 4 passed, 0 failed")
     assert result.stderr == ""
 
@@ -90,8 +95,10 @@ def test_junit(mixed, tmp_path):
     cases = suite.findall("testcase")
     assert int(suite.get("tests")) == len(cases)
     failed = {(c.get("classname"), c.get("name")) for c in cases if c.find("failure") is not None}
-    assert failed == {("good/rock_dx.png", "normal.convention"),
-                      ("good/tri.obj", "mesh.tangent_present")}
+    assert failed == {
+        ("good/rock_dx.png", "normal.convention"),
+        ("good/tri.obj", "mesh.tangent_present"),
+    }
     assert int(suite.get("failures")) == 2
     names = {c.get("name") for c in cases if c.get("classname") == "good/sky"}
     assert "cube.seams" in names and len(names) == 4
@@ -113,7 +120,8 @@ def test_jobs_and_dask_give_identical_output(mixed, tmp_path):
 def test_config_changes_expectation(mixed):
     Path("envtool.toml").write_text(
         "[check]\nskip_rules = ['mesh.tangent_present']\n"
-        "[[check.assets]]\npattern = '*_dx.png'\nnormal_convention = 'directx'\n")
+        "[[check.assets]]\npattern = '*_dx.png'\nnormal_convention = 'directx'\n"
+    )
     result = run(mixed)
     assert result.exit_code == 0, result.output
     assert run(mixed, "--no-config").exit_code == 1
@@ -143,15 +151,18 @@ def test_only_skipped_warns(tmp_path):
     assert "no asset to check" in result.stderr
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--jobs", "0"], "--jobs"),
-    (["--jobs", "two"], "--jobs"),
-    (["--executor", "ray"], "--executor"),
-    (["--normal-convention", "metal"], "--normal-convention"),
-    (["--config", "nowhere.toml"], "nowhere.toml"),
-    (["--layout", "hcross", "good/pano.exr"], "one cube PATH"),
-    (["--colorspace", "srgb", "good/pano.exr"], "--colorspace applies to one cube PATH"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--jobs", "0"], "--jobs"),
+        (["--jobs", "two"], "--jobs"),
+        (["--executor", "ray"], "--executor"),
+        (["--normal-convention", "metal"], "--normal-convention"),
+        (["--config", "nowhere.toml"], "nowhere.toml"),
+        (["--layout", "hcross", "good/pano.exr"], "one cube PATH"),
+        (["--colorspace", "srgb", "good/pano.exr"], "--colorspace applies to one cube PATH"),
+    ],
+)
 def test_usage_errors(good, args, needle):
     result = run(good, *args)
     assert result.exit_code == 2, result.output
@@ -178,8 +189,9 @@ def test_real_assets():
     meshes = ASSETS / "meshes"
     if not meshes.exists():
         pytest.skip(f"test assets missing: {meshes}")
-    result = run(meshes / "NormalTangentMirrorTest", meshes / "Suzanne_gltf",
-                 meshes / "spot", "--json")
+    result = run(
+        meshes / "NormalTangentMirrorTest", meshes / "Suzanne_gltf", meshes / "spot", "--json"
+    )
     doc = json.loads(result.stdout)
     status = {Path(a["path"]).name: a["status"] for a in doc["assets"]}
     assert status["NormalTangentMirrorTest.gltf"] == "passed"

@@ -80,9 +80,15 @@ def test_default_template_without_face_token(tmp_path):
     assert (tmp_path / "cube_pz.exr").exists() and (tmp_path / "cube_nz.exr").exists()
 
 
-@pytest.mark.parametrize("layout, shape", [
-    ("hcross", (48, 64)), ("vcross", (64, 48)), ("hstrip", (16, 96)), ("vstrip", (96, 16)),
-])
+@pytest.mark.parametrize(
+    "layout, shape",
+    [
+        ("hcross", (48, 64)),
+        ("vcross", (64, 48)),
+        ("hstrip", (16, 96)),
+        ("vstrip", (96, 16)),
+    ],
+)
 def test_layouts_round_trip_through_files(tmp_path, layout, shape):
     out = tmp_path / f"{layout}.exr"
     result = run("convert", SAMPLE, "-o", out, "--to", layout, "--size", "16", "--float", "float")
@@ -99,8 +105,12 @@ def test_layouts_round_trip_through_files(tmp_path, layout, shape):
 
 
 def test_faces_to_latlong(tmp_path):
-    assert run("convert", SAMPLE, "-o", tmp_path / "f_{face}.exr", "--size", "32",
-               "--float", "float").exit_code == 0
+    assert (
+        run(
+            "convert", SAMPLE, "-o", tmp_path / "f_{face}.exr", "--size", "32", "--float", "float"
+        ).exit_code
+        == 0
+    )
     result = run("convert", tmp_path / "f_{face}.exr", "-o", tmp_path / "ll.exr", "--json")
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
@@ -144,8 +154,21 @@ def test_dwab_exr_keeps_its_range(tmp_path, name):
     cube = (faces * C.face_texel_solid_angles(32)[None, :, :, None]).sum((0, 1, 2))
     np.testing.assert_allclose(cube, total, rtol=1e-3)
     # nearest lookups copy source values: the negatives come through untouched
-    result = run("convert", path, "-o", tmp_path / "n.exr", "--to", "hstrip", "--size", "256",
-                 "--filter", "nearest", "--float", "float", "--no-check")
+    result = run(
+        "convert",
+        path,
+        "-o",
+        tmp_path / "n.exr",
+        "--to",
+        "hstrip",
+        "--size",
+        "256",
+        "--filter",
+        "nearest",
+        "--float",
+        "float",
+        "--no-check",
+    )
     assert result.exit_code == 0, result.output
     strip = read(tmp_path / "n.exr")
     assert strip.min() < 0 and np.isin(strip.min(), source)
@@ -221,13 +244,16 @@ def test_unwritable_output(tmp_path):
     assert not (tmp_path / "missing_dir").exists()
 
 
-@pytest.mark.parametrize("args, word", [
-    (["--size", "0"], "--size"),
-    (["--size", "-3"], "--size"),
-    (["--filter", "lanczos"], "lanczos"),
-    (["--latlong-convention", "maya"], "maya"),
-    (["--to", "sphere", "--bits", "12"], "12"),
-])
+@pytest.mark.parametrize(
+    "args, word",
+    [
+        (["--size", "0"], "--size"),
+        (["--size", "-3"], "--size"),
+        (["--filter", "lanczos"], "lanczos"),
+        (["--latlong-convention", "maya"], "maya"),
+        (["--to", "sphere", "--bits", "12"], "12"),
+    ],
+)
 def test_usage_errors(tmp_path, args, word):
     r = run("convert", SAMPLE, "-o", tmp_path / "out_{face}.exr", *args)
     assert r.exit_code == 2, r.output
@@ -252,13 +278,26 @@ def test_batch_with_glob_and_jobs_matches_single_runs(tmp_path):
         (tmp_path / f"{name}.hdr").write_bytes(SAMPLE.read_bytes())
     (tmp_path / "out").mkdir()
     pattern = str(tmp_path / "*.hdr")
-    r = run("convert", pattern, "-o", tmp_path / "out" / "{stem}_{face}.exr", "--size", "16",
-            "--jobs", "2", "--json")
+    r = run(
+        "convert",
+        pattern,
+        "-o",
+        tmp_path / "out" / "{stem}_{face}.exr",
+        "--size",
+        "16",
+        "--jobs",
+        "2",
+        "--json",
+    )
     assert r.exit_code == 0, r.output
     report = json.loads(r.stdout)
     assert report["failed"] == 0 and [Path(x["input"]).name for x in report["results"]] == [
-        "a.hdr", "b.hdr"]
-    single = run("convert", tmp_path / "a.hdr", "-o", tmp_path / "single_{face}.exr", "--size", "16")
+        "a.hdr",
+        "b.hdr",
+    ]
+    single = run(
+        "convert", tmp_path / "a.hdr", "-o", tmp_path / "single_{face}.exr", "--size", "16"
+    )
     assert single.exit_code == 0
     assert sha(tmp_path / "out" / "a_pz.exr") == sha(tmp_path / "single_pz.exr")
     assert sha(tmp_path / "out" / "b_nx.exr") == sha(tmp_path / "single_nx.exr")
@@ -267,8 +306,18 @@ def test_batch_with_glob_and_jobs_matches_single_runs(tmp_path):
 def test_batch_goes_on_after_a_bad_input_and_fails(tmp_path):
     (tmp_path / "good.hdr").write_bytes(SAMPLE.read_bytes())
     (tmp_path / "bad.hdr").write_bytes(b"garbage")
-    r = run("convert", tmp_path / "bad.hdr", tmp_path / "good.hdr",
-            "-o", tmp_path / "{stem}.exr", "--to", "hcross", "--size", "8", "--no-check")
+    r = run(
+        "convert",
+        tmp_path / "bad.hdr",
+        tmp_path / "good.hdr",
+        "-o",
+        tmp_path / "{stem}.exr",
+        "--to",
+        "hcross",
+        "--size",
+        "8",
+        "--no-check",
+    )
     assert r.exit_code == 1
     assert "bad.hdr" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert (tmp_path / "good.exr").exists() and not (tmp_path / "bad.exr").exists()
@@ -292,10 +341,25 @@ def test_two_by_one_latlong_and_one_pixel_sphere(tmp_path):
     faces = np.stack([read(tmp_path / f"t_{t}.exr") for t in C.FACE_TOKENS])
     assert faces.shape == (6, 1, 1, 3) and np.isfinite(faces).all()
     one = write(tmp_path / "one.exr", [[[0.5, 0.25, 4.0]]])
-    r = run("convert", one, "-o", tmp_path / "s.exr", "--from", "sphere", "--to", "hstrip",
-            "--size", "3", "--float", "float", "--no-check")
+    r = run(
+        "convert",
+        one,
+        "-o",
+        tmp_path / "s.exr",
+        "--from",
+        "sphere",
+        "--to",
+        "hstrip",
+        "--size",
+        "3",
+        "--float",
+        "float",
+        "--no-check",
+    )
     assert r.exit_code == 0, r.output
-    np.testing.assert_allclose(read(tmp_path / "s.exr"), np.broadcast_to([0.5, 0.25, 4.0], (3, 18, 3)))
+    np.testing.assert_allclose(
+        read(tmp_path / "s.exr"), np.broadcast_to([0.5, 0.25, 4.0], (3, 18, 3))
+    )
 
 
 def test_huge_values_pass_through_float_output(tmp_path):
@@ -303,13 +367,37 @@ def test_huge_values_pass_through_float_output(tmp_path):
     pixels[5, 7] = 1e30
     pixels[9, 20] = -1e30
     src = write(tmp_path / "huge.exr", pixels)
-    r = run("convert", src, "-o", tmp_path / "h.exr", "--to", "hstrip", "--size", "32",
-            "--filter", "nearest", "--float", "float", "--no-check")
+    r = run(
+        "convert",
+        src,
+        "-o",
+        tmp_path / "h.exr",
+        "--to",
+        "hstrip",
+        "--size",
+        "32",
+        "--filter",
+        "nearest",
+        "--float",
+        "float",
+        "--no-check",
+    )
     assert r.exit_code == 0, r.output
     out = read(tmp_path / "h.exr")
     assert out.max() == np.float32(1e30) and out.min() == np.float32(-1e30)
     # the default half EXR saturates at the largest half instead of turning them into inf
-    r = run("convert", src, "-o", tmp_path / "half.exr", "--to", "hstrip", "--size", "32",
-            "--filter", "nearest", "--no-check")
+    r = run(
+        "convert",
+        src,
+        "-o",
+        tmp_path / "half.exr",
+        "--to",
+        "hstrip",
+        "--size",
+        "32",
+        "--filter",
+        "nearest",
+        "--no-check",
+    )
     assert r.exit_code == 0, r.output
     assert read(tmp_path / "half.exr").max() == 65504

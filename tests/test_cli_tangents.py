@@ -34,8 +34,12 @@ def validator_errors(path: Path) -> int:
         pytest.skip("node is not installed: cannot run the Khronos glTF validator")
     if not (TESTS / "node_modules" / "gltf-validator").is_dir():
         pytest.fail("tests/node_modules/gltf-validator is missing: run `npm ci --prefix tests`")
-    out = subprocess.run(["node", str(TESTS / "gltf_validate.cjs"), str(path)],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        ["node", str(TESTS / "gltf_validate.cjs"), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     return json.loads(out.stdout)["issues"]["numErrors"]
 
 
@@ -59,8 +63,11 @@ def test_mirror_test_asset_reproduces_blenders_tangents(tmp_path):
     cos = np.einsum("ij,ij->i", t_theirs[:, :3], t_ours[:, :3])
     assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 0.05
     np.testing.assert_array_equal(t_ours[:, 3], t_theirs[:, 3])
-    np.testing.assert_allclose(ours.attributes["TEXCOORD_0"][ours.faces],
-                               theirs.attributes["TEXCOORD_0"][theirs.faces], atol=1e-7)
+    np.testing.assert_allclose(
+        ours.attributes["TEXCOORD_0"][ours.faces],
+        theirs.attributes["TEXCOORD_0"][theirs.faces],
+        atol=1e-7,
+    )
 
 
 def test_output_is_byte_identical_and_input_unchanged(tmp_path):
@@ -79,8 +86,15 @@ def test_report_lines(tmp_path):
     result = run(src, "-o", tmp_path / "ico.glb", "--report", "--method", "lengyel")
     assert result.exit_code == 0
     text = result.output
-    for figure in ("corners", "vertices in", "vertices out", "degenerate triangles",
-                   "zero uv area triangles", "mirrored triangles", "max abs tangent dot normal"):
+    for figure in (
+        "corners",
+        "vertices in",
+        "vertices out",
+        "degenerate triangles",
+        "zero uv area triangles",
+        "mirrored triangles",
+        "max abs tangent dot normal",
+    ):
         assert figure in text
     assert "lengyel" in text
 
@@ -126,9 +140,11 @@ def test_degenerate_and_nan_mesh_is_written_without_nan(tmp_path):
 
 @pytest.mark.parametrize(
     ("args", "code", "message"),
-    [(["-o", "{tmp}/x.obj"], 2, ".glb or .gltf"),
-     (["-o", "{src}"], 2, "input"),
-     (["--method", "fast", "-o", "{tmp}/x.glb"], 2, "fast")],
+    [
+        (["-o", "{tmp}/x.obj"], 2, ".glb or .gltf"),
+        (["-o", "{src}"], 2, "input"),
+        (["--method", "fast", "-o", "{tmp}/x.glb"], 2, "fast"),
+    ],
 )
 def test_usage_errors(tmp_path, args, code, message):
     src = tmp_path / "in.gltf"
@@ -150,10 +166,12 @@ def test_missing_input(tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "make", "message"),
-    [("empty.obj", lambda src: b"", "no vertices"),
-     ("empty.glb", lambda src: b"", "not a valid glTF"),
-     ("cut.glb", lambda src: src[: len(src) // 3], "past the end"),
-     ("junk.ply", lambda src: b"ply\nformat nonsense\n", "valid PLY")],
+    [
+        ("empty.obj", lambda src: b"", "no vertices"),
+        ("empty.glb", lambda src: b"", "not a valid glTF"),
+        ("cut.glb", lambda src: src[: len(src) // 3], "past the end"),
+        ("junk.ply", lambda src: b"ply\nformat nonsense\n", "valid PLY"),
+    ],
 )
 def test_bad_files_give_one_line_and_no_output(tmp_path, name, make, message):
     good = tmp_path / "good.glb"
@@ -187,9 +205,13 @@ def test_far_millimetre_mesh_end_to_end(tmp_path, method):
     assert result.exit_code == 0, result.output
     (prim,) = read_gltf(out)
     corners = prim.faces.reshape(-1)
-    np.testing.assert_allclose(prim.attributes["TANGENT"][corners],
-                               np.tile([1, 0, 0, 1], (len(corners), 1)), atol=1e-6)
+    np.testing.assert_allclose(
+        prim.attributes["TANGENT"][corners], np.tile([1, 0, 0, 1], (len(corners), 1)), atol=1e-6
+    )
     # millimetres survive: the written positions (node translation applied) are exact
-    np.testing.assert_allclose(np.unique(np.round(prim.attributes["POSITION"][:, 0] - 1e5, 6)),
-                               np.arange(4) * 1e-3, atol=1e-7)
+    np.testing.assert_allclose(
+        np.unique(np.round(prim.attributes["POSITION"][:, 0] - 1e5, 6)),
+        np.arange(4) * 1e-3,
+        atol=1e-7,
+    )
     assert validator_errors(out) == 0

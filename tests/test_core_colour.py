@@ -155,7 +155,9 @@ def test_premultiply_then_unpremultiply_is_identity_where_alpha_is_positive():
     straight = rng.random((8, 9, 4)).astype(np.float32)
     straight[..., 3] = rng.uniform(0.05, 1.0, (8, 9))
     associated = premultiply(straight, 3)
-    np.testing.assert_allclose(associated[..., :3], straight[..., :3] * straight[..., 3:], rtol=1e-7)
+    np.testing.assert_allclose(
+        associated[..., :3], straight[..., :3] * straight[..., 3:], rtol=1e-7
+    )
     np.testing.assert_array_equal(associated[..., 3], straight[..., 3])
     np.testing.assert_allclose(unpremultiply(associated, 3), straight, rtol=2e-6, atol=1e-7)
 

@@ -191,8 +191,13 @@ def smooth_cube(n=16):
 def test_cube_rules():
     good = {r.rule: r for r in rules.cube_rules(smooth_cube(), power_of_two=True)}
     assert all(r.passed for r in good.values())
-    assert set(good) == {"cube.faces_square", "cube.power_of_two", "cube.finite",
-                         "cube.non_negative", "cube.seams"}
+    assert set(good) == {
+        "cube.faces_square",
+        "cube.power_of_two",
+        "cube.finite",
+        "cube.non_negative",
+        "cube.seams",
+    }
     bad = smooth_cube(64)
     bad[2] = np.rot90(bad[2])
     seams = rules.rule_cube_seams(bad)
@@ -249,8 +254,13 @@ def test_mesh_rules_pass_on_mikktspace_tangents():
     t = per_vertex_tangents(p, n, uv, f)
     results = rules.mesh_rules(p, n, uv, f, t)
     assert [r.rule for r in results] == [
-        "mesh.tangent_present", "mesh.tangent_unit", "mesh.tangent_orthogonal",
-        "mesh.tangent_w", "mesh.tangent_w_per_triangle", "mesh.tangent_mikktspace"]
+        "mesh.tangent_present",
+        "mesh.tangent_unit",
+        "mesh.tangent_orthogonal",
+        "mesh.tangent_w",
+        "mesh.tangent_w_per_triangle",
+        "mesh.tangent_mikktspace",
+    ]
     assert all(r.passed for r in results), results
 
 
@@ -319,8 +329,10 @@ def test_core_imports_no_click_or_oiio():
     import subprocess
     import sys
 
-    code = ("import sys, envtool.core.rules; "
-            "print('click' in sys.modules, 'OpenImageIO' in sys.modules)")
+    code = (
+        "import sys, envtool.core.rules; "
+        "print('click' in sys.modules, 'OpenImageIO' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
 

@@ -76,8 +76,11 @@ def _run_reference(p, n, uv):
     with tempfile.TemporaryDirectory() as folder:
         src, dst = Path(folder) / "in.bin", Path(folder) / "out.bin"
         src.write_bytes(struct.pack("<I", len(p)) + p.tobytes() + n.tobytes() + uv.tobytes())
-        subprocess.run(["node", str(TESTS / "mikktspace_reference.cjs"), str(src), str(dst)],
-                       check=True, timeout=60)
+        subprocess.run(
+            ["node", str(TESTS / "mikktspace_reference.cjs"), str(src), str(dst)],
+            check=True,
+            timeout=60,
+        )
         return np.fromfile(dst, dtype="<f4").reshape(-1, 4).astype(np.float64)
 
 
@@ -103,11 +106,20 @@ def random_manifold_mesh(seed):
     collapse = rng.random(len(faces)) < rng.uniform(0, 0.2)
     cp[collapse, 1] = cp[collapse, 0]
     x, y = cp[..., 0], cp[..., 1]
-    cn = np.stack([-0.6 * np.cos(3 * x) * np.cos(2 * y), 0.4 * np.sin(3 * x) * np.sin(2 * y),
-                   np.ones_like(x)], -1)
+    cn = np.stack(
+        [
+            -0.6 * np.cos(3 * x) * np.cos(2 * y),
+            0.4 * np.sin(3 * x) * np.sin(2 * y),
+            np.ones_like(x),
+        ],
+        -1,
+    )
     cn /= np.linalg.norm(cn, axis=-1, keepdims=True)
-    return (cp.reshape(-1, 3).astype(np.float32), cn.reshape(-1, 3).astype(np.float32),
-            cuv.reshape(-1, 2).astype(np.float32))
+    return (
+        cp.reshape(-1, 3).astype(np.float32),
+        cn.reshape(-1, 3).astype(np.float32),
+        cuv.reshape(-1, 2).astype(np.float32),
+    )
 
 
 def read_mirror_test():
@@ -128,8 +140,13 @@ def read_mirror_test():
     at = prim["attributes"]
     uv = accessor(at["TEXCOORD_0"]).copy()
     uv[:, 1] = 1.0 - uv[:, 1]  # glTF v down -> MikkTSpace v up, as Blender's exporter
-    return (accessor(at["POSITION"]), accessor(at["NORMAL"]), uv,
-            accessor(prim["indices"]).reshape(-1, 3).astype(np.int64), accessor(at["TANGENT"]))
+    return (
+        accessor(at["POSITION"]),
+        accessor(at["NORMAL"]),
+        uv,
+        accessor(prim["indices"]).reshape(-1, 3).astype(np.int64),
+        accessor(at["TANGENT"]),
+    )
 
 
 def angle_deg(a, b):
@@ -144,8 +161,13 @@ def angle_deg(a, b):
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(
     ("uv_scale", "expected"),
-    [((1, 1), (1, 0, 0, 1)), ((3, 0.5), (1, 0, 0, 1)), ((1, -1), (1, 0, 0, -1)),
-     ((-1, 1), (-1, 0, 0, -1)), ((-2, -2), (-1, 0, 0, 1))],
+    [
+        ((1, 1), (1, 0, 0, 1)),
+        ((3, 0.5), (1, 0, 0, 1)),
+        ((1, -1), (1, 0, 0, -1)),
+        ((-1, 1), (-1, 0, 0, -1)),
+        ((-2, -2), (-1, 0, 0, 1)),
+    ],
 )
 def test_plane_frame_follows_uv_axes(method, uv_scale, expected):
     # On a plane with u = a x and v = b y, T points along +x where a > 0 and
@@ -257,8 +279,12 @@ def test_mirror_test_asset_against_blender_and_reference():
 
 @pytest.mark.parametrize(
     ("name", "unwrap"),
-    [("spot/spot_triangulated.obj", False), ("spot/spot_triangulated.obj", True),
-     ("icosphere/icosphere3_smart_uv.obj", True), ("Suzanne_gltf/Suzanne.gltf", False)],
+    [
+        ("spot/spot_triangulated.obj", False),
+        ("spot/spot_triangulated.obj", True),
+        ("icosphere/icosphere3_smart_uv.obj", True),
+        ("Suzanne_gltf/Suzanne.gltf", False),
+    ],
 )
 def test_real_meshes_and_xatlas_charts_match_the_reference(name, unwrap):
     from envtool.io.meshes import load_mesh, unwrap_uvs
@@ -272,8 +298,9 @@ def test_real_meshes_and_xatlas_charts_match_the_reference(name, unwrap):
     normals = mesh.normals
     if normals is None:
         normals = angle_weighted_normals(mesh.positions, mesh.faces)
-    corners = [a.astype(np.float32) for a in unindexed(mesh.positions, normals, mesh.uvs,
-                                                       mesh.faces)]
+    corners = [
+        a.astype(np.float32) for a in unindexed(mesh.positions, normals, mesh.uvs, mesh.faces)
+    ]
     ours = vertex_tangents(*corners)
     ref = node_reference(*corners)
     np.testing.assert_allclose(ours.tangents[:, :3], ref[:, :3], atol=1e-4, rtol=0)
@@ -334,8 +361,9 @@ def test_weld_rows_exact_equality():
 def test_angle_weighted_normals_of_a_cube_corner():
     # At a cube corner three faces meet at right angles: the normal is the
     # diagonal (1, 1, 1) / sqrt 3, whatever the triangulation of the faces.
-    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1], [1, 0, 1]],
-                 float)
+    p = np.array(
+        [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1], [1, 0, 1]], float
+    )
     faces = np.array([[0, 2, 1], [2, 4, 1], [0, 1, 3], [1, 6, 3], [0, 3, 2], [3, 5, 2]])
     normal = angle_weighted_normals(p, faces)[0]
     np.testing.assert_allclose(normal, -np.ones(3) / np.sqrt(3), atol=1e-12)
@@ -433,8 +461,9 @@ def test_nan_positions_and_uvs_do_not_spread(method):
 
 @pytest.mark.parametrize("method", METHODS)
 def test_no_faces(method):
-    result = vertex_tangents(np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 2)),
-                             np.zeros((0, 3), int), method=method)
+    result = vertex_tangents(
+        np.zeros((4, 3)), np.zeros((4, 3)), np.zeros((4, 2)), np.zeros((0, 3), int), method=method
+    )
     assert result.tangents.shape == (0, 4)
     assert result.report.triangles == 0
     assert "no triangles" in " ".join(result.report.problems())
@@ -453,7 +482,9 @@ def test_bad_input_is_named():
 
 
 def test_core_imports_no_click_or_io():
-    code = ("import sys, envtool.core.tangents; "
-            "print(any(m in sys.modules for m in ('click', 'OpenImageIO', 'trimesh')))")
+    code = (
+        "import sys, envtool.core.tangents; "
+        "print(any(m in sys.modules for m in ('click', 'OpenImageIO', 'trimesh')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -40,8 +40,9 @@ def tree(tmp_path):
 
 def test_find_assets_walks_skips_and_orders(tree):
     tasks = assets.find_assets([str(tree)])
-    shown = [(Path(t.display).relative_to(tree).as_posix(), t.kind, bool(t.skip_reason))
-             for t in tasks]
+    shown = [
+        (Path(t.display).relative_to(tree).as_posix(), t.kind, bool(t.skip_reason)) for t in tasks
+    ]
     assert shown == [
         ("LICENSE.txt", None, True),
         ("model.bin", None, True),
@@ -60,9 +61,17 @@ def test_find_assets_walks_skips_and_orders(tree):
 def test_globs_files_and_duplicates(tree, monkeypatch):
     monkeypatch.chdir(tree)
     tasks = assets.find_assets(["tex/*.png", "tex/rock_n.png", "**/*.exr"])
-    assert [t.display for t in tasks] == ["sky/nx.exr", "sky/ny.exr", "sky/nz.exr",
-                                          "sky/px.exr", "sky/py.exr", "sky/pz.exr",
-                                          "tex/albedo.png", "tex/pano.exr", "tex/rock_n.png"]
+    assert [t.display for t in tasks] == [
+        "sky/nx.exr",
+        "sky/ny.exr",
+        "sky/nz.exr",
+        "sky/px.exr",
+        "sky/py.exr",
+        "sky/pz.exr",
+        "tex/albedo.png",
+        "tex/pano.exr",
+        "tex/rock_n.png",
+    ]
     with pytest.raises(UsageError, match="matches no file"):
         assets.find_assets(["*.tga"])
     with pytest.raises(UsageError, match="no such file"):
@@ -74,8 +83,10 @@ def test_kinds_from_content(tree):
     assert reports["sky"].kind == "cube" and reports["sky"].status == "passed"
     assert reports["pano.exr"].kind == "latlong" and reports["pano.exr"].status == "passed"
     assert reports["rock_n.png"].kind == "normal" and reports["rock_n.png"].status == "passed"
-    assert reports["albedo.png"].status == "skipped" and "no cube layout" in \
-        reports["albedo.png"].message
+    assert (
+        reports["albedo.png"].status == "skipped"
+        and "no cube layout" in reports["albedo.png"].message
+    )
     assert reports["model.bin"].status == "skipped"
 
 
@@ -120,7 +131,9 @@ def write_config(folder: Path, text: str, name="pyproject.toml") -> Path:
 
 
 def test_config_found_upward_and_applied(tree, monkeypatch):
-    write_config(tree, """
+    write_config(
+        tree,
+        """
 [project]
 name = "x"
 [tool.envtool.check]
@@ -135,7 +148,8 @@ kind = "latlong"
 [[tool.envtool.check.assets]]
 pattern = "*_n.png"
 normal_convention = "opengl"
-""")
+""",
+    )
     monkeypatch.chdir(tree / "tex")
     found = assets.find_config()
     assert found == tree / "pyproject.toml"
@@ -169,15 +183,18 @@ def test_no_config_is_defaults(tmp_path):
     assert config.settings_for(str(tmp_path / "a.png"))[1]["normal_convention"] == "opengl"
 
 
-@pytest.mark.parametrize("text, needle", [
-    ("[tool.envtool.check]\nspeed = 3\n", "unknown key 'speed'"),
-    ("[tool.envtool.check]\nnormal_convention = 'vulkan'\n", "normal_convention"),
-    ("[tool.envtool.check]\nskip_rules = ['cube.colour']\n", "cube.colour"),
-    ("[tool.envtool.check.thresholds]\n'cube.seams' = -1\n", "cube.seams"),
-    ("[[tool.envtool.check.assets]]\npattern = 'a'\nkind = 'sphere'\n", "sphere"),
-    ("[tool.envtool.check]\npower_of_two = 'yes'\n", "bool"),
-    ("[tool.envtool.check\n", "cannot read"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("[tool.envtool.check]\nspeed = 3\n", "unknown key 'speed'"),
+        ("[tool.envtool.check]\nnormal_convention = 'vulkan'\n", "normal_convention"),
+        ("[tool.envtool.check]\nskip_rules = ['cube.colour']\n", "cube.colour"),
+        ("[tool.envtool.check.thresholds]\n'cube.seams' = -1\n", "cube.seams"),
+        ("[[tool.envtool.check.assets]]\npattern = 'a'\nkind = 'sphere'\n", "sphere"),
+        ("[tool.envtool.check]\npower_of_two = 'yes'\n", "bool"),
+        ("[tool.envtool.check\n", "cannot read"),
+    ],
+)
 def test_bad_config_is_a_usage_error(tmp_path, text, needle):
     path = write_config(tmp_path, text)
     with pytest.raises(UsageError, match=needle.replace(".", r"\.")) as err:
@@ -210,8 +227,9 @@ def test_meshes(tmp_path):
     obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
     noattr = tmp_path / "bare.obj"
     noattr.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    reports = {Path(r.path).name: r for r in map(assets.check_asset,
-                                                  assets.find_assets([tmp_path]))}
+    reports = {
+        Path(r.path).name: r for r in map(assets.check_asset, assets.find_assets([tmp_path]))
+    }
     assert reports["good.gltf"].status == "passed"
     assert len(reports["good.gltf"].results) == 6
     plain = reports["plain.obj"]
@@ -226,8 +244,9 @@ def test_symlink_loop_and_nested_cube_folder(tmp_path):
     write_cube(tmp_path / "a" / "sky" / "{face}.exr", smooth_cube(4))
     write_image(tmp_path / "a" / "sky" / "extra" / "pano.exr", np.ones((4, 8, 3), np.float32))
     os.symlink(tmp_path / "a", tmp_path / "a" / "sky" / "extra" / "loop")
-    shown = [Path(t.display).relative_to(tmp_path).as_posix()
-             for t in assets.find_assets([tmp_path])]
+    shown = [
+        Path(t.display).relative_to(tmp_path).as_posix() for t in assets.find_assets([tmp_path])
+    ]
     assert shown == ["a/sky", "a/sky/extra/pano.exr"]
 
 

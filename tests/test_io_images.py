@@ -145,14 +145,18 @@ def test_atomic_path_refuses_a_missing_folder(tmp_path):
 
 def test_atomic_path_refuses_a_folder_that_is_not_writable(tmp_path, monkeypatch):
     real_access = os.access
-    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == tmp_path else real_access(p, mode))
+    monkeypatch.setattr(
+        os, "access", lambda p, mode: False if Path(p) == tmp_path else real_access(p, mode)
+    )
     with pytest.raises(ImageIOError, match="not writable"):
         with atomic_path(tmp_path / "out.png"):
             pass
 
 
-@pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else True,
-                    reason="root writes into read-only folders; the monkeypatched test covers it")
+@pytest.mark.skipif(
+    os.geteuid() == 0 if hasattr(os, "geteuid") else True,
+    reason="root writes into read-only folders; the monkeypatched test covers it",
+)
 def test_atomic_path_refuses_a_read_only_folder(tmp_path):
     folder = tmp_path / "ro"
     folder.mkdir()
@@ -327,8 +331,16 @@ def test_jpeg_grey_and_alpha_dropped(tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "options"),
-    [("p.png", {}), ("p.png", {"bits": 16}), ("p.tif", {}), ("p.tif", {"bits": 32}),
-     ("p.exr", {}), ("p.exr", {"float_type": "float"}), ("p.hdr", {}), ("p.jpg", {})],
+    [
+        ("p.png", {}),
+        ("p.png", {"bits": 16}),
+        ("p.tif", {}),
+        ("p.tif", {"bits": 32}),
+        ("p.exr", {}),
+        ("p.exr", {"float_type": "float"}),
+        ("p.hdr", {}),
+        ("p.jpg", {}),
+    ],
 )
 def test_a_1x1_image_in_every_format(tmp_path, name, options):
     pixels = np.array([[[0.25, 0.5, 0.75]]], dtype=np.float32)
@@ -598,7 +610,9 @@ def test_folder_is_not_an_image(tmp_path):
         read_image(tmp_path)
 
 
-@pytest.mark.parametrize("name", ["junk.png", "junk.exr", "junk.jpg", "junk.hdr", "junk.tif", "junk.xyz"])
+@pytest.mark.parametrize(
+    "name", ["junk.png", "junk.exr", "junk.jpg", "junk.hdr", "junk.tif", "junk.xyz"]
+)
 def test_not_an_image(tmp_path, name):
     (tmp_path / name).write_bytes(b"this is plain text, not pixels\n" * 4)
     with pytest.raises(ImageIOError) as caught:
@@ -643,7 +657,9 @@ def test_truncated_png_prints_nothing_on_stderr(tmp_path):
         "except ImageIOError as e:\n"
         "    print(e)\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
     assert "truncated" in result.stdout
     assert result.stderr == ""  # libpng's own "libpng error" line is silenced
 
@@ -705,10 +721,12 @@ def test_bad_read_colorspace(tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "shape", "match"),
-    [("a.hdr", (2, 2, 2), ".hdr files hold 3 channels"),
-     ("a.hdr", (2, 2, 1), ".hdr files hold 3 channels"),
-     ("a.jpg", (2, 2, 5), ".jpg files hold 1 or 3 channels"),
-     ("a.png", (2, 2, 5), ".png files hold 1 to 4 channels")],
+    [
+        ("a.hdr", (2, 2, 2), ".hdr files hold 3 channels"),
+        ("a.hdr", (2, 2, 1), ".hdr files hold 3 channels"),
+        ("a.jpg", (2, 2, 5), ".jpg files hold 1 or 3 channels"),
+        ("a.png", (2, 2, 5), ".png files hold 1 to 4 channels"),
+    ],
 )
 def test_channel_counts_a_format_cannot_hold(tmp_path, name, shape, match):
     with pytest.raises(ImageIOError, match=match):
@@ -716,8 +734,16 @@ def test_channel_counts_a_format_cannot_hold(tmp_path, name, shape, match):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("pixels", [np.zeros((0, 4, 3)), np.zeros(5), np.zeros((2, 2, 2, 2)),
-                                    np.array([["a"]]), np.zeros((2, 2, 3), complex)])
+@pytest.mark.parametrize(
+    "pixels",
+    [
+        np.zeros((0, 4, 3)),
+        np.zeros(5),
+        np.zeros((2, 2, 2, 2)),
+        np.array([["a"]]),
+        np.zeros((2, 2, 3), complex),
+    ],
+)
 def test_bad_pixel_arrays(tmp_path, pixels):
     with pytest.raises(InvalidInputError):
         write_image(tmp_path / "a.exr", pixels)
@@ -755,10 +781,18 @@ def test_interrupted_write_leaves_no_temporary(tmp_path, monkeypatch):
 
 
 WRITE_CASES = [
-    ("a.png", {}), ("a16.png", {"bits": 16}), ("d.png", {"colorspace": "data"}),
-    ("a.tif", {}), ("a8.tif", {"bits": 8}), ("a32.tif", {"bits": 32}),
-    ("a.exr", {}), ("f.exr", {"float_type": "float"}), ("p.exr", {"compression": "piz"}),
-    ("w.exr", {"compression": "dwab"}), ("a.hdr", {}), ("a.jpg", {}),
+    ("a.png", {}),
+    ("a16.png", {"bits": 16}),
+    ("d.png", {"colorspace": "data"}),
+    ("a.tif", {}),
+    ("a8.tif", {"bits": 8}),
+    ("a32.tif", {"bits": 32}),
+    ("a.exr", {}),
+    ("f.exr", {"float_type": "float"}),
+    ("p.exr", {"compression": "piz"}),
+    ("w.exr", {"compression": "dwab"}),
+    ("a.hdr", {}),
+    ("a.jpg", {}),
 ]
 
 
@@ -814,7 +848,9 @@ def test_reading_a_6000x3000_jpeg_peaks_below_three_times_its_float32_size():
         "peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
         "print((peak - base) * 1024, image.pixels.nbytes)\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
     grown, result_bytes = map(int, result.stdout.split())
     assert result_bytes == 3000 * 6000 * 3 * 4
     assert grown <= 3 * result_bytes, f"peak grew by {grown / 2**20:.0f} MiB"

@@ -36,8 +36,12 @@ def validate(path: Path) -> dict:
         pytest.skip("node is not installed: cannot run the Khronos glTF validator")
     if not (TESTS / "node_modules" / "gltf-validator").is_dir():
         pytest.fail("tests/node_modules/gltf-validator is missing: run `npm ci --prefix tests`")
-    out = subprocess.run(["node", str(TESTS / "gltf_validate.cjs"), str(path)],
-                         capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        ["node", str(TESTS / "gltf_validate.cjs"), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode in (0, 1), out.stderr
     report = json.loads(out.stdout)
     errors = [m for m in report["issues"]["messages"] if m["severity"] == 0]
@@ -165,8 +169,9 @@ def test_ply_texture_coordinates(tmp_path):
 
     src = need(MESHES / "spot" / "spot_triangulated.obj")
     obj = load_mesh(src)
-    mesh = trimesh.Trimesh(obj.positions, obj.faces, process=False,
-                           visual=trimesh.visual.TextureVisuals(uv=obj.uvs))
+    mesh = trimesh.Trimesh(
+        obj.positions, obj.faces, process=False, visual=trimesh.visual.TextureVisuals(uv=obj.uvs)
+    )
     path = tmp_path / "spot.ply"
     mesh.export(path)
     ply = load_mesh(path)
@@ -189,8 +194,12 @@ def test_unwrap_keeps_order_and_is_deterministic(tmp_path):
 
 @pytest.mark.parametrize(
     ("name", "content", "message"),
-    [("bad.glb", b"glTF\x02\x00\x00\x00", "GLB"), ("bad.gltf", b"{not json", "glTF"),
-     ("bad.obj", b"v 0 0 0\nf 1 2 3\n", "valid OBJ"), ("x.stl", b"", "extension")],
+    [
+        ("bad.glb", b"glTF\x02\x00\x00\x00", "GLB"),
+        ("bad.gltf", b"{not json", "glTF"),
+        ("bad.obj", b"v 0 0 0\nf 1 2 3\n", "valid OBJ"),
+        ("x.stl", b"", "extension"),
+    ],
 )
 def test_bad_files_are_named(tmp_path, name, content, message):
     path = tmp_path / name

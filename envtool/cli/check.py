@@ -110,10 +110,14 @@ def check_cube(path: str, options: dict) -> CheckResult:
 
     settings = options.get("settings") or {}
     skip = {"cube.seams", "cube.finite", *settings.get("skip_rules", ())}
-    others = cube_rules(cube.faces, alpha_channel=cube.alpha_channel,
-                        power_of_two=bool(settings.get("power_of_two")),
-                        sizes=settings.get("sizes"), max_size=settings.get("max_size"),
-                        skip=skip)
+    others = cube_rules(
+        cube.faces,
+        alpha_channel=cube.alpha_channel,
+        power_of_two=bool(settings.get("power_of_two")),
+        sizes=settings.get("sizes"),
+        max_size=settings.get("max_size"),
+        skip=skip,
+    )
     report["rules"] = [r.as_dict() for r in others]
     for r in others:
         mark = "ok" if r.passed else ("FAIL" if r.severity == "error" else "warn")
@@ -122,8 +126,13 @@ def check_cube(path: str, options: dict) -> CheckResult:
     passed = seam.passed and not failed_rules
     report["passed"] = passed
     worst = seam.worst_edge
-    verdict = "FAILED" if not seam.passed else "passed" if seam.conclusive else (
-        f"not judged (faces under {MIN_CONCLUSIVE_SIZE} texels are measured, not failed)")
+    verdict = (
+        "FAILED"
+        if not seam.passed
+        else "passed"
+        if seam.conclusive
+        else (f"not judged (faces under {MIN_CONCLUSIVE_SIZE} texels are measured, not failed)")
+    )
     lines.append(
         f"seam check: {verdict} (worst edge {worst.edge.name} score {worst.score:.2f}, "
         f"threshold {seam.threshold:g})"
@@ -136,8 +145,9 @@ def check_cube(path: str, options: dict) -> CheckResult:
             "swapped; see the per-edge table"
         )
     if failed_rules:
-        problem = "; ".join(filter(None, [problem, *(f"{r.rule}: {r.message}"
-                                                      for r in failed_rules)]))
+        problem = "; ".join(
+            filter(None, [problem, *(f"{r.rule}: {r.message}" for r in failed_rules)])
+        )
     return CheckResult("cube", passed, report, lines, problem)
 
 
@@ -223,25 +233,66 @@ def _jobs(value: str) -> int:
     help="How to read the 8/16-bit files of a single cube PATH (auto: sRGB colour).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the report as one JSON object.")
-@click.option("--junit", "junit_path", default=None, metavar="FILE",
-              help="Also write a JUnit XML report (one test case per asset and rule).")
-@click.option("-j", "--jobs", default="1", metavar="N",
-              help="Check assets in N parallel processes (or N local Dask workers).")
-@click.option("--executor", default="local", show_default=True, metavar="[local|dask]",
-              help="Where tasks run: local processes, or Dask (a local cluster unless "
-              "--scheduler is given).")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on this Dask scheduler (tcp://host:8786); assets must be on storage "
-              "the workers see under the same paths.")
-@click.option("--config", "config_path", default=None, metavar="FILE",
-              help="Configuration file (default: envtool.toml or pyproject.toml "
-              "[tool.envtool.check], found from the current folder upward).")
+@click.option(
+    "--junit",
+    "junit_path",
+    default=None,
+    metavar="FILE",
+    help="Also write a JUnit XML report (one test case per asset and rule).",
+)
+@click.option(
+    "-j",
+    "--jobs",
+    default="1",
+    metavar="N",
+    help="Check assets in N parallel processes (or N local Dask workers).",
+)
+@click.option(
+    "--executor",
+    default="local",
+    show_default=True,
+    metavar="[local|dask]",
+    help="Where tasks run: local processes, or Dask (a local cluster unless --scheduler is given).",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run on this Dask scheduler (tcp://host:8786); assets must be on storage "
+    "the workers see under the same paths.",
+)
+@click.option(
+    "--config",
+    "config_path",
+    default=None,
+    metavar="FILE",
+    help="Configuration file (default: envtool.toml or pyproject.toml "
+    "[tool.envtool.check], found from the current folder upward).",
+)
 @click.option("--no-config", is_flag=True, help="Ignore configuration files.")
-@click.option("--normal-convention", default=None, metavar="[opengl|directx]",
-              help="Expected normal-map convention (default: the configuration's, else opengl).")
+@click.option(
+    "--normal-convention",
+    default=None,
+    metavar="[opengl|directx]",
+    help="Expected normal-map convention (default: the configuration's, else opengl).",
+)
 @click.option("-v", "--verbose", is_flag=True, help="List every rule, not only failures.")
-def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit_path, jobs,
-          executor, scheduler, config_path, no_config, normal_convention, verbose):
+def check(
+    paths,
+    layout,
+    threshold,
+    corner_threshold,
+    colorspace,
+    as_json,
+    junit_path,
+    jobs,
+    executor,
+    scheduler,
+    config_path,
+    no_config,
+    normal_convention,
+    verbose,
+):
     """Check assets: cube maps, lat-long maps, normal maps and meshes.
 
     PATH is a file, a folder (searched recursively), a glob ('textures/**/*.png')
@@ -265,27 +316,55 @@ def check(paths, layout, threshold, corner_threshold, colorspace, as_json, junit
     jobs = _jobs(jobs)
     executor = _choice("--executor", executor, ("local", "dask"))
     if normal_convention is not None:
-        normal_convention = _choice("--normal-convention", normal_convention,
-                                    ("opengl", "directx"))
+        normal_convention = _choice("--normal-convention", normal_convention, ("opengl", "directx"))
     for path in paths:
-        if "{face}" not in path and not os.path.exists(path) and not any(
-                c in path for c in "*?["):
+        if "{face}" not in path and not os.path.exists(path) and not any(c in path for c in "*?["):
             raise UsageError(f"{path}: no such file or folder")
     batch_options = junit_path or jobs > 1 or executor != "local" or scheduler
     if len(paths) == 1 and not batch_options and _is_single_cube(paths[0], layout):
-        _check_single_cube(paths[0], layout, threshold, corner_threshold, colorspace, as_json,
-                           config_path, no_config)
+        _check_single_cube(
+            paths[0],
+            layout,
+            threshold,
+            corner_threshold,
+            colorspace,
+            as_json,
+            config_path,
+            no_config,
+        )
         return
     if layout != "auto" or colorspace != "auto":
         option = "--layout" if layout != "auto" else "--colorspace"
-        raise UsageError(f"{option} applies to one cube PATH only; configure kinds per path "
-                         "pattern in the configuration instead")
-    _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, executor,
-                scheduler, config_path, no_config, normal_convention, verbose)
+        raise UsageError(
+            f"{option} applies to one cube PATH only; configure kinds per path "
+            "pattern in the configuration instead"
+        )
+    _check_many(
+        paths,
+        threshold,
+        corner_threshold,
+        as_json,
+        junit_path,
+        jobs,
+        executor,
+        scheduler,
+        config_path,
+        no_config,
+        normal_convention,
+        verbose,
+    )
 
 
-def _check_single_cube(path, layout, threshold, corner_threshold, colorspace, as_json,
-                       config_path=None, no_config=False):
+def _check_single_cube(
+    path,
+    layout,
+    threshold,
+    corner_threshold,
+    colorspace,
+    as_json,
+    config_path=None,
+    no_config=False,
+):
     from ..io.assets import find_config, load_config
 
     if config_path is not None and not os.path.isfile(config_path):
@@ -315,8 +394,20 @@ def _check_single_cube(path, layout, threshold, corner_threshold, colorspace, as
         raise SystemExit(1)
 
 
-def _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, executor,
-                scheduler, config_path, no_config, normal_convention, verbose):
+def _check_many(
+    paths,
+    threshold,
+    corner_threshold,
+    as_json,
+    junit_path,
+    jobs,
+    executor,
+    scheduler,
+    config_path,
+    no_config,
+    normal_convention,
+    verbose,
+):
     from ..batch import Progress, run_tasks
     from ..errors import EnvtoolError
     from ..io.assets import CheckTask, check_asset, find_assets, find_config, load_config
@@ -342,8 +433,9 @@ def _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, e
         tasks = changed
     progress = Progress(len(tasks))
     try:
-        reports = run_tasks(check_asset, tasks, jobs=jobs, executor=executor,
-                            scheduler=scheduler, progress=progress)
+        reports = run_tasks(
+            check_asset, tasks, jobs=jobs, executor=executor, scheduler=scheduler, progress=progress
+        )
     finally:
         progress.close()
     checked = [r for r in reports if r.status != "skipped"]
@@ -352,15 +444,18 @@ def _check_many(paths, threshold, corner_threshold, as_json, junit_path, jobs, e
         raise EnvtoolError(reports[0].message, path=reports[0].path)
     if junit_path:
         report.write_junit(junit_path, reports)
-    click.echo(report.format_json(reports) if as_json
-               else report.format_table(reports, verbose=verbose))
+    click.echo(
+        report.format_json(reports) if as_json else report.format_table(reports, verbose=verbose)
+    )
     s = report.summary(reports)
     if not checked:
-        click.echo("envtool: warning: no asset to check was found (everything was skipped)",
-                   err=True)
+        click.echo(
+            "envtool: warning: no asset to check was found (everything was skipped)", err=True
+        )
     if not s["ok"]:
         bad = [r.path for r in reports if r.status in ("failed", "error")]
         names = ", ".join(bad[:3]) + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
-        click.echo(f"envtool: check failed: {len(bad)} of {len(reports)} asset(s): {names}",
-                   err=True)
+        click.echo(
+            f"envtool: check failed: {len(bad)} of {len(reports)} asset(s): {names}", err=True
+        )
         raise SystemExit(1)

@@ -13,7 +13,6 @@ import os
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import click
 
@@ -68,9 +67,7 @@ def check_aspect(path: str, source: str, shape: tuple[int, int]) -> None:
             f"a lat-long map must be 2:1 (width = 2 x height), got {width}x{height}", path=path
         )
     if source in ("sphere", "angular") and width != height:
-        raise InvalidInputError(
-            f"a {source} map must be square, got {width}x{height}", path=path
-        )
+        raise InvalidInputError(f"a {source} map must be square, got {width}x{height}", path=path)
 
 
 def fix_nonfinite(pixels, path: str, fix: bool):
@@ -181,12 +178,18 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     for out in out_paths:
         for inp in input_paths:
             if os.path.exists(out) and _same_file(out, inp):
-                raise UsageError(f"{out}: the output would overwrite the input; choose another path")
+                raise UsageError(
+                    f"{out}: the output would overwrite the input; choose another path"
+                )
 
     # ---- convert
     size, filter_, conv = o.size, o.filter, o.latlong_convention
     if is_cube_in and is_cube_out:
-        result = pixels if size is None or size == pixels.shape[1] else _resize_cube(pixels, size, filter_)
+        result = (
+            pixels
+            if size is None or size == pixels.shape[1]
+            else _resize_cube(pixels, size, filter_)
+        )
     elif is_cube_in:
         result = projections.cube_to_projection(
             pixels, target, size, filter=filter_, convention=conv, progress=progress
@@ -196,7 +199,9 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
             pixels, source, size, filter=filter_, convention=conv, progress=progress
         )
     else:
-        faces = projections.projection_to_cube(pixels, source, None, filter=filter_, convention=conv)
+        faces = projections.projection_to_cube(
+            pixels, source, None, filter=filter_, convention=conv
+        )
         result = projections.cube_to_projection(
             faces, target, size, filter=filter_, convention=conv, progress=progress
         )
@@ -204,8 +209,11 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
 
     # ---- write
     write_options = dict(
-        bits=o.bits, float_type=o.float_type, compression=o.compression,
-        colorspace=o.colorspace, alpha_channel=alpha,
+        bits=o.bits,
+        float_type=o.float_type,
+        compression=o.compression,
+        colorspace=o.colorspace,
+        alpha_channel=alpha,
     )
     if is_cube_out:
         written = cubes.write_cube(output, result, layout=target, **write_options)
@@ -261,44 +269,99 @@ def output_for(template: str, input: str) -> str:
 
 @click.command("convert")
 @click.argument("inputs", nargs=-1, required=True, type=str, metavar="INPUT...")
-@click.option("-o", "--output", required=True,
-              help="Output file, a path with {face} for faces; with several inputs, {stem} too.")
 @click.option(
-    "--from", "source", type=click.Choice(SOURCES), default="auto", show_default=True,
+    "-o",
+    "--output",
+    required=True,
+    help="Output file, a path with {face} for faces; with several inputs, {stem} too.",
+)
+@click.option(
+    "--from",
+    "source",
+    type=click.Choice(SOURCES),
+    default="auto",
+    show_default=True,
     help="Input projection; auto decides by layout and aspect ratio.",
 )
 @click.option(
-    "--to", "target", type=click.Choice(TARGETS), default=None,
+    "--to",
+    "target",
+    type=click.Choice(TARGETS),
+    default=None,
     help="Output projection [default: faces for a panorama, latlong for a cube].",
 )
-@click.option("--size", type=int, default=None,
-              help="Face size N (lat-long: the height). Default keeps the source's resolution.")
 @click.option(
-    "--filter", "filter_", type=click.Choice(projections.RESAMPLE_FILTERS), default="auto",
-    show_default=True, help="Resampling filter; auto = area when downsampling, else bilinear.",
+    "--size",
+    type=int,
+    default=None,
+    help="Face size N (lat-long: the height). Default keeps the source's resolution.",
 )
 @click.option(
-    "--latlong-convention", type=click.Choice(sorted(conventions.LATLONG_CONVENTIONS)),
-    default=conventions.DEFAULT_LATLONG_CONVENTION, show_default=True,
+    "--filter",
+    "filter_",
+    type=click.Choice(projections.RESAMPLE_FILTERS),
+    default="auto",
+    show_default=True,
+    help="Resampling filter; auto = area when downsampling, else bilinear.",
+)
+@click.option(
+    "--latlong-convention",
+    type=click.Choice(sorted(conventions.LATLONG_CONVENTIONS)),
+    default=conventions.DEFAULT_LATLONG_CONVENTION,
+    show_default=True,
     help="How the lat-long map (input or output) maps to directions.",
 )
 @click.option(
-    "--colorspace", type=click.Choice(["auto", "srgb", "linear"]), default="auto",
-    show_default=True, help="8/16-bit files are sRGB unless told otherwise; float is linear.",
+    "--colorspace",
+    type=click.Choice(["auto", "srgb", "linear"]),
+    default="auto",
+    show_default=True,
+    help="8/16-bit files are sRGB unless told otherwise; float is linear.",
 )
-@click.option("--bits", type=click.Choice(["8", "16", "32"]), default=None,
-              help="Bits per sample of the output (default: by format; EXR half).")
-@click.option("--float", "float_type", type=click.Choice(["half", "float"]), default="half",
-              show_default=True, help="EXR sample type.")
+@click.option(
+    "--bits",
+    type=click.Choice(["8", "16", "32"]),
+    default=None,
+    help="Bits per sample of the output (default: by format; EXR half).",
+)
+@click.option(
+    "--float",
+    "float_type",
+    type=click.Choice(["half", "float"]),
+    default="half",
+    show_default=True,
+    help="EXR sample type.",
+)
 @click.option("--compression", default=None, help="EXR compression (zip, piz, dwab, none, ...).")
-@click.option("--fix-nonfinite", is_flag=True, help="Replace NaN/Inf pixels with 0 instead of refusing.")
+@click.option(
+    "--fix-nonfinite", is_flag=True, help="Replace NaN/Inf pixels with 0 instead of refusing."
+)
 @click.option("--no-check", is_flag=True, help="Skip the seam check of a cube output.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Inputs converted in parallel processes (several inputs only).")
+@click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Inputs converted in parallel processes (several inputs only).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object with the figures.")
 def convert(
-    inputs, output, source, target, size, filter_, latlong_convention, colorspace, bits,
-    float_type, compression, fix_nonfinite, no_check, jobs, as_json,
+    inputs,
+    output,
+    source,
+    target,
+    size,
+    filter_,
+    latlong_convention,
+    colorspace,
+    bits,
+    float_type,
+    compression,
+    fix_nonfinite,
+    no_check,
+    jobs,
+    as_json,
 ):
     """Convert INPUT (lat-long, sphere, angular map or cube) to OUTPUT.
 
@@ -314,10 +377,17 @@ def convert(
     if size is not None and size < 1:
         raise UsageError(f"--size must be a positive integer, got {size}")
     options = ConvertOptions(
-        source=source, target=target, size=size, filter=filter_,
-        latlong_convention=latlong_convention, colorspace=colorspace,
-        bits=None if bits is None else int(bits), float_type=float_type,
-        compression=compression, fix_nonfinite=fix_nonfinite, check=not no_check,
+        source=source,
+        target=target,
+        size=size,
+        filter=filter_,
+        latlong_convention=latlong_convention,
+        colorspace=colorspace,
+        bits=None if bits is None else int(bits),
+        float_type=float_type,
+        compression=compression,
+        fix_nonfinite=fix_nonfinite,
+        check=not no_check,
     )
     paths = expand_inputs(inputs)
     if len(paths) == 1 and "{stem}" not in output:
@@ -329,8 +399,10 @@ def convert(
         _report(summary, output, as_json)
         return
     if "{stem}" not in output:
-        raise UsageError(f"-o {output}: with several inputs the output needs {{stem}} "
-                         "(the input's name), e.g. -o 'out/{stem}_{face}.exr'")
+        raise UsageError(
+            f"-o {output}: with several inputs the output needs {{stem}} "
+            "(the input's name), e.g. -o 'out/{stem}_{face}.exr'"
+        )
     jobs_list = [(p, output_for(output, p)) for p in paths]
     targets = [out for _, out in jobs_list]
     if len(set(targets)) != len(targets):
@@ -338,7 +410,7 @@ def convert(
     results = _run_batch(jobs_list, options, jobs)
     failed = 0
     summaries = []
-    for (inp, out), (summary, error) in zip(jobs_list, results):
+    for (inp, out), (summary, error) in zip(jobs_list, results, strict=True):
         if error is not None:
             failed += 1
             click.echo(f"envtool: error: {error}", err=True)
@@ -388,16 +460,23 @@ def _report(summary: dict, output: str, as_json: bool) -> None:
         passed = None if seam is None else seam.passed
         text = None if seam is None else _seam_summary(seam)
     if passed is False:
-        suspects = (seam.suspect_faces if seam is not None
-                    else summary["seam_check"].get("suspect_faces", ()))
+        suspects = (
+            seam.suspect_faces
+            if seam is not None
+            else summary["seam_check"].get("suspect_faces", ())
+        )
         blame = f" (suspect faces {', '.join(suspects)})" if suspects else ""
         click.echo(f"envtool: warning: {output}: seam check failed{blame}: {text}", err=True)
     if as_json:
-        click.echo(json.dumps({k: v for k, v in summary.items() if not k.startswith("_")}, indent=2))
+        click.echo(
+            json.dumps({k: v for k, v in summary.items() if not k.startswith("_")}, indent=2)
+        )
         return
     shape_text = "x".join(str(s) for s in summary["shape"][:-1])
-    click.echo(f"{summary['input']} ({summary['from']}) -> {output} "
-               f"({summary['to']}, {shape_text}, {summary['filter_used']})")
+    click.echo(
+        f"{summary['input']} ({summary['from']}) -> {output} "
+        f"({summary['to']}, {shape_text}, {summary['filter_used']})"
+    )
     if passed is not None:
         conclusive = seam.conclusive if seam is not None else summary["seam_check"]["conclusive"]
         verdict = ("passed" if conclusive else "not judged") if passed else "FAILED"

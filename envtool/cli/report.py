@@ -48,8 +48,10 @@ def format_table(reports, *, verbose: bool = False) -> str:
         for x in r.results:
             if verbose or not x.passed:
                 mark = "ok" if x.passed else ("FAIL" if x.severity == "error" else "warn")
-                lines.append(f"    {mark:<4}  {x.rule:<28} {_figure(x.figure):>9} "
-                             f"(threshold {_figure(x.threshold)})  {x.message}")
+                lines.append(
+                    f"    {mark:<4}  {x.rule:<28} {_figure(x.figure):>9} "
+                    f"(threshold {_figure(x.threshold)})  {x.message}"
+                )
     s = summary(reports)
     lines.append(
         f"{s['assets']} asset(s): {s['passed']} passed, {s['failed']} failed, "
@@ -85,36 +87,46 @@ def format_junit(reports, *, suite: str = "envtool check") -> str:
         cls = quoteattr(r.path)
         if r.status == "skipped":
             skipped += 1
-            cases.append(f'    <testcase classname={cls} name="kind">\n'
-                         f'      <skipped message={quoteattr(r.message)}/>\n    </testcase>')
+            cases.append(
+                f'    <testcase classname={cls} name="kind">\n'
+                f"      <skipped message={quoteattr(r.message)}/>\n    </testcase>"
+            )
             continue
         if r.status == "error":
             errors += 1
-            cases.append(f'    <testcase classname={cls} name="read">\n'
-                         f'      <error message={quoteattr(r.message)} type="unreadable">'
-                         f'{escape(r.message)}</error>\n    </testcase>')
+            cases.append(
+                f'    <testcase classname={cls} name="read">\n'
+                f'      <error message={quoteattr(r.message)} type="unreadable">'
+                f"{escape(r.message)}</error>\n    </testcase>"
+            )
             continue
         for x in r.results:
-            head = f'    <testcase classname={cls} name={quoteattr(x.rule)}>'
-            detail = (f"figure {_figure(x.figure)}, threshold {_figure(x.threshold)}: "
-                      f"{x.message}")
+            head = f"    <testcase classname={cls} name={quoteattr(x.rule)}>"
+            detail = f"figure {_figure(x.figure)}, threshold {_figure(x.threshold)}: {x.message}"
             if not x.passed and x.severity == "error":
                 failures += 1
-                cases.append(f'{head}\n      <failure message={quoteattr(x.message)} '
-                             f'type={quoteattr(x.rule)}>{escape(detail)}</failure>\n'
-                             '    </testcase>')
+                cases.append(
+                    f"{head}\n      <failure message={quoteattr(x.message)} "
+                    f"type={quoteattr(x.rule)}>{escape(detail)}</failure>\n"
+                    "    </testcase>"
+                )
             elif not x.passed:
-                cases.append(f'{head}\n      <system-out>warning: {escape(detail)}'
-                             '</system-out>\n    </testcase>')
+                cases.append(
+                    f"{head}\n      <system-out>warning: {escape(detail)}"
+                    "</system-out>\n    </testcase>"
+                )
             else:
-                cases.append(f'{head}\n      <system-out>{escape(detail)}</system-out>\n'
-                             '    </testcase>')
+                cases.append(
+                    f"{head}\n      <system-out>{escape(detail)}</system-out>\n    </testcase>"
+                )
     total = len(cases)
-    head = (f'<?xml version="1.0" encoding="UTF-8"?>\n'
-            f'<testsuites name={quoteattr(suite)} tests="{total}" failures="{failures}" '
-            f'errors="{errors}" skipped="{skipped}">\n'
-            f'  <testsuite name={quoteattr(suite)} tests="{total}" failures="{failures}" '
-            f'errors="{errors}" skipped="{skipped}">')
+    head = (
+        f'<?xml version="1.0" encoding="UTF-8"?>\n'
+        f'<testsuites name={quoteattr(suite)} tests="{total}" failures="{failures}" '
+        f'errors="{errors}" skipped="{skipped}">\n'
+        f'  <testsuite name={quoteattr(suite)} tests="{total}" failures="{failures}" '
+        f'errors="{errors}" skipped="{skipped}">'
+    )
     return "\n".join([head, *cases, "  </testsuite>", "</testsuites>"]) + "\n"
 
 

@@ -16,21 +16,40 @@ METHODS = ("mikktspace", "lengyel")
 
 @click.command("tangents")
 @click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("-o", "--output", "output_path", required=True,
-              type=click.Path(dir_okay=False, path_type=Path),
-              help="Output glTF 2.0 file: .glb (binary) or .gltf (one JSON file).")
-@click.option("--method", type=click.Choice(METHODS), default="mikktspace", show_default=True,
-              help="mikktspace: the reference tangent space of bakers and glTF; "
-                   "lengyel: the per-triangle formula, faster, not the same at seams.")
-@click.option("--unwrap", is_flag=True,
-              help="Generate UVs with xatlas (needed when the mesh has none; replaces "
-                   "the file's UVs otherwise).")
-@click.option("--report", "show_report", is_flag=True,
-              help="Print a summary of the mesh and what was done on stdout.")
-@click.option("--json", "as_json", is_flag=True,
-              help="Print the summary as one JSON object on stdout.")
-def tangents(input_path: Path, output_path: Path, method: str, unwrap: bool,
-             show_report: bool, as_json: bool):
+@click.option(
+    "-o",
+    "--output",
+    "output_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Output glTF 2.0 file: .glb (binary) or .gltf (one JSON file).",
+)
+@click.option(
+    "--method",
+    type=click.Choice(METHODS),
+    default="mikktspace",
+    show_default=True,
+    help="mikktspace: the reference tangent space of bakers and glTF; "
+    "lengyel: the per-triangle formula, faster, not the same at seams.",
+)
+@click.option(
+    "--unwrap",
+    is_flag=True,
+    help="Generate UVs with xatlas (needed when the mesh has none; replaces "
+    "the file's UVs otherwise).",
+)
+@click.option(
+    "--report",
+    "show_report",
+    is_flag=True,
+    help="Print a summary of the mesh and what was done on stdout.",
+)
+@click.option(
+    "--json", "as_json", is_flag=True, help="Print the summary as one JSON object on stdout."
+)
+def tangents(
+    input_path: Path, output_path: Path, method: str, unwrap: bool, show_report: bool, as_json: bool
+):
     """Compute MikkTSpace (or Lengyel) tangents of INPUT and write them to a glTF.
 
     INPUT is OBJ, PLY, OFF, glTF or GLB. Normals come from the file, or are
@@ -45,9 +64,7 @@ def tangents(input_path: Path, output_path: Path, method: str, unwrap: bool,
     from ..io.meshes import GLTF_EXTENSIONS, load_mesh, split_corners, unwrap_uvs, write_gltf
 
     if output_path.suffix.lower() not in GLTF_EXTENSIONS:
-        raise UsageError(
-            f"--output must end in .glb or .gltf; got {output_path.name!r}"
-        )
+        raise UsageError(f"--output must end in .glb or .gltf; got {output_path.name!r}")
     if input_path.exists() and output_path.exists() and os.path.samefile(input_path, output_path):
         raise UsageError(
             f"--output {str(output_path)!r} is the input file; choose another output path"

@@ -119,7 +119,9 @@ def _side_face(
     block = max(1, _BLOCK // (span * (n + 1)))
     masses, omegas = [], []
     for c0 in range(0, n, block):
-        m, o = _side_columns(integral, edges, u_edges[c0 : c0 + block + 1], offset, span, col_lo, col_hi)
+        m, o = _side_columns(
+            integral, edges, u_edges[c0 : c0 + block + 1], offset, span, col_lo, col_hi
+        )
         masses.append(m)
         omegas.append(o)
     return np.concatenate(masses, axis=1), np.concatenate(omegas, axis=1)

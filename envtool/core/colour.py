@@ -36,6 +36,7 @@ def _colour_science():
         _colour = colour
     return _colour
 
+
 __all__ = ["linear_to_srgb", "premultiply", "srgb_to_linear", "unpremultiply"]
 
 #: elements converted per call to colour-science (its float64 temporaries stay

@@ -324,7 +324,9 @@ def get_latlong_convention(convention: str | LatLongConvention) -> LatLongConven
         from ..errors import UsageError
 
         names = ", ".join(sorted(LATLONG_CONVENTIONS))
-        raise UsageError(f"unknown lat-long convention {convention!r}; use one of {names}") from None
+        raise UsageError(
+            f"unknown lat-long convention {convention!r}; use one of {names}"
+        ) from None
 
 
 def _latlong_pixel_uv(n: int, inclusive: bool) -> np.ndarray:
@@ -540,4 +542,3 @@ def directions_to_angular(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: (Unreal, 3ds Max, Substance's default) stores -y.
 NORMAL_MAP_CONVENTIONS: dict[str, float] = {"opengl": 1.0, "directx": -1.0}
 DEFAULT_NORMAL_MAP_CONVENTION = "opengl"
-

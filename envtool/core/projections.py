@@ -228,7 +228,9 @@ def _canonical_to_world(canonical: list[np.ndarray], matrix: np.ndarray) -> np.n
 
 
 def _is_signed_permutation(m: np.ndarray) -> bool:
-    return bool(np.all(np.isin(np.round(m, 12), (-1.0, 0.0, 1.0))) and np.all(np.abs(m).sum(0) == 1))
+    return bool(
+        np.all(np.isin(np.round(m, 12), (-1.0, 0.0, 1.0))) and np.all(np.abs(m).sum(0) == 1)
+    )
 
 
 def _latlong_face_xy(

@@ -27,8 +27,8 @@ from .normals import DEFAULT_CONVENTION, NORMAL_MAP_CONVENTIONS
 from .seams import (
     DEFAULT_CORNER_THRESHOLD,
     DEFAULT_SEAM_THRESHOLD,
-    SEAM_FLOOR,
     MIN_CONCLUSIVE_SIZE,
+    SEAM_FLOOR,
     check_cube_seams,
     perceptual,
 )
@@ -121,46 +121,88 @@ class RuleInfo:
 RULES: dict[str, RuleInfo] = {
     r.name: r
     for r in (
-        RuleInfo("cube.faces_square", "number of faces not N x N (or not all the same N)", 0,
-                 "error"),
-        RuleInfo("cube.power_of_two", "face size N (passes when N is a power of two; only "
-                 "when configured)", 0, "error"),
-        RuleInfo("cube.size", "face size N (passes when allowed by the configured sizes)", 0,
-                 "error"),
+        RuleInfo(
+            "cube.faces_square", "number of faces not N x N (or not all the same N)", 0, "error"
+        ),
+        RuleInfo(
+            "cube.power_of_two",
+            "face size N (passes when N is a power of two; only when configured)",
+            0,
+            "error",
+        ),
+        RuleInfo(
+            "cube.size", "face size N (passes when allowed by the configured sizes)", 0, "error"
+        ),
         RuleInfo("cube.finite", "number of NaN or infinite samples", 0, "error"),
         RuleInfo("cube.non_negative", "number of negative colour samples", 0, "warning"),
-        RuleInfo("cube.seams", "largest seam ratio over the 12 edges (corners: 'corner' "
-                 "threshold)", DEFAULT_SEAM_THRESHOLD, "error"),
+        RuleInfo(
+            "cube.seams",
+            "largest seam ratio over the 12 edges (corners: 'corner' threshold)",
+            DEFAULT_SEAM_THRESHOLD,
+            "error",
+        ),
         RuleInfo("latlong.aspect", "width / height - 2", 0, "error"),
-        RuleInfo("latlong.size", "height (passes when allowed by the configured sizes)", 0,
-                 "error"),
+        RuleInfo(
+            "latlong.size", "height (passes when allowed by the configured sizes)", 0, "error"
+        ),
         RuleInfo("latlong.finite", "number of NaN or infinite samples", 0, "error"),
         RuleInfo("latlong.non_negative", "number of negative colour samples", 0, "warning"),
-        RuleInfo("latlong.seam", "u-seam ratio: mean |first - last column| / (mean |column j"
-                 " - column j+1| + 1e-3)", 3.0, "error"),
+        RuleInfo(
+            "latlong.seam",
+            "u-seam ratio: mean |first - last column| / (mean |column j - column j+1| + 1e-3)",
+            3.0,
+            "error",
+        ),
         RuleInfo("latlong.poles", "worst pole-row spread / image spread", 0.5, "warning"),
-        RuleInfo("normal.power_of_two", "width and height (passes when powers of two; only "
-                 "when configured)", 0, "error"),
+        RuleInfo(
+            "normal.power_of_two",
+            "width and height (passes when powers of two; only when configured)",
+            0,
+            "error",
+        ),
         RuleInfo("latlong.power_of_two", "height (only when configured)", 0, "error"),
-        RuleInfo("normal.size", "largest edge (passes when allowed by the configured sizes)",
-                 0, "error"),
-        RuleInfo("normal.length", "fraction of texels with | |2c - 1| - 1 | above the "
-                 "quantisation budget", 0.01, "error"),
-        RuleInfo("normal.z", "fraction of texels with decoded z below -(quantisation step)",
-                 0.001, "error"),
-        RuleInfo("normal.convention", "curl energy of the expected convention / that of the "
-                 "other (< 1: expected is integrable)", 1.25, "error"),
-        RuleInfo("normal.colour_tag", "number of colour tags in the file (sRGB, gAMA, iCCP, "
-                 "...)", 0, "error"),
+        RuleInfo(
+            "normal.size", "largest edge (passes when allowed by the configured sizes)", 0, "error"
+        ),
+        RuleInfo(
+            "normal.length",
+            "fraction of texels with | |2c - 1| - 1 | above the quantisation budget",
+            0.01,
+            "error",
+        ),
+        RuleInfo(
+            "normal.z",
+            "fraction of texels with decoded z below -(quantisation step)",
+            0.001,
+            "error",
+        ),
+        RuleInfo(
+            "normal.convention",
+            "curl energy of the expected convention / that of the "
+            "other (< 1: expected is integrable)",
+            1.25,
+            "error",
+        ),
+        RuleInfo(
+            "normal.colour_tag",
+            "number of colour tags in the file (sRGB, gAMA, iCCP, ...)",
+            0,
+            "error",
+        ),
         RuleInfo("mesh.tangent_present", "1 if the mesh has TANGENT, else 0", 1, "error"),
         RuleInfo("mesh.tangent_unit", "max | |T.xyz| - 1 |", 1e-3, "error"),
         RuleInfo("mesh.tangent_orthogonal", "max |T.xyz . N| (unit vectors)", 1e-2, "error"),
         RuleInfo("mesh.tangent_w", "max | |w| - 1 |", 1e-3, "error"),
-        RuleInfo("mesh.tangent_w_per_triangle", "triangles whose corners disagree on sign(w)",
-                 0, "error"),
-        RuleInfo("mesh.tangent_mikktspace", "fraction of corners whose tangent is more than "
-                 "the angle tolerance (5 deg) from MikkTSpace's, or whose w differs", 0.01,
-                 "error"),
+        RuleInfo(
+            "mesh.tangent_w_per_triangle", "triangles whose corners disagree on sign(w)", 0, "error"
+        ),
+        RuleInfo(
+            "mesh.tangent_mikktspace",
+            "fraction of corners whose tangent is more than "
+            "the angle tolerance (5 deg) from MikkTSpace's, or whose w differs",
+            0.01,
+            "error",
+        ),
     )
 }
 
@@ -171,10 +213,17 @@ DEFAULT_THRESHOLDS["normal.convention.undetermined"] = 0.8
 DEFAULT_THRESHOLDS["mesh.tangent_mikktspace.angle_deg"] = 5.0
 
 
-def _result(rule: str, passed: bool, figure, threshold, message: str,
-            severity: Severity | None = None) -> RuleResult:
-    return RuleResult(rule, bool(passed), severity or RULES[rule].severity,
-                      float(figure), float(threshold), message)
+def _result(
+    rule: str, passed: bool, figure, threshold, message: str, severity: Severity | None = None
+) -> RuleResult:
+    return RuleResult(
+        rule,
+        bool(passed),
+        severity or RULES[rule].severity,
+        float(figure),
+        float(threshold),
+        message,
+    )
 
 
 def _threshold(thresholds: dict | None, name: str) -> float:
@@ -196,12 +245,18 @@ def rule_finite(kind: str, pixels: np.ndarray) -> RuleResult:
     pixels : ndarray, any shape, float
     """
     bad = int(np.count_nonzero(~np.isfinite(pixels)))
-    return _result(f"{kind}.finite", bad == 0, bad, 0,
-                   f"{bad} NaN or infinite sample(s)" if bad else "all samples finite")
+    return _result(
+        f"{kind}.finite",
+        bad == 0,
+        bad,
+        0,
+        f"{bad} NaN or infinite sample(s)" if bad else "all samples finite",
+    )
 
 
-def rule_non_negative(kind: str, pixels: np.ndarray, *, alpha_channel: int | None = None
-                      ) -> RuleResult:
+def rule_non_negative(
+    kind: str, pixels: np.ndarray, *, alpha_channel: int | None = None
+) -> RuleResult:
     """``<kind>.non_negative`` (warning): no negative colour sample.
 
     Lossy float EXR (DWAA/DWAB) often holds small negatives; a renderer clamps
@@ -220,9 +275,13 @@ def rule_non_negative(kind: str, pixels: np.ndarray, *, alpha_channel: int | Non
         neg = x < 0
     count = int(np.count_nonzero(neg))
     lowest = float(np.min(x[neg])) if count else 0.0
-    return _result(f"{kind}.non_negative", count == 0, count, 0,
-                   f"{count} negative sample(s), lowest {lowest:.3g}" if count
-                   else "no negative samples")
+    return _result(
+        f"{kind}.non_negative",
+        count == 0,
+        count,
+        0,
+        f"{count} negative sample(s), lowest {lowest:.3g}" if count else "no negative samples",
+    )
 
 
 def _is_power_of_two(n: int) -> bool:
@@ -232,8 +291,9 @@ def _is_power_of_two(n: int) -> bool:
 def rule_power_of_two(kind: str, size: int) -> RuleResult:
     """``<kind>.power_of_two``: the size is 1, 2, 4, 8, ... (mip chains down to 1x1)."""
     ok = _is_power_of_two(int(size))
-    return _result(f"{kind}.power_of_two", ok, size, 0,
-                   f"size {size} is {'' if ok else 'not '}a power of two")
+    return _result(
+        f"{kind}.power_of_two", ok, size, 0, f"size {size} is {'' if ok else 'not '}a power of two"
+    )
 
 
 def rule_allowed_size(kind: str, size: int, *, sizes=None, max_size=None) -> RuleResult:
@@ -250,8 +310,9 @@ def rule_allowed_size(kind: str, size: int, *, sizes=None, max_size=None) -> Rul
         ok = False
         why.append(f"above the largest allowed {int(max_size)}")
     limit = float(max_size) if max_size is not None else float("nan")
-    return _result(f"{kind}.size", ok, size, limit,
-                   f"size {size} " + (" and ".join(why) if why else "allowed"))
+    return _result(
+        f"{kind}.size", ok, size, limit, f"size {size} " + (" and ".join(why) if why else "allowed")
+    )
 
 
 # ---------------------------------------------------------------------------- cube
@@ -267,8 +328,9 @@ def rule_cube_faces_square(face_shapes) -> RuleResult:
     """
     shapes = [tuple(int(v) for v in s[:2]) for s in face_shapes]
     if len(shapes) != 6:
-        return _result("cube.faces_square", False, abs(6 - len(shapes)), 0,
-                       f"{len(shapes)} faces instead of 6")
+        return _result(
+            "cube.faces_square", False, abs(6 - len(shapes)), 0, f"{len(shapes)} faces instead of 6"
+        )
     sizes = [h for h, w in shapes if h == w]
     common = max(set(sizes), key=sizes.count) if sizes else None
     bad = [i for i, (h, w) in enumerate(shapes) if h != w or h != common]
@@ -277,13 +339,22 @@ def rule_cube_faces_square(face_shapes) -> RuleResult:
     from .conventions import FACE_NAMES
 
     listed = ", ".join(f"{FACE_NAMES[i]} {shapes[i][1]}x{shapes[i][0]}" for i in bad)
-    return _result("cube.faces_square", False, len(bad), 0,
-                   f"{len(bad)} face(s) not square or not {common} x {common}: {listed}")
+    return _result(
+        "cube.faces_square",
+        False,
+        len(bad),
+        0,
+        f"{len(bad)} face(s) not square or not {common} x {common}: {listed}",
+    )
 
 
-def rule_cube_seams(faces: np.ndarray, *, threshold: float = DEFAULT_SEAM_THRESHOLD,
-                    corner_threshold: float = DEFAULT_CORNER_THRESHOLD,
-                    alpha_channel: int | None = None) -> RuleResult:
+def rule_cube_seams(
+    faces: np.ndarray,
+    *,
+    threshold: float = DEFAULT_SEAM_THRESHOLD,
+    corner_threshold: float = DEFAULT_CORNER_THRESHOLD,
+    alpha_channel: int | None = None,
+) -> RuleResult:
     """``cube.seams``: every edge and corner continues across (see :mod:`envtool.core.seams`).
 
     Parameters
@@ -296,13 +367,16 @@ def rule_cube_seams(faces: np.ndarray, *, threshold: float = DEFAULT_SEAM_THRESH
     :func:`envtool.core.seams.check_cube_seams`; the message names the worst
     edge, the faces beside failed edges and any failed corner.
     """
-    report = check_cube_seams(faces, threshold=threshold, corner_threshold=corner_threshold,
-                              alpha_channel=alpha_channel)
+    report = check_cube_seams(
+        faces, threshold=threshold, corner_threshold=corner_threshold, alpha_channel=alpha_channel
+    )
     worst = report.worst_edge
     figure = worst.score
     if not report.conclusive:
-        msg = (f"worst edge {worst.edge.name} ratio {figure:.3g}; faces of {report.size} texels "
-               f"are below {MIN_CONCLUSIVE_SIZE}, too small for a conclusive seam check")
+        msg = (
+            f"worst edge {worst.edge.name} ratio {figure:.3g}; faces of {report.size} texels "
+            f"are below {MIN_CONCLUSIVE_SIZE}, too small for a conclusive seam check"
+        )
         return _result("cube.seams", True, figure, threshold, msg, severity="warning")
     if report.passed:
         msg = f"worst edge {worst.edge.name} ratio {figure:.3g} <= {threshold:g}"
@@ -310,19 +384,31 @@ def rule_cube_seams(faces: np.ndarray, *, threshold: float = DEFAULT_SEAM_THRESH
         bad_corners = [c for c in report.corners if not c.passed]
         parts = []
         if report.failed_faces:
-            parts.append(f"edges beside faces {' '.join(report.failed_faces)} fail "
-                         f"(worst {worst.edge.name} ratio {figure:.3g} > {threshold:g})")
+            parts.append(
+                f"edges beside faces {' '.join(report.failed_faces)} fail "
+                f"(worst {worst.edge.name} ratio {figure:.3g} > {threshold:g})"
+            )
         if bad_corners:
             wc = max(bad_corners, key=lambda c: c.score)
-            parts.append(f"{len(bad_corners)} corner(s) fail (worst {wc.corner.name} "
-                         f"{wc.score:.3g} > {corner_threshold:g})")
+            parts.append(
+                f"{len(bad_corners)} corner(s) fail (worst {wc.corner.name} "
+                f"{wc.score:.3g} > {corner_threshold:g})"
+            )
         msg = "; ".join(parts) + ": a face rotated, mirrored or swapped?"
     return _result("cube.seams", report.passed, figure, threshold, msg)
 
 
-def cube_rules(faces: np.ndarray, *, face_shapes=None, alpha_channel: int | None = None,
-               power_of_two: bool = False, sizes=None, max_size=None,
-               thresholds: dict | None = None, skip=()) -> list[RuleResult]:
+def cube_rules(
+    faces: np.ndarray,
+    *,
+    face_shapes=None,
+    alpha_channel: int | None = None,
+    power_of_two: bool = False,
+    sizes=None,
+    max_size=None,
+    thresholds: dict | None = None,
+    skip=(),
+) -> list[RuleResult]:
     """All cube rules on one cube map, in :data:`RULES` order.
 
     Parameters
@@ -360,9 +446,14 @@ def cube_rules(faces: np.ndarray, *, face_shapes=None, alpha_channel: int | None
         out.append(rule_non_negative("cube", f, alpha_channel=alpha_channel))
     if "cube.seams" not in skip:
         g = f if finite.passed else np.where(np.isfinite(f), f, 0).astype(f.dtype)
-        out.append(rule_cube_seams(g, threshold=_threshold(thresholds, "cube.seams"),
-                                   corner_threshold=_threshold(thresholds, "cube.seams.corner"),
-                                   alpha_channel=alpha_channel))
+        out.append(
+            rule_cube_seams(
+                g,
+                threshold=_threshold(thresholds, "cube.seams"),
+                corner_threshold=_threshold(thresholds, "cube.seams.corner"),
+                alpha_channel=alpha_channel,
+            )
+        )
     return out
 
 
@@ -374,8 +465,7 @@ def rule_latlong_aspect(height: int, width: int) -> RuleResult:
     h, w = int(height), int(width)
     dev = w / h - 2.0 if h > 0 else float("inf")
     ok = h > 0 and w == 2 * h
-    return _result("latlong.aspect", ok, dev, 0,
-                   f"{w} x {h} is {'' if ok else 'not '}2:1")
+    return _result("latlong.aspect", ok, dev, 0, f"{w} x {h} is {'' if ok else 'not '}2:1")
 
 
 def latlong_seam_ratio(pixels: np.ndarray, *, alpha_channel: int | None = None) -> float:
@@ -423,32 +513,51 @@ def latlong_pole_spread(pixels: np.ndarray, *, alpha_channel: int | None = None)
     return max(s_top, s_bot) / (s_img + SEAM_FLOOR)
 
 
-def rule_latlong_seam(pixels: np.ndarray, *, threshold: float | None = None,
-                      alpha_channel: int | None = None) -> RuleResult:
+def rule_latlong_seam(
+    pixels: np.ndarray, *, threshold: float | None = None, alpha_channel: int | None = None
+) -> RuleResult:
     """``latlong.seam``: the first and last columns meet (see :func:`latlong_seam_ratio`)."""
     t = DEFAULT_THRESHOLDS["latlong.seam"] if threshold is None else float(threshold)
     if pixels.shape[1] < 3:
         return _result("latlong.seam", True, float("nan"), t, "too narrow to measure")
     r = latlong_seam_ratio(pixels, alpha_channel=alpha_channel)
     ok = r <= t
-    return _result("latlong.seam", ok, r, t,
-                   f"u-seam ratio {r:.3g} {'<=' if ok else '>'} {t:g}"
-                   + ("" if ok else ": the left and right edges do not meet"))
+    return _result(
+        "latlong.seam",
+        ok,
+        r,
+        t,
+        f"u-seam ratio {r:.3g} {'<=' if ok else '>'} {t:g}"
+        + ("" if ok else ": the left and right edges do not meet"),
+    )
 
 
-def rule_latlong_poles(pixels: np.ndarray, *, threshold: float | None = None,
-                       alpha_channel: int | None = None) -> RuleResult:
+def rule_latlong_poles(
+    pixels: np.ndarray, *, threshold: float | None = None, alpha_channel: int | None = None
+) -> RuleResult:
     """``latlong.poles`` (warning): pole rows nearly constant (:func:`latlong_pole_spread`)."""
     t = DEFAULT_THRESHOLDS["latlong.poles"] if threshold is None else float(threshold)
     s = latlong_pole_spread(pixels, alpha_channel=alpha_channel)
     ok = s <= t
-    return _result("latlong.poles", ok, s, t,
-                   f"pole-row spread {s:.3g} of the image's {'<=' if ok else '>'} {t:g}"
-                   + ("" if ok else ": is this really a lat-long map?"))
+    return _result(
+        "latlong.poles",
+        ok,
+        s,
+        t,
+        f"pole-row spread {s:.3g} of the image's {'<=' if ok else '>'} {t:g}"
+        + ("" if ok else ": is this really a lat-long map?"),
+    )
 
 
-def latlong_rules(pixels: np.ndarray, *, alpha_channel: int | None = None, sizes=None,
-                  max_size=None, thresholds: dict | None = None, skip=()) -> list[RuleResult]:
+def latlong_rules(
+    pixels: np.ndarray,
+    *,
+    alpha_channel: int | None = None,
+    sizes=None,
+    max_size=None,
+    thresholds: dict | None = None,
+    skip=(),
+) -> list[RuleResult]:
     """All lat-long rules on one image ``(H, W, C)`` float32 linear, in :data:`RULES` order.
 
     The seam and pole rules run on the image with non-finite samples set to 0.
@@ -468,11 +577,17 @@ def latlong_rules(pixels: np.ndarray, *, alpha_channel: int | None = None, sizes
     if not finite.passed:
         x = np.where(np.isfinite(x), x, 0).astype(x.dtype)
     if "latlong.seam" not in skip:
-        out.append(rule_latlong_seam(x, threshold=_threshold(thresholds, "latlong.seam"),
-                                     alpha_channel=alpha_channel))
+        out.append(
+            rule_latlong_seam(
+                x, threshold=_threshold(thresholds, "latlong.seam"), alpha_channel=alpha_channel
+            )
+        )
     if "latlong.poles" not in skip:
-        out.append(rule_latlong_poles(x, threshold=_threshold(thresholds, "latlong.poles"),
-                                      alpha_channel=alpha_channel))
+        out.append(
+            rule_latlong_poles(
+                x, threshold=_threshold(thresholds, "latlong.poles"), alpha_channel=alpha_channel
+            )
+        )
     return out
 
 
@@ -487,12 +602,13 @@ def _length_budget(bits: int) -> float:
     # One code of quantisation per component moves the decoded vector by at
     # most 1/(2^b - 1) per axis: |delta n| <= sqrt(3)/(2^b - 1). Lossy
     # compression (JPEG, BC) adds a few codes, so the budget is 4 codes.
-    q = 1.0 / (2.0**min(int(bits), 16) - 1.0)
+    q = 1.0 / (2.0 ** min(int(bits), 16) - 1.0)
     return 4.0 * math.sqrt(3.0) * q
 
 
-def rule_normal_length(encoded: np.ndarray, *, bits: int = 8, threshold: float | None = None
-                       ) -> RuleResult:
+def rule_normal_length(
+    encoded: np.ndarray, *, bits: int = 8, threshold: float | None = None
+) -> RuleResult:
     """``normal.length``: decoded vectors have unit length within quantisation.
 
     Parameters
@@ -515,14 +631,20 @@ def rule_normal_length(encoded: np.ndarray, *, bits: int = 8, threshold: float |
         off = ~(np.abs(length - 1.0) <= budget)
     frac = float(np.count_nonzero(off)) / max(1, off.size)
     ok = frac <= t
-    return _result("normal.length", ok, frac, t,
-                   f"{100 * frac:.3g}% of texels have | |n| - 1 | > {budget:.3g} "
-                   f"({'<=' if ok else '>'} {100 * t:g}%)"
-                   + ("" if ok else ": not a unit normal map (sRGB-decoded? renormalised?)"))
+    return _result(
+        "normal.length",
+        ok,
+        frac,
+        t,
+        f"{100 * frac:.3g}% of texels have | |n| - 1 | > {budget:.3g} "
+        f"({'<=' if ok else '>'} {100 * t:g}%)"
+        + ("" if ok else ": not a unit normal map (sRGB-decoded? renormalised?)"),
+    )
 
 
-def rule_normal_z(encoded: np.ndarray, *, bits: int = 8, threshold: float | None = None
-                  ) -> RuleResult:
+def rule_normal_z(
+    encoded: np.ndarray, *, bits: int = 8, threshold: float | None = None
+) -> RuleResult:
     """``normal.z``: decoded ``z >= 0`` (the normal faces out of the surface).
 
     A texel counts as negative when ``z < -1/(2^b - 1)`` (one code below 0.5);
@@ -530,13 +652,18 @@ def rule_normal_z(encoded: np.ndarray, *, bits: int = 8, threshold: float | None
     """
     t = DEFAULT_THRESHOLDS["normal.z"] if threshold is None else float(threshold)
     z = _decoded(encoded)[..., 2]
-    step = 1.0 / (2.0**min(int(bits), 16) - 1.0)
+    step = 1.0 / (2.0 ** min(int(bits), 16) - 1.0)
     with np.errstate(invalid="ignore"):
         frac = float(np.count_nonzero(z < -step)) / max(1, z.size)
     ok = frac <= t
-    return _result("normal.z", ok, frac, t,
-                   f"{100 * frac:.3g}% of texels point into the surface (z < 0) "
-                   f"({'<=' if ok else '>'} {100 * t:g}%)")
+    return _result(
+        "normal.z",
+        ok,
+        frac,
+        t,
+        f"{100 * frac:.3g}% of texels point into the surface (z < 0) "
+        f"({'<=' if ok else '>'} {100 * t:g}%)",
+    )
 
 
 def curl_energy(encoded: np.ndarray, *, y_sign: float = 1.0) -> float:
@@ -576,9 +703,12 @@ def curl_energy(encoded: np.ndarray, *, y_sign: float = 1.0) -> float:
     dgx_dx = (gx[1:-1, 2:] - gx[1:-1, :-2]) * 0.5
     dgy_dy = (gy[:-2, 1:-1] - gy[2:, 1:-1]) * 0.5
     curl = float(np.mean(np.abs(dgx_dy - dgy_dx), dtype=np.float64))
-    scale = float(np.mean(np.abs(dgx_dx), dtype=np.float64) + np.mean(np.abs(dgy_dy),
-                  dtype=np.float64) + np.mean(np.abs(dgx_dy), dtype=np.float64)
-                  + np.mean(np.abs(dgy_dx), dtype=np.float64))
+    scale = float(
+        np.mean(np.abs(dgx_dx), dtype=np.float64)
+        + np.mean(np.abs(dgy_dy), dtype=np.float64)
+        + np.mean(np.abs(dgx_dy), dtype=np.float64)
+        + np.mean(np.abs(dgy_dx), dtype=np.float64)
+    )
     if not scale > 0 or not math.isfinite(scale):
         return float("nan")
     return curl / scale
@@ -624,9 +754,13 @@ def detect_normal_convention(encoded: np.ndarray, *, margin: float = 1.25) -> Co
     return ConventionEstimate(best, curls, hi / lo if lo > 0 else float("inf"))
 
 
-def rule_normal_convention(encoded: np.ndarray, *, expected: str = DEFAULT_CONVENTION,
-                           threshold: float | None = None,
-                           undetermined: float | None = None) -> RuleResult:
+def rule_normal_convention(
+    encoded: np.ndarray,
+    *,
+    expected: str = DEFAULT_CONVENTION,
+    threshold: float | None = None,
+    undetermined: float | None = None,
+) -> RuleResult:
     """``normal.convention``: the green channel follows the expected convention.
 
     Parameters
@@ -646,26 +780,46 @@ def rule_normal_convention(encoded: np.ndarray, *, expected: str = DEFAULT_CONVE
     if expected not in NORMAL_MAP_CONVENTIONS:
         raise ValueError(f"unknown normal-map convention {expected!r}")
     t = DEFAULT_THRESHOLDS["normal.convention"] if threshold is None else float(threshold)
-    u = (DEFAULT_THRESHOLDS["normal.convention.undetermined"] if undetermined is None
-         else float(undetermined))
+    u = (
+        DEFAULT_THRESHOLDS["normal.convention.undetermined"]
+        if undetermined is None
+        else float(undetermined)
+    )
     other = "directx" if expected == "opengl" else "opengl"
     ce = curl_energy(encoded, y_sign=NORMAL_MAP_CONVENTIONS[expected])
     co = curl_energy(encoded, y_sign=NORMAL_MAP_CONVENTIONS[other])
     if not (math.isfinite(ce) and math.isfinite(co)) or (ce < 1e-6 and co < 1e-6):
-        return _result("normal.convention", True, float("nan"), t,
-                       f"flat map: the convention cannot be told (expected {expected})",
-                       severity="warning")
+        return _result(
+            "normal.convention",
+            True,
+            float("nan"),
+            t,
+            f"flat map: the convention cannot be told (expected {expected})",
+            severity="warning",
+        )
     fig = ce / co if co > 0 else float("inf")
     if fig > t:
-        return _result("normal.convention", False, fig, t,
-                       f"looks {other}, expected {expected}: curl ratio {fig:.3g} > {t:g} "
-                       "(flip the green channel)")
+        return _result(
+            "normal.convention",
+            False,
+            fig,
+            t,
+            f"looks {other}, expected {expected}: curl ratio {fig:.3g} > {t:g} "
+            "(flip the green channel)",
+        )
     if fig > u:
-        return _result("normal.convention", False, fig, t,
-                       f"undetermined: curl ratio {fig:.3g} between {u:g} and {t:g} "
-                       f"(expected {expected}; no mixed slopes to tell by)", severity="warning")
-    return _result("normal.convention", True, fig, t,
-                   f"{expected} as expected: curl ratio {fig:.3g} <= {u:g}")
+        return _result(
+            "normal.convention",
+            False,
+            fig,
+            t,
+            f"undetermined: curl ratio {fig:.3g} between {u:g} and {t:g} "
+            f"(expected {expected}; no mixed slopes to tell by)",
+            severity="warning",
+        )
+    return _result(
+        "normal.convention", True, fig, t, f"{expected} as expected: curl ratio {fig:.3g} <= {u:g}"
+    )
 
 
 def rule_normal_no_colour_tag(tags) -> RuleResult:
@@ -678,16 +832,30 @@ def rule_normal_no_colour_tag(tags) -> RuleResult:
     """
     tags = list(tags)
     ok = not tags
-    return _result("normal.colour_tag", ok, len(tags), 0,
-                   "no colour tag" if ok else
-                   f"colour tag(s) {', '.join(tags)}: an engine may sRGB-decode this normal "
-                   "map; write it as data (envtool bake-normals does)")
+    return _result(
+        "normal.colour_tag",
+        ok,
+        len(tags),
+        0,
+        "no colour tag"
+        if ok
+        else f"colour tag(s) {', '.join(tags)}: an engine may sRGB-decode this normal "
+        "map; write it as data (envtool bake-normals does)",
+    )
 
 
-def normal_map_rules(encoded: np.ndarray, *, bits: int = 8, colour_tags=(),
-                     expected: str = DEFAULT_CONVENTION, sizes=None, max_size=None,
-                     power_of_two: bool = False, thresholds: dict | None = None,
-                     skip=()) -> list[RuleResult]:
+def normal_map_rules(
+    encoded: np.ndarray,
+    *,
+    bits: int = 8,
+    colour_tags=(),
+    expected: str = DEFAULT_CONVENTION,
+    sizes=None,
+    max_size=None,
+    power_of_two: bool = False,
+    thresholds: dict | None = None,
+    skip=(),
+) -> list[RuleResult]:
     """All normal-map rules on one map ``(H, W, >=3)`` (data in ``[0, 1]``)."""
     x = np.asarray(encoded)
     out = []
@@ -696,19 +864,32 @@ def normal_map_rules(encoded: np.ndarray, *, bits: int = 8, colour_tags=(),
         h, w = (int(v) for v in x.shape[:2])
         ok = _is_power_of_two(h) and _is_power_of_two(w)
         bad_edge = w if not _is_power_of_two(w) else h
-        out.append(_result("normal.power_of_two", ok, w if ok else bad_edge, 0,
-                           f"{w} x {h} is {'' if ok else 'not '}a power of two on both edges"))
+        out.append(
+            _result(
+                "normal.power_of_two",
+                ok,
+                w if ok else bad_edge,
+                0,
+                f"{w} x {h} is {'' if ok else 'not '}a power of two on both edges",
+            )
+        )
     if (sizes or max_size is not None) and "normal.size" not in skip:
         out.append(rule_allowed_size("normal", size, sizes=sizes, max_size=max_size))
     if "normal.length" not in skip:
-        out.append(rule_normal_length(x, bits=bits,
-                                      threshold=_threshold(thresholds, "normal.length")))
+        out.append(
+            rule_normal_length(x, bits=bits, threshold=_threshold(thresholds, "normal.length"))
+        )
     if "normal.z" not in skip:
         out.append(rule_normal_z(x, bits=bits, threshold=_threshold(thresholds, "normal.z")))
     if "normal.convention" not in skip:
-        out.append(rule_normal_convention(
-            x, expected=expected, threshold=_threshold(thresholds, "normal.convention"),
-            undetermined=_threshold(thresholds, "normal.convention.undetermined")))
+        out.append(
+            rule_normal_convention(
+                x,
+                expected=expected,
+                threshold=_threshold(thresholds, "normal.convention"),
+                undetermined=_threshold(thresholds, "normal.convention.undetermined"),
+            )
+        )
     if "normal.colour_tag" not in skip:
         out.append(rule_normal_no_colour_tag(colour_tags))
     return out
@@ -720,9 +901,15 @@ def normal_map_rules(encoded: np.ndarray, *, bits: int = 8, colour_tags=(),
 def rule_tangent_present(tangents) -> RuleResult:
     """``mesh.tangent_present``: the mesh has a TANGENT attribute."""
     ok = tangents is not None
-    return _result("mesh.tangent_present", ok, 1 if ok else 0, 1,
-                   "TANGENT present" if ok else
-                   "no TANGENT attribute: compute MikkTSpace tangents (envtool tangents)")
+    return _result(
+        "mesh.tangent_present",
+        ok,
+        1 if ok else 0,
+        1,
+        "TANGENT present"
+        if ok
+        else "no TANGENT attribute: compute MikkTSpace tangents (envtool tangents)",
+    )
 
 
 def rule_tangent_unit(tangents: np.ndarray, *, threshold: float | None = None) -> RuleResult:
@@ -739,9 +926,14 @@ def rule_tangent_unit(tangents: np.ndarray, *, threshold: float | None = None) -
     fig = fig if np.all(np.isfinite(dev)) else float("inf")
     ok = fig <= t
     bad = int(np.count_nonzero(~(dev <= t)))
-    return _result("mesh.tangent_unit", ok, fig, t,
-                   f"max | |T| - 1 | = {fig:.3g} {'<=' if ok else '>'} {t:g}"
-                   + ("" if ok else f" ({bad} of {len(dev)} vertices)"))
+    return _result(
+        "mesh.tangent_unit",
+        ok,
+        fig,
+        t,
+        f"max | |T| - 1 | = {fig:.3g} {'<=' if ok else '>'} {t:g}"
+        + ("" if ok else f" ({bad} of {len(dev)} vertices)"),
+    )
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -749,8 +941,9 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
-def rule_tangent_orthogonal(tangents: np.ndarray, normals: np.ndarray, *,
-                            threshold: float | None = None) -> RuleResult:
+def rule_tangent_orthogonal(
+    tangents: np.ndarray, normals: np.ndarray, *, threshold: float | None = None
+) -> RuleResult:
     """``mesh.tangent_orthogonal``: ``max |T . N| <= threshold`` (0.01, 0.6 deg) on unit vectors.
 
     Parameters
@@ -764,10 +957,18 @@ def rule_tangent_orthogonal(tangents: np.ndarray, normals: np.ndarray, *,
     fig = float(np.max(dots)) if dots.size else 0.0
     ok = fig <= t
     bad = int(np.count_nonzero(~(dots <= t)))
-    return _result("mesh.tangent_orthogonal", ok, fig, t,
-                   f"max |T . N| = {fig:.3g} {'<=' if ok else '>'} {t:g}"
-                   + ("" if ok else f" on {bad} of {len(dots)} vertices: tangents not in the "
-                      "normal's tangent plane"))
+    return _result(
+        "mesh.tangent_orthogonal",
+        ok,
+        fig,
+        t,
+        f"max |T . N| = {fig:.3g} {'<=' if ok else '>'} {t:g}"
+        + (
+            ""
+            if ok
+            else f" on {bad} of {len(dots)} vertices: tangents not in the normal's tangent plane"
+        ),
+    )
 
 
 def rule_tangent_w(tangents: np.ndarray, *, threshold: float | None = None) -> RuleResult:
@@ -778,8 +979,9 @@ def rule_tangent_w(tangents: np.ndarray, *, threshold: float | None = None) -> R
     fig = float(np.max(dev)) if dev.size else 0.0
     fig = fig if np.all(np.isfinite(dev)) else float("inf")
     ok = fig <= t
-    return _result("mesh.tangent_w", ok, fig, t,
-                   f"max | |w| - 1 | = {fig:.3g} {'<=' if ok else '>'} {t:g}")
+    return _result(
+        "mesh.tangent_w", ok, fig, t, f"max | |w| - 1 | = {fig:.3g} {'<=' if ok else '>'} {t:g}"
+    )
 
 
 def rule_tangent_w_per_triangle(tangents: np.ndarray, faces: np.ndarray) -> RuleResult:
@@ -798,15 +1000,26 @@ def rule_tangent_w_per_triangle(tangents: np.ndarray, faces: np.ndarray) -> Rule
     per = s[f] if f.size else np.zeros((0, 3), bool)
     mixed = int(np.count_nonzero(per.any(axis=1) & ~per.all(axis=1)))
     ok = mixed == 0
-    return _result("mesh.tangent_w_per_triangle", ok, mixed, 0,
-                   f"{mixed} of {len(f)} triangles mix w = +1 and -1"
-                   + ("" if ok else ": split the vertices on the mirror seam"))
+    return _result(
+        "mesh.tangent_w_per_triangle",
+        ok,
+        mixed,
+        0,
+        f"{mixed} of {len(f)} triangles mix w = +1 and -1"
+        + ("" if ok else ": split the vertices on the mirror seam"),
+    )
 
 
-def rule_tangent_mikktspace(tangents: np.ndarray, positions: np.ndarray, normals: np.ndarray,
-                            uvs: np.ndarray, faces: np.ndarray, *,
-                            threshold: float | None = None,
-                            angle_deg: float | None = None) -> RuleResult:
+def rule_tangent_mikktspace(
+    tangents: np.ndarray,
+    positions: np.ndarray,
+    normals: np.ndarray,
+    uvs: np.ndarray,
+    faces: np.ndarray,
+    *,
+    threshold: float | None = None,
+    angle_deg: float | None = None,
+) -> RuleResult:
     """``mesh.tangent_mikktspace``: the stored tangents are MikkTSpace's.
 
     Parameters
@@ -831,8 +1044,11 @@ def rule_tangent_mikktspace(tangents: np.ndarray, positions: np.ndarray, normals
     from .tangents import vertex_tangents
 
     t = DEFAULT_THRESHOLDS["mesh.tangent_mikktspace"] if threshold is None else float(threshold)
-    a = (DEFAULT_THRESHOLDS["mesh.tangent_mikktspace.angle_deg"] if angle_deg is None
-         else float(angle_deg))
+    a = (
+        DEFAULT_THRESHOLDS["mesh.tangent_mikktspace.angle_deg"]
+        if angle_deg is None
+        else float(angle_deg)
+    )
     f = np.asarray(faces, dtype=np.int64)
     if f.size == 0:
         return _result("mesh.tangent_mikktspace", True, 0.0, t, "no triangles")
@@ -843,14 +1059,26 @@ def rule_tangent_mikktspace(tangents: np.ndarray, positions: np.ndarray, normals
         bad = ~(cosang >= math.cos(math.radians(a))) | (np.sign(stored[:, 3]) != ref[:, 3])
     frac = float(np.count_nonzero(bad)) / len(bad)
     ok = frac <= t
-    return _result("mesh.tangent_mikktspace", ok, frac, t,
-                   f"{100 * frac:.3g}% of corners differ from MikkTSpace by more than {a:g} deg "
-                   f"or in w ({'<=' if ok else '>'} {100 * t:g}%)")
+    return _result(
+        "mesh.tangent_mikktspace",
+        ok,
+        frac,
+        t,
+        f"{100 * frac:.3g}% of corners differ from MikkTSpace by more than {a:g} deg "
+        f"or in w ({'<=' if ok else '>'} {100 * t:g}%)",
+    )
 
 
-def mesh_rules(positions: np.ndarray, normals: np.ndarray | None, uvs: np.ndarray | None,
-               faces: np.ndarray, tangents: np.ndarray | None, *,
-               thresholds: dict | None = None, skip=()) -> list[RuleResult]:
+def mesh_rules(
+    positions: np.ndarray,
+    normals: np.ndarray | None,
+    uvs: np.ndarray | None,
+    faces: np.ndarray,
+    tangents: np.ndarray | None,
+    *,
+    thresholds: dict | None = None,
+    skip=(),
+) -> list[RuleResult]:
     """All mesh rules, in :data:`RULES` order.
 
     Parameters
@@ -871,18 +1099,29 @@ def mesh_rules(positions: np.ndarray, normals: np.ndarray | None, uvs: np.ndarra
     if tangents is None:
         return out
     if "mesh.tangent_unit" not in skip:
-        out.append(rule_tangent_unit(tangents, threshold=_threshold(thresholds,
-                                                                    "mesh.tangent_unit")))
+        out.append(
+            rule_tangent_unit(tangents, threshold=_threshold(thresholds, "mesh.tangent_unit"))
+        )
     if normals is not None and "mesh.tangent_orthogonal" not in skip:
-        out.append(rule_tangent_orthogonal(
-            tangents, normals, threshold=_threshold(thresholds, "mesh.tangent_orthogonal")))
+        out.append(
+            rule_tangent_orthogonal(
+                tangents, normals, threshold=_threshold(thresholds, "mesh.tangent_orthogonal")
+            )
+        )
     if "mesh.tangent_w" not in skip:
         out.append(rule_tangent_w(tangents, threshold=_threshold(thresholds, "mesh.tangent_w")))
     if "mesh.tangent_w_per_triangle" not in skip:
         out.append(rule_tangent_w_per_triangle(tangents, faces))
     if normals is not None and uvs is not None and "mesh.tangent_mikktspace" not in skip:
-        out.append(rule_tangent_mikktspace(
-            tangents, positions, normals, uvs, faces,
-            threshold=_threshold(thresholds, "mesh.tangent_mikktspace"),
-            angle_deg=_threshold(thresholds, "mesh.tangent_mikktspace.angle_deg")))
+        out.append(
+            rule_tangent_mikktspace(
+                tangents,
+                positions,
+                normals,
+                uvs,
+                faces,
+                threshold=_threshold(thresholds, "mesh.tangent_mikktspace"),
+                angle_deg=_threshold(thresholds, "mesh.tangent_mikktspace.angle_deg"),
+            )
+        )
     return out

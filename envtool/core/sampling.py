@@ -366,4 +366,3 @@ def sample_cube(
         y = y + face.astype(np.float64) * m
         sample_pixels(stack, x, y, filter=filter, boundary="clamp", out=flat_out[sl])
     return out
-

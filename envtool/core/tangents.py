@@ -452,8 +452,10 @@ def _prepare(positions, normals, uvs, faces) -> _Mesh:
         faces = np.arange(n_vertices, dtype=np.int64).reshape(-1, 3)
     else:
         faces = np.asarray(faces)
-        if faces.ndim != 2 or faces.shape[1] != 3 or not (
-            np.issubdtype(faces.dtype, np.integer) or faces.size == 0
+        if (
+            faces.ndim != 2
+            or faces.shape[1] != 3
+            or not (np.issubdtype(faces.dtype, np.integer) or faces.size == 0)
         ):
             raise InvalidInputError(
                 f"parameter 'faces' must be integer vertex indices of shape (F, 3); got "
@@ -549,8 +551,13 @@ def _mikktspace(mesh: _Mesh) -> TangentResult:
     defaulted = np.ones(n_corner, dtype=bool)
     if n_tri == 0:
         return _finish(
-            tangents, mesh, "mikktspace", degenerate_triangles=0, zero_uv_area_triangles=0,
-            mirrored_triangles=0, default_tangent_corners=0,
+            tangents,
+            mesh,
+            "mikktspace",
+            degenerate_triangles=0,
+            zero_uv_area_triangles=0,
+            mirrored_triangles=0,
+            default_tangent_corners=0,
         )
     p, weld = mesh.p, mesh.weld
     # 1. degenerate: two corners at exactly the same position (and non-finite input)
@@ -691,7 +698,7 @@ def _neighbours(weld: np.ndarray, good: np.ndarray) -> tuple[np.ndarray, np.ndar
     nb_tri[edge_tri[e1], edge_num[e1]] = edge_tri[e0]
     nb_edge[edge_tri[e1], edge_num[e1]] = edge_num[e0]
 
-    for s, length in zip(starts[lengths > 2], lengths[lengths > 2]):
+    for s, length in zip(starts[lengths > 2], lengths[lengths > 2], strict=True):
         members = order[s : s + length]  # already in triangle order
         free = [True] * len(members)
         for i in range(len(members)):
@@ -768,8 +775,9 @@ def _groups(weld, healthy, good, orient, nb_tri, nb_edge):
     return corner_group.reshape(n_tri, 3), comp_orient
 
 
-def _replay_group_with_any(ca, cb, healthy, gwa_tri, corner_comp, comp_orient, corner_group,
-                           n_comp):
+def _replay_group_with_any(
+    ca, cb, healthy, gwa_tri, corner_comp, comp_orient, corner_group, n_comp
+):
     """Assign corners of zero-UV-area triangles to groups in the reference's order.
 
     Components of healthy corners are visited in creation order; from each, a
@@ -798,7 +806,7 @@ def _replay_group_with_any(ca, cb, healthy, gwa_tri, corner_comp, comp_orient, c
         heads = keys[np.concatenate([[0], cuts])].tolist()
         flat = values.tolist()
         bounds = [0, *cuts.tolist(), len(flat)]
-        return {h: flat[a:b] for h, a, b in zip(heads, bounds[:-1], bounds[1:])}
+        return {h: flat[a:b] for h, a, b in zip(heads, bounds[:-1], bounds[1:], strict=False)}
 
     # zero-area corner -> linked corners (and their info)
     g_src, g_dst, g_info = src[src_gwa], dst[src_gwa], dst_info[src_gwa]
@@ -830,8 +838,13 @@ def _replay_group_with_any(ca, cb, healthy, gwa_tri, corner_comp, comp_orient, c
                 if gwa_orient.setdefault(t, o) != o:
                     continue
                 gwa_group[c] = comp
-                stack.extend(zip(reversed(adjacency.get(c, [])),
-                                 reversed(adjacency_info.get(c, []))))
+                stack.extend(
+                    zip(
+                        reversed(adjacency.get(c, [])),
+                        reversed(adjacency_info.get(c, [])),
+                        strict=True,
+                    )
+                )
             else:  # a healthy corner of component ``info``
                 if processed[info] or orient[info] != o:
                     continue
@@ -948,8 +961,13 @@ def _lengyel(mesh: _Mesh) -> TangentResult:
     tangents = np.tile(np.array(DEFAULT_TANGENT), (n_corner, 1))
     if n_tri == 0:
         return _finish(
-            tangents, mesh, "lengyel", degenerate_triangles=0, zero_uv_area_triangles=0,
-            mirrored_triangles=0, default_tangent_corners=0,
+            tangents,
+            mesh,
+            "lengyel",
+            degenerate_triangles=0,
+            zero_uv_area_triangles=0,
+            mirrored_triangles=0,
+            default_tangent_corners=0,
         )
     p, uv = mesh.p, mesh.uv
     e1 = p[:, 1] - p[:, 0]

@@ -307,8 +307,12 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
                         raise UsageError(
                             f"{path}: {context} thresholds names unknown rule {name!r}"
                         )
-                    if (not isinstance(number, (int, float)) or isinstance(number, bool)
-                            or not math.isfinite(number) or number < 0):
+                    if (
+                        not isinstance(number, (int, float))
+                        or isinstance(number, bool)
+                        or not math.isfinite(number)
+                        or number < 0
+                    ):
                         raise UsageError(
                             f"{path}: {context} threshold {name} must be a number >= 0; "
                             f"got {number!r}"
@@ -327,7 +331,7 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
     for i, entry in enumerate(table.get("assets", [])):
         context = f"{where} assets[{i}]"
         if not isinstance(entry, dict) or not isinstance(entry.get("pattern"), str):
-            raise UsageError(f"{path}: {context} needs a pattern = \"...\"")
+            raise UsageError(f'{path}: {context} needs a pattern = "..."')
         if "kind" in entry and entry["kind"] not in KINDS:
             raise UsageError(
                 f"{path}: {context} kind {entry['kind']!r} is not one of {', '.join(KINDS)}"
@@ -370,8 +374,11 @@ def _cube_folder(folder: Path) -> bool:
     faces = set()
     for entry in folder.iterdir():
         stem, ext = os.path.splitext(entry.name)
-        if entry.is_file() and ext.lower() in IMAGE_EXTENSIONS and stem.lower() in \
-                FACE_TOKEN_ALIASES:
+        if (
+            entry.is_file()
+            and ext.lower() in IMAGE_EXTENSIONS
+            and stem.lower() in FACE_TOKEN_ALIASES
+        ):
             faces.add(FACE_TOKEN_ALIASES[stem.lower()])
     return len(faces) == 6
 
@@ -566,8 +573,9 @@ def colour_tags(path: str | os.PathLike) -> list[str]:
     return tags
 
 
-def detect_image_kind(pixels: np.ndarray, *, is_float: bool, name: str = "") -> tuple[str | None,
-                                                                                       str]:
+def detect_image_kind(
+    pixels: np.ndarray, *, is_float: bool, name: str = ""
+) -> tuple[str | None, str]:
     """The kind of an image from its shape and content: ``(kind or None, why)``.
 
     Parameters
@@ -594,16 +602,22 @@ def detect_image_kind(pixels: np.ndarray, *, is_float: bool, name: str = "") -> 
         s = pixels[::step, ::step, :3].reshape(-1, 3).astype(np.float64)
         mean = s.mean(axis=0)
         blue_most = np.mean((s[:, 2] >= s[:, 0]) & (s[:, 2] >= s[:, 1]))
-        if blue_most >= 0.9 and mean[2] >= 0.6 and abs(mean[0] - 0.5) < 0.1 and \
-                abs(mean[1] - 0.5) < 0.1:
+        if (
+            blue_most >= 0.9
+            and mean[2] >= 0.6
+            and abs(mean[0] - 0.5) < 0.1
+            and abs(mean[1] - 0.5) < 0.1
+        ):
             return "normal", "mostly blue, red and green about 0.5"
     layout = layout_from_shape(h, w)
     if layout is not None:
         return "cube", layout
     if w == 2 * h:
         return "latlong", "2:1"
-    return None, (f"an image of {w}x{h} that is no cube layout, not 2:1 and not a normal map "
-                  "(a colour or height texture?)")
+    return None, (
+        f"an image of {w}x{h} that is no cube layout, not 2:1 and not a normal map "
+        "(a colour or height texture?)"
+    )
 
 
 def _settings_thresholds(settings: dict) -> dict:
@@ -646,31 +660,48 @@ def _check(task: CheckTask) -> AssetReport:
     from .images import read_image
 
     image = read_image(path, colorspace="data")
-    kind, why = (task.kind, "configured") if task.kind else detect_image_kind(
-        image.pixels, is_float=image.is_float, name=path)
+    kind, why = (
+        (task.kind, "configured")
+        if task.kind
+        else detect_image_kind(image.pixels, is_float=image.is_float, name=path)
+    )
     if kind is None:
         return AssetReport(task.display, "", "skipped", (), why)
-    desc = f"{image.width}x{image.height}, {image.channels} ch, {image.bits}-bit" \
-           f"{' float' if image.is_float else ''}"
+    desc = (
+        f"{image.width}x{image.height}, {image.channels} ch, {image.bits}-bit"
+        f"{' float' if image.is_float else ''}"
+    )
     if kind == "normal":
         results = rules.normal_map_rules(
-            image.pixels, bits=image.bits, colour_tags=colour_tags(path),
+            image.pixels,
+            bits=image.bits,
+            colour_tags=colour_tags(path),
             expected=s.get("normal_convention", "opengl"),
-            power_of_two=bool(s.get("power_of_two")), thresholds=thresholds, skip=skip,
-            **size_opts)
-        return AssetReport(task.display, kind, _status(results), tuple(results),
-                           f"normal map ({desc}; {why})")
+            power_of_two=bool(s.get("power_of_two")),
+            thresholds=thresholds,
+            skip=skip,
+            **size_opts,
+        )
+        return AssetReport(
+            task.display, kind, _status(results), tuple(results), f"normal map ({desc}; {why})"
+        )
     if kind == "cube":
         return _check_cube(task, s, skip, thresholds, size_opts)
     # lat-long: linear colour (8/16-bit files are sRGB-decoded)
     if not image.is_float:
         image = read_image(path, colorspace="auto")
-    results = rules.latlong_rules(image.pixels, alpha_channel=image.alpha_channel,
-                                  thresholds=thresholds, skip=skip, **size_opts)
+    results = rules.latlong_rules(
+        image.pixels,
+        alpha_channel=image.alpha_channel,
+        thresholds=thresholds,
+        skip=skip,
+        **size_opts,
+    )
     if s.get("power_of_two") and "latlong.power_of_two" not in skip:
         results.insert(1, rules.rule_power_of_two("latlong", image.height))
-    return AssetReport(task.display, kind, _status(results), tuple(results),
-                       f"lat-long map ({desc})")
+    return AssetReport(
+        task.display, kind, _status(results), tuple(results), f"lat-long map ({desc})"
+    )
 
 
 def _check_cube(task, s, skip, thresholds, size_opts) -> AssetReport:
@@ -691,13 +722,23 @@ def _check_cube(task, s, skip, thresholds, size_opts) -> AssetReport:
     face_shapes = None
     if cube.layout == "faces":
         face_shapes = [cube.faces.shape[1:3]] * 6
-    results = rules.cube_rules(cube.faces, face_shapes=face_shapes,
-                               alpha_channel=cube.alpha_channel,
-                               power_of_two=bool(s.get("power_of_two")), thresholds=thresholds,
-                               skip=skip, **size_opts)
+    results = rules.cube_rules(
+        cube.faces,
+        face_shapes=face_shapes,
+        alpha_channel=cube.alpha_channel,
+        power_of_two=bool(s.get("power_of_two")),
+        thresholds=thresholds,
+        skip=skip,
+        **size_opts,
+    )
     depth = f"{cube.bits}-bit{' float' if cube.is_float else ''}"
-    return AssetReport(task.display, "cube", _status(results), tuple(results),
-                       f"cube map ({cube.layout}, {cube.size}x{cube.size} faces, {depth})")
+    return AssetReport(
+        task.display,
+        "cube",
+        _status(results),
+        tuple(results),
+        f"cube map ({cube.layout}, {cube.size}x{cube.size} faces, {depth})",
+    )
 
 
 def _face_shapes(spec: str):
@@ -751,14 +792,19 @@ def _check_mesh(task, skip, thresholds) -> AssetReport:
         missing_some = tangents is None and any(t is not None for t in tan)
     else:
         mesh = load_mesh(path)
-        positions, normals, uv_all, faces_all = mesh.positions, mesh.normals, mesh.uvs, \
-            mesh.faces
+        positions, normals, uv_all, faces_all = mesh.positions, mesh.normals, mesh.uvs, mesh.faces
         missing_some = False
     if uv_all is None and tangents is None:
-        return AssetReport(task.display, "mesh", "skipped", (),
-                           "a mesh without UVs or TANGENT has no tangent space to check")
-    results = rules.mesh_rules(positions, normals, uv_all, faces_all, tangents,
-                               thresholds=thresholds, skip=skip)
+        return AssetReport(
+            task.display,
+            "mesh",
+            "skipped",
+            (),
+            "a mesh without UVs or TANGENT has no tangent space to check",
+        )
+    results = rules.mesh_rules(
+        positions, normals, uv_all, faces_all, tangents, thresholds=thresholds, skip=skip
+    )
     desc = f"mesh ({len(faces_all)} triangles, {len(positions)} vertices"
     desc += ", TANGENT on some primitives only)" if missing_some else ")"
     return AssetReport(task.display, "mesh", _status(results), tuple(results), desc)

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import functools
 import os
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -298,7 +297,9 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
             failed = stored is None or image_input.has_error
             message = image_input.geterror() if failed else ""
             if failed:
-                raise ImageIOError(_read_problem(message or oiio.geterror(), opened=True), path=name)
+                raise ImageIOError(
+                    _read_problem(message or oiio.geterror(), opened=True), path=name
+                )
             unassociated = bool(spec.get_int_attribute("oiio:UnassociatedAlpha", 0))
         finally:
             image_input.close()
@@ -321,8 +322,9 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
     else:
         decoded_as = "linear"
 
-    pixels = _decode(stored, native=native, bits=bits, decode=decoded_as, alpha=alpha,
-                     unassociated=unassociated)
+    pixels = _decode(
+        stored, native=native, bits=bits, decode=decoded_as, alpha=alpha, unassociated=unassociated
+    )
     return Image(
         pixels=np.ascontiguousarray(pixels, dtype=np.float32),
         channel_names=tuple(spec.channelnames),
@@ -496,17 +498,27 @@ def write_image(
     del values
 
     _write_with_oiio(
-        target, storage, oiio_format, kind=kind, compression=compression,
-        colorspace=colorspace, alpha_channel=alpha_channel, float_output=is_float_output,
+        target,
+        storage,
+        oiio_format,
+        kind=kind,
+        compression=compression,
+        colorspace=colorspace,
+        alpha_channel=alpha_channel,
+        float_output=is_float_output,
     )
 
 
 def _as_pixels(pixels, name: str) -> np.ndarray:
     array = np.asarray(pixels)
-    if array.dtype == object or not (
-        np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_
-    ) or np.iscomplexobj(array):
-        raise InvalidInputError(f"pixels must be a real numeric array, not {array.dtype}", path=name)
+    if (
+        array.dtype == object
+        or not (np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_)
+        or np.iscomplexobj(array)
+    ):
+        raise InvalidInputError(
+            f"pixels must be a real numeric array, not {array.dtype}", path=name
+        )
     if array.ndim == 2:
         array = array[:, :, np.newaxis]
     if array.ndim != 3 or min(array.shape) == 0:
@@ -601,8 +613,17 @@ def _quantise(values: np.ndarray, bits: int, colorspace: str, alpha) -> np.ndarr
     return storage
 
 
-def _write_with_oiio(target: Path, storage: np.ndarray, oiio_format: str, *, kind: str,
-                     compression, colorspace: str, alpha_channel, float_output: bool) -> None:
+def _write_with_oiio(
+    target: Path,
+    storage: np.ndarray,
+    oiio_format: str,
+    *,
+    kind: str,
+    compression,
+    colorspace: str,
+    alpha_channel,
+    float_output: bool,
+) -> None:
     import OpenImageIO as oiio
 
     height, width, channels = storage.shape

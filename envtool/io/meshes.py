@@ -99,8 +99,7 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
     ext = path.suffix.lower()
     if ext not in MESH_EXTENSIONS:
         raise MeshIOError(
-            f"unknown mesh extension {ext or '(none)'!r}; use one of "
-            + ", ".join(MESH_EXTENSIONS),
+            f"unknown mesh extension {ext or '(none)'!r}; use one of " + ", ".join(MESH_EXTENSIONS),
             path=str(path),
         )
     if not path.is_file():
@@ -154,8 +153,10 @@ def _load_trimesh(path: Path, file_type: str) -> MeshData:
 
 
 def _combine(path, positions, normals, uvs, faces) -> MeshData:
-    has_normals = all(n is not None and len(n) == len(p) for n, p in zip(normals, positions))
-    has_uvs = all(u is not None and len(u) == len(p) for u, p in zip(uvs, positions))
+    has_normals = all(
+        n is not None and len(n) == len(p) for n, p in zip(normals, positions, strict=True)
+    )
+    has_uvs = all(u is not None and len(u) == len(p) for u, p in zip(uvs, positions, strict=True))
     return MeshData(
         positions=np.concatenate(positions) if positions else np.zeros((0, 3)),
         normals=np.concatenate(normals) if has_normals and normals else None,
@@ -169,10 +170,19 @@ def _combine(path, positions, normals, uvs, faces) -> MeshData:
 
 # ------------------------------------------------------------------- glTF reader
 
-_COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
-              5126: np.float32}
-_COMPRESSION_EXTENSIONS = {"KHR_draco_mesh_compression", "EXT_meshopt_compression",
-                           "KHR_meshopt_compression"}
+_COMPONENT = {
+    5120: np.int8,
+    5121: np.uint8,
+    5122: np.int16,
+    5123: np.uint16,
+    5125: np.uint32,
+    5126: np.float32,
+}
+_COMPRESSION_EXTENSIONS = {
+    "KHR_draco_mesh_compression",
+    "EXT_meshopt_compression",
+    "KHR_meshopt_compression",
+}
 _WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 
@@ -222,8 +232,9 @@ def _gltf_document(path: Path) -> tuple[dict, list[bytes]]:
         uri = buf.get("uri")
         if uri is None:
             if chunk_bin is None:
-                raise MeshIOError(f"buffer {i} has no uri and there is no GLB chunk",
-                                  path=str(path))
+                raise MeshIOError(
+                    f"buffer {i} has no uri and there is no GLB chunk", path=str(path)
+                )
             buffers.append(chunk_bin)
         elif uri.startswith("data:"):
             buffers.append(base64.b64decode(uri.split(",", 1)[1]))
@@ -232,8 +243,9 @@ def _gltf_document(path: Path) -> tuple[dict, list[bytes]]:
 
             target = path.parent / unquote(uri)
             if not target.is_file():
-                raise MeshIOError(f"the buffer file {uri!r} it refers to is missing",
-                                  path=str(path))
+                raise MeshIOError(
+                    f"the buffer file {uri!r} it refers to is missing", path=str(path)
+                )
             buffers.append(target.read_bytes())
     return doc, buffers
 
@@ -241,8 +253,7 @@ def _gltf_document(path: Path) -> tuple[dict, list[bytes]]:
 def _accessor(doc, buffers, index: int, path: Path) -> np.ndarray:
     acc = doc["accessors"][index]
     if "sparse" in acc:
-        raise MeshIOError(f"accessor {index} is sparse, which is not supported",
-                          path=str(path))
+        raise MeshIOError(f"accessor {index} is sparse, which is not supported", path=str(path))
     dtype = np.dtype(_COMPONENT[acc["componentType"]])
     width = _WIDTH[acc["type"]]
     count = acc["count"]
@@ -256,8 +267,13 @@ def _accessor(doc, buffers, index: int, path: Path) -> np.ndarray:
     need = start + stride * (count - 1) + element if count else start
     if need > len(buf):
         raise MeshIOError(f"accessor {index} runs past the end of its buffer", path=str(path))
-    raw = np.ndarray(shape=(count, width), dtype=dtype.newbyteorder("<"), buffer=buf,
-                     offset=start, strides=(stride, dtype.itemsize))
+    raw = np.ndarray(
+        shape=(count, width),
+        dtype=dtype.newbyteorder("<"),
+        buffer=buf,
+        offset=start,
+        strides=(stride, dtype.itemsize),
+    )
     out = raw.astype(np.float64)
     if acc.get("normalized") and dtype.kind in "iu":
         info = np.iinfo(dtype)
@@ -347,7 +363,8 @@ def read_gltf(path: str | os.PathLike) -> list[GltfPrimitive]:
                     if "NORMAL" in attrs:
                         nrm = attrs["NORMAL"] @ np.linalg.inv(linear)
                         attrs["NORMAL"] = nrm / np.maximum(
-                            np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
+                            np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300
+                        )
                     if "TANGENT" in attrs:
                         t = attrs["TANGENT"][:, :3] @ linear.T
                         t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
@@ -364,8 +381,7 @@ def read_gltf(path: str | os.PathLike) -> list[GltfPrimitive]:
     except (KeyError, IndexError, TypeError, ValueError) as exc:
         if isinstance(exc, MeshIOError):
             raise
-        raise MeshIOError(f"malformed glTF ({type(exc).__name__}: {exc})",
-                          path=str(path)) from exc
+        raise MeshIOError(f"malformed glTF ({type(exc).__name__}: {exc})", path=str(path)) from exc
     return out
 
 
@@ -521,16 +537,31 @@ def write_gltf(
     uv32 = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1).astype(np.float32)
     idx = np.ascontiguousarray(np.asarray(faces, dtype=np.uint32).reshape(-1))
 
-    blobs = [("POSITION", pos32, "VEC3", 34962), ("NORMAL", nrm32, "VEC3", 34962),
-             ("TANGENT", tan32, "VEC4", 34962), ("TEXCOORD_0", uv32, "VEC2", 34962)]
+    blobs = [
+        ("POSITION", pos32, "VEC3", 34962),
+        ("NORMAL", nrm32, "VEC3", 34962),
+        ("TANGENT", tan32, "VEC4", 34962),
+        ("TEXCOORD_0", uv32, "VEC2", 34962),
+    ]
     binary = bytearray()
     views, accessors, attributes = [], [], {}
     for name, array, kind, target in blobs:
         data = np.ascontiguousarray(array, dtype="<f4").tobytes()
-        views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data),
-                      "byteStride": array.shape[1] * 4, "target": target})
-        acc = {"bufferView": len(views) - 1, "componentType": 5126,
-               "count": int(array.shape[0]), "type": kind}
+        views.append(
+            {
+                "buffer": 0,
+                "byteOffset": len(binary),
+                "byteLength": len(data),
+                "byteStride": array.shape[1] * 4,
+                "target": target,
+            }
+        )
+        acc = {
+            "bufferView": len(views) - 1,
+            "componentType": 5126,
+            "count": int(array.shape[0]),
+            "type": kind,
+        }
         if name == "POSITION" and array.shape[0]:
             acc["min"] = [float(x) for x in array.min(axis=0)]
             acc["max"] = [float(x) for x in array.max(axis=0)]
@@ -538,10 +569,15 @@ def write_gltf(
         attributes[name] = len(accessors) - 1
         binary += data
     data = idx.astype("<u4").tobytes()
-    views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data),
-                  "target": 34963})
-    accessors.append({"bufferView": len(views) - 1, "componentType": 5125,
-                      "count": int(idx.size), "type": "SCALAR"})
+    views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data), "target": 34963})
+    accessors.append(
+        {
+            "bufferView": len(views) - 1,
+            "componentType": 5125,
+            "count": int(idx.size),
+            "type": "SCALAR",
+        }
+    )
     binary += data
     node: dict = {"mesh": 0}
     if np.any(origin != 0):
@@ -551,31 +587,36 @@ def write_gltf(
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [node],
-        "meshes": [{"primitives": [{"attributes": attributes, "indices": len(accessors) - 1,
-                                    "mode": 4}]}],
+        "meshes": [
+            {"primitives": [{"attributes": attributes, "indices": len(accessors) - 1, "mode": 4}]}
+        ],
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [{"byteLength": len(binary)}],
     }
     if ext == ".gltf":
         doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
-            bytes(binary)).decode("ascii")
+            bytes(binary)
+        ).decode("ascii")
         content = (json.dumps(doc, indent=1) + "\n").encode("utf-8")
     else:
         text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
         text += b" " * (-len(text) % 4)
         binary += b"\0" * (-len(binary) % 4)
         total = 12 + 8 + len(text) + 8 + len(binary)
-        content = (struct.pack("<III", 0x46546C67, 2, total)
-                   + struct.pack("<II", len(text), 0x4E4F534A) + text
-                   + struct.pack("<II", len(binary), 0x004E4942) + bytes(binary))
+        content = (
+            struct.pack("<III", 0x46546C67, 2, total)
+            + struct.pack("<II", len(text), 0x4E4F534A)
+            + text
+            + struct.pack("<II", len(binary), 0x004E4942)
+            + bytes(binary)
+        )
     with atomic_path(path, error_class=MeshIOError) as tmp:
         try:
             with open(tmp, "wb") as handle:
                 handle.write(content)
         except OSError as exc:
-            raise MeshIOError(f"could not write the file ({exc.strerror})",
-                              path=str(path)) from exc
+            raise MeshIOError(f"could not write the file ({exc.strerror})", path=str(path)) from exc
     return doc
 
 
