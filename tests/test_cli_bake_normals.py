@@ -444,3 +444,66 @@ def test_heights_are_read_as_data_not_srgb(tmp_path):
 def test_folder_as_input(tmp_path):
     (tmp_path / "dir.png").mkdir()
     assert_fails(tmp_path, tmp_path / "dir.png", "-o", tmp_path / "n.png", code=1, match="folder")
+
+
+def test_batch_of_height_maps_with_stem_and_jobs(tmp_path):
+    import hashlib
+
+    from envtool.io.images import write_image
+
+    rng = np.random.default_rng(5)
+    for name in ("rock", "moss"):
+        write_image(
+            tmp_path / f"{name}.exr", rng.random((16, 24, 1)).astype(np.float32), float_type="float"
+        )
+    (tmp_path / "bad.exr").write_bytes(b"not an image")
+    (tmp_path / "out").mkdir()
+    runner = CliRunner()
+    r = runner.invoke(
+        cli,
+        [
+            "bake-normals",
+            str(tmp_path / "[mr]*.exr"),
+            "-o",
+            str(tmp_path / "out" / "{stem}_n.png"),
+            "--jobs",
+            "2",
+            "--json",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    report = json.loads(r.stdout)
+    assert report["failed"] == 0 and len(report["results"]) == 2
+    single = runner.invoke(
+        cli, ["bake-normals", str(tmp_path / "rock.exr"), "-o", str(tmp_path / "rock_single.png")]
+    )
+    assert single.exit_code == 0, single.output
+    digest = [
+        hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in (tmp_path / "out" / "rock_n.png", tmp_path / "rock_single.png")
+    ]
+    assert digest[0] == digest[1]
+    # a bad file fails alone, the others are written, the exit code says so
+    r = runner.invoke(
+        cli,
+        [
+            "bake-normals",
+            str(tmp_path / "bad.exr"),
+            str(tmp_path / "moss.exr"),
+            "-o",
+            str(tmp_path / "{stem}.png"),
+        ],
+    )
+    assert r.exit_code == 1 and "bad.exr" in r.stderr
+    assert (tmp_path / "moss.png").exists() and not (tmp_path / "bad.png").exists()
+    r = runner.invoke(
+        cli,
+        [
+            "bake-normals",
+            str(tmp_path / "rock.exr"),
+            str(tmp_path / "moss.exr"),
+            "-o",
+            str(tmp_path / "x.png"),
+        ],
+    )
+    assert r.exit_code == 2 and "{stem}" in r.stderr

@@ -11,11 +11,13 @@ import json
 import math
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import click
 
-from ..errors import InvalidInputError, UsageError
+from ..errors import EnvtoolError, InvalidInputError, UsageError
+from . import options as shared
 
 #: output extension -> (allowed bits, default bits); 32 and 16 mean float for EXR
 _OUTPUT_BITS = {
@@ -123,13 +125,14 @@ def _select_channel(image, channel: str | None, path: str):
 
 
 @click.command("bake-normals")
-@click.argument("height", metavar="HEIGHT")
+@click.argument("heights", nargs=-1, required=True, metavar="HEIGHT...")
 @click.option(
     "-o",
     "--output",
     required=True,
     metavar="OUTPUT",
-    help="Normal map to write (.png, .tif, .exr, .jpg).",
+    help="Normal map to write (.png, .tif, .exr, .jpg); with several inputs a "
+    "template with {stem} (the input's name).",
 )
 @click.option(
     "--strength",
@@ -200,10 +203,18 @@ def _select_channel(image, channel: str | None, path: str):
     help="Replace NaN/Inf heights (NaN by the mean, +-Inf by the max/min) instead of refusing.",
 )
 @click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Height maps baked in parallel processes (several inputs only).",
+)
+@click.option(
     "--json", "as_json", is_flag=True, help="Print one JSON object describing the result."
 )
 def bake_normals(
-    height,
+    heights,
     output,
     strength,
     height_range,
@@ -218,20 +229,18 @@ def bake_normals(
     bits,
     raw,
     fix_nonfinite,
+    jobs,
     as_json,
 ):
     """Bake a tangent-space normal map from the height map HEIGHT.
 
     n = normalize(-kx dh/dx, -ky dh/dy, 1) with x to the right and y up the
     image; --convention directx negates y. Stored as (n + 1) / 2 (8-bit: flat is
-    exactly 128, 128, 255).
+    exactly 128, 128, 255). Several HEIGHTs (or globs) need an OUTPUT with
+    {stem}, e.g. -o 'normals/{stem}_n.png', and run in --jobs processes.
     """
 
     from ..core import normals as core
-    from ..io.images import read_image, write_image
-
-    started = time.perf_counter()
-    warnings: list[str] = []
 
     # ---- options that need no file
     if kernel not in core.KERNELS:
@@ -272,6 +281,114 @@ def bake_normals(
     is_float_out = ext == ".exr" or out_bits == 32
     if raw and not is_float_out:
         raise UsageError("--raw needs a float output (.exr, or .tif with --bits 32)")
+    settings = BakeSettings(
+        strength=strength,
+        height_range=height_range,
+        texel_size=texel_size,
+        surface_size=surface_size,
+        invert=invert,
+        kernel=kernel,
+        wrap=wrap,
+        convention=convention,
+        channel=channel,
+        sigma=sigma,
+        out_bits=out_bits,
+        raw=raw,
+        fix_nonfinite=fix_nonfinite,
+    )
+    paths = shared.expand_inputs(heights)
+    if len(paths) == 1 and "{stem}" not in output:
+        summary = bake_file(paths[0], output, settings, on_warning=_warn)
+        _report(summary, as_json)
+        return
+    pairs = shared.batch_outputs(paths, output)
+    results = shared.run_in_processes(_bake_task, [(h, o, settings) for h, o in pairs], jobs)
+    failed = 0
+    summaries = []
+    for (height, _), (summary, error) in zip(pairs, results, strict=True):
+        if error is not None:
+            failed += 1
+            click.echo(f"envtool: error: {error}", err=True)
+            summaries.append({"input": height, "error": error})
+            continue
+        for message in summary["warnings"]:
+            _warn(f"{height}: {message}")
+        summaries.append(summary)
+        if not as_json:
+            _report(summary, False)
+    if as_json:
+        click.echo(json.dumps({"results": summaries, "failed": failed}))
+    if failed:
+        click.get_current_context().exit(1)
+
+
+def _warn(message: str) -> None:
+    click.echo(f"envtool: warning: {message}", err=True)
+
+
+def _report(summary: dict, as_json: bool) -> None:
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    width, height = summary["size"]
+    kx, ky = (
+        v if isinstance(v, str) else f"{v:g}"  # "inf" stays text in the JSON summary
+        for v in (summary["strength"]["kx"], summary["strength"]["ky"])
+    )
+    click.echo(
+        f"wrote {summary['output']}: {width}x{height} {summary['convention']} normal map "
+        f"({summary['kernel']}, kx={kx}, ky={ky})"
+    )
+
+
+@dataclass(frozen=True)
+class BakeSettings:
+    """The validated options of one bake (picklable, for --jobs)."""
+
+    strength: str | None
+    height_range: str | None
+    texel_size: str | None
+    surface_size: str | None
+    invert: bool
+    kernel: str
+    wrap: str
+    convention: str
+    channel: str | None
+    sigma: float | None
+    out_bits: int
+    raw: bool
+    fix_nonfinite: bool
+
+
+def _bake_task(args):
+    """One batch item in a worker process: (summary, None) or (None, error text)."""
+    height, output, settings = args
+    try:
+        return bake_file(height, output, settings), None
+    except EnvtoolError as exc:
+        return None, str(exc)
+
+
+def bake_file(height: str, output: str, settings: BakeSettings, on_warning=None) -> dict:
+    """Bake one height map into ``output``; returns the summary ``--json`` prints.
+
+    Warnings go to ``on_warning`` before the file is written (and into the
+    summary); bad input raises ``EnvtoolError`` and writes nothing.
+    """
+    from ..core import normals as core
+    from ..io.images import read_image, write_image
+
+    started = time.perf_counter()
+    warnings: list[str] = []
+    s = settings
+    strength, height_range, texel_size, surface_size = (
+        s.strength,
+        s.height_range,
+        s.texel_size,
+        s.surface_size,
+    )
+    invert, kernel, wrap, convention, channel = s.invert, s.kernel, s.wrap, s.convention, s.channel
+    sigma, out_bits, raw, fix_nonfinite = s.sigma, s.out_bits, s.raw, s.fix_nonfinite
     if not os.path.exists(height):
         raise InvalidInputError("the height map does not exist; check the path", path=height)
     if os.path.abspath(output) == os.path.abspath(height) or (
@@ -326,34 +443,25 @@ def bake_normals(
         # (n + 1) / 2 in place; the writer rounds integer outputs to nearest
         # (numpy.rint), so a flat normal is exactly (128, 128, 255) in 8 bits.
         core.encode_normals(n, out=n)
-    for message in warnings:
-        click.echo(f"envtool: warning: {message}", err=True)
+    for message in warnings if on_warning is not None else ():
+        on_warning(message)
     write_image(output, n, bits=out_bits, colorspace="data")
     del n
     seconds = time.perf_counter() - started
 
-    if as_json:
-        click.echo(
-            json.dumps(
-                {
-                    "input": str(height),
-                    "output": str(output),
-                    "size": [W, H],
-                    "kernel": kernel,
-                    "strength": {"kx": _json_number(kx), "ky": _json_number(ky)},
-                    "convention": convention,
-                    "wrap": wrap,
-                    "channel": channel_used,
-                    "prefilter": sigma,
-                    "bits": out_bits,
-                    "raw": raw,
-                    "compute_seconds": round(compute_seconds, 6),
-                    "seconds": round(seconds, 6),
-                    "warnings": warnings,
-                }
-            )
-        )
-    else:
-        click.echo(
-            f"wrote {output}: {W}x{H} {convention} normal map ({kernel}, kx={kx:g}, ky={ky:g})"
-        )
+    return {
+        "input": str(height),
+        "output": str(output),
+        "size": [W, H],
+        "kernel": kernel,
+        "strength": {"kx": _json_number(kx), "ky": _json_number(ky)},
+        "convention": convention,
+        "wrap": wrap,
+        "channel": channel_used,
+        "prefilter": sigma,
+        "bits": out_bits,
+        "raw": raw,
+        "compute_seconds": round(compute_seconds, 6),
+        "seconds": round(seconds, 6),
+        "warnings": warnings,
+    }

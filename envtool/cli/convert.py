@@ -7,7 +7,6 @@ was written, report. See ``docs/convert.md``.
 
 from __future__ import annotations
 
-import glob
 import json
 import os
 import sys
@@ -19,6 +18,7 @@ import click
 from ..core import conventions, projections
 from ..core.seams import MIN_CONCLUSIVE_SIZE
 from ..errors import EnvtoolError, InvalidInputError, UsageError
+from . import options as shared
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
 SOURCES = ("auto", "latlong", "sphere", "angular", *CUBE_LAYOUTS)
@@ -246,27 +246,6 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     }
 
 
-def expand_inputs(inputs: tuple[str, ...]) -> list[str]:
-    """Inputs with globs expanded (sorted); a pattern that matches nothing is an error."""
-    paths = []
-    for item in inputs:
-        if any(ch in item for ch in "*?[") and not os.path.exists(item):
-            matches = sorted(glob.glob(item, recursive=True))
-            if not matches:
-                raise UsageError(f"{item}: the pattern matches no file")
-            paths.extend(matches)
-        else:
-            paths.append(item)
-    return paths
-
-
-def output_for(template: str, input: str) -> str:
-    """``template`` with ``{stem}`` replaced by the input's name without extension."""
-    name = os.path.basename(os.path.normpath(input.replace("{face}", "")))
-    stem = os.path.splitext(name)[0].rstrip("_") or "cube"
-    return template.replace("{stem}", stem)
-
-
 @click.command("convert")
 @click.argument("inputs", nargs=-1, required=True, type=str, metavar="INPUT...")
 @click.option(
@@ -389,7 +368,7 @@ def convert(
         fix_nonfinite=fix_nonfinite,
         check=not no_check,
     )
-    paths = expand_inputs(inputs)
+    paths = shared.expand_inputs(inputs)
     if len(paths) == 1 and "{stem}" not in output:
         progress = _Progress("converting")
         try:
@@ -398,16 +377,9 @@ def convert(
             progress.close()
         _report(summary, output, as_json)
         return
-    if "{stem}" not in output:
-        raise UsageError(
-            f"-o {output}: with several inputs the output needs {{stem}} "
-            "(the input's name), e.g. -o 'out/{stem}_{face}.exr'"
-        )
-    jobs_list = [(p, output_for(output, p)) for p in paths]
-    targets = [out for _, out in jobs_list]
-    if len(set(targets)) != len(targets):
-        raise UsageError(f"-o {output}: two inputs have the same name; their outputs would collide")
-    results = _run_batch(jobs_list, options, jobs)
+    jobs_list = shared.batch_outputs(paths, output)
+    tasks = [(inp, out, options) for inp, out in jobs_list]
+    results = shared.run_in_processes(_convert_task, tasks, jobs)
     failed = 0
     summaries = []
     for (inp, out), (summary, error) in zip(jobs_list, results, strict=True):
@@ -435,20 +407,6 @@ def _convert_task(args):
         return None, str(exc)  # a string pickles across processes with its file name
     summary.pop("_seam", None)
     return summary, None
-
-
-def _run_batch(items, options: ConvertOptions, jobs: int):
-    tasks = [(inp, out, options) for inp, out in items]
-    if jobs == 1 or len(tasks) == 1:
-        return [_convert_task(t) for t in tasks]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    # "spawn", not fork: OpenImageIO and the resamplers keep threads, and a
-    # forked child can inherit a lock held by one of them and hang
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        return list(pool.map(_convert_task, tasks))  # in input order: deterministic report
 
 
 def _report(summary: dict, output: str, as_json: bool) -> None:
