@@ -71,11 +71,14 @@ __all__ = [
     "DEFAULT_LATLONG_CONVENTION",
     "get_latlong_convention",
     "latlong_directions",
+    "latlong_grid_directions",
     "directions_to_latlong",
     "latlong_pixel_solid_angles",
     "sphere_directions",
+    "sphere_disc_directions",
     "directions_to_sphere",
     "angular_directions",
+    "angular_disc_directions",
     "directions_to_angular",
     "NORMAL_MAP_CONVENTIONS",
     "DEFAULT_NORMAL_MAP_CONVENTION",
@@ -347,10 +350,31 @@ def latlong_directions(
     conv = get_latlong_convention(convention)
     u = _latlong_pixel_uv(width, conv.edge_inclusive)
     v = _latlong_pixel_uv(height, conv.edge_inclusive)
-    phi = (u - 0.5) * (2 * np.pi)
-    lat = (0.5 - v) * np.pi
+    return latlong_grid_directions(u, v, conv)
+
+
+def latlong_grid_directions(
+    u: np.ndarray, v: np.ndarray, convention: str | LatLongConvention = DEFAULT_LATLONG_CONVENTION
+) -> np.ndarray:
+    """Unit world directions on the grid of lat-long coordinates ``v x u``.
+
+    Parameters
+    ----------
+    u : ndarray, shape ``(W,)``
+        Horizontal coordinates in ``[0, 1]`` (any values: they wrap).
+    v : ndarray, shape ``(H,)``
+        Vertical coordinates in ``[0, 1]``, 0 at the top (+Y) pole.
+
+    Returns
+    -------
+    ndarray, shape ``(H, W, 3)``, float64
+        The inverse of :func:`directions_to_latlong`.
+    """
+    conv = get_latlong_convention(convention)
+    phi = (np.asarray(u, np.float64) - 0.5) * (2 * np.pi)
+    lat = (0.5 - np.asarray(v, np.float64)) * np.pi
     cl = np.cos(lat)[:, None]
-    d = np.empty((height, width, 3))
+    d = np.empty((lat.size, phi.size, 3))
     d[..., 0] = cl * np.sin(phi)[None, :]
     d[..., 1] = np.sin(lat)[:, None]
     d[..., 2] = cl * np.cos(phi)[None, :]
@@ -443,7 +467,20 @@ def sphere_directions(size: int) -> tuple[np.ndarray, np.ndarray]:
     ``n = (p, q, sqrt(1 - p^2 - q^2))`` and the reflection of the view vector
     ``v = (0, 0, 1)`` is ``r = 2 (n . v) n - v = (2 n_z p, 2 n_z q, 2 n_z^2 - 1)``.
     """
-    p, q = _disc_coordinates(size)
+    return sphere_disc_directions(*_disc_coordinates(size))
+
+
+def sphere_disc_directions(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sphere-map directions at disc coordinates ``p = 2u - 1`` (right), ``q = 1 - 2v`` (up).
+
+    Returns
+    -------
+    dirs : ndarray, shape ``broadcast(p, q).shape + (3,)``, float64
+        ``(2 n_z p, 2 n_z q, 2 n_z^2 - 1)`` with ``n_z = sqrt(1 - p^2 - q^2)``,
+        clamped to the rim (-Z) outside the disc.
+    inside : ndarray of bool
+    """
+    p, q = np.broadcast_arrays(np.asarray(p, np.float64), np.asarray(q, np.float64))
     r2 = p * p + q * q
     inside = r2 <= 1.0
     nz = np.sqrt(np.clip(1.0 - r2, 0.0, 1.0))
@@ -495,7 +532,21 @@ def angular_directions(size: int) -> tuple[np.ndarray, np.ndarray]:
     ``d = (sin(theta) p / rho, sin(theta) q / rho, -cos(theta))``; the 0/0 at the
     centre is avoided by ``sin(pi rho) / rho = pi sinc(rho)``.
     """
-    p, q = _disc_coordinates(size)
+    return angular_disc_directions(*_disc_coordinates(size))
+
+
+def angular_disc_directions(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angular-map directions at disc coordinates ``p = 2u - 1`` (right), ``q = 1 - 2v`` (up).
+
+    Returns
+    -------
+    dirs : ndarray, shape ``broadcast(p, q).shape + (3,)``, float64
+        ``(sin(theta) p / rho, sin(theta) q / rho, -cos(theta))``, ``theta = pi rho``,
+        with ``sin(pi rho) / rho = pi sinc(rho)`` (no 0/0 at the centre); beyond
+        the disc, the direction at ``rho = 1`` (+Z).
+    inside : ndarray of bool
+    """
+    p, q = np.broadcast_arrays(np.asarray(p, np.float64), np.asarray(q, np.float64))
     rho = np.sqrt(p * p + q * q)
     inside = rho <= 1.0
     rho_c = np.minimum(rho, 1.0)

@@ -462,27 +462,13 @@ def _projection_block_directions(
         else:
             u = (cols + 0.5) / width
             v = (rows + 0.5) / height
-        phi = (u - 0.5) * (2 * np.pi)
-        lat = (0.5 - v) * np.pi
-        cl = np.cos(lat)[:, None]
-        d = np.empty((rows.size, cols.size, 3))
-        d[..., 0] = cl * np.sin(phi)[None, :]
-        d[..., 1] = np.sin(lat)[:, None]
-        d[..., 2] = cl * np.cos(phi)[None, :]
-        return d @ conv.to_canonical, np.ones(d.shape[:2], bool)
+        d = conventions.latlong_grid_directions(u, v, conv)
+        return d, np.ones(d.shape[:2], bool)
     p = ((cols + 0.5) * (2.0 / width) - 1.0)[None, :]
     q = (1.0 - (rows + 0.5) * (2.0 / height))[:, None]
-    r2 = p * p + q * q
-    inside = r2 <= 1.0
     if projection == "sphere":
-        nz = np.sqrt(np.clip(1.0 - r2, 0.0, 1.0))
-        d = np.stack(np.broadcast_arrays(2 * nz * p, 2 * nz * q, 2 * nz * nz - 1), axis=-1)
-    else:
-        rho = np.sqrt(r2)
-        rc = np.minimum(rho, 1.0)
-        scale = np.pi * np.sinc(rc) * np.where(rho > 1.0, 1.0 / np.maximum(rho, 1e-300), 1.0)
-        d = np.stack(np.broadcast_arrays(scale * p, scale * q, -np.cos(np.pi * rc)), axis=-1)
-    return d, inside
+        return conventions.sphere_disc_directions(p, q)
+    return conventions.angular_disc_directions(p, q)
 
 
 def cube_to_projection(
