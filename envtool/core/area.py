@@ -64,8 +64,16 @@ class _ColumnIntegral:
 
     ``F_j(s) = P[i, j] + (s_top[i] - s) v[i, j]`` where row ``i`` holds ``s``,
     ``s_top[i]`` is the sine of its northern edge and ``P`` the cumulative mass
-    of the rows above it. Accumulated in float64.
+    of the rows above it.
+
+    ``P`` is kept in two levels so that it costs one float32 image instead of a
+    float64 one: a float64 sum at the start of every block of ``BLOCK_ROWS`` rows
+    plus a float32 running sum inside the block. A difference of two ``F`` thus
+    loses at most float32 rounding of the mass of one block (relative 6e-8 of
+    it), never of the whole column above.
     """
+
+    BLOCK_ROWS = 8
 
     def __init__(self, image: np.ndarray, inclusive: bool):
         height, width, channels = image.shape
@@ -74,18 +82,27 @@ class _ColumnIntegral:
         self.s_edges = np.cos(np.pi * v_edges)  # sin(lat), lat = (1/2 - v) pi; decreasing
         ds = self.s_edges[:-1] - self.s_edges[1:]
         self.values = image.reshape(height * width, channels)
-        prefix = np.empty((height + 1, width, channels))
-        prefix[0] = 0.0
-        row = np.empty((width, channels))
+        b = self.BLOCK_ROWS
+        blocks = -(-height // b)
+        coarse = np.zeros((blocks, width, channels))  # float64: mass above each block
+        fine = np.empty((height, width, channels), np.float32)  # mass above, within the block
+        row = np.empty((width, channels), np.float32)
+        total = np.zeros((width, channels))
         for i in range(height):  # row by row: contiguous, unlike cumsum over axis 0
-            np.multiply(image[i], ds[i], out=row)
-            np.add(prefix[i], row, out=prefix[i + 1])
-        self.prefix = prefix.reshape((height + 1) * width, channels)
+            if i % b == 0:
+                coarse[i // b] = total
+                fine[i] = 0.0
+            else:
+                np.add(fine[i - 1], row, out=fine[i])
+            np.multiply(image[i], np.float32(ds[i]), out=row)
+            total += row
+        self.coarse = coarse.reshape(blocks * width, channels)
+        self.fine = fine.reshape(height * width, channels)
         self.neg_s_edges = -self.s_edges  # increasing, for searchsorted
         self.uniform_rows = not inclusive
 
     def __call__(self, s: np.ndarray, column: np.ndarray) -> np.ndarray:
-        """``F`` at ``s`` (any shape) in ``column`` (broadcastable): ``(..., C)``."""
+        """``F`` at ``s`` (any shape) in ``column`` (broadcastable): ``(..., C)``, float64."""
         if self.uniform_rows:
             # v = 1/2 - asin(s) / pi; rounding at a row edge is harmless: F is continuous
             v = 0.5 - np.arcsin(np.clip(s, -1.0, 1.0)) * (1 / np.pi)
@@ -93,11 +110,15 @@ class _ColumnIntegral:
         else:
             row = np.searchsorted(self.neg_s_edges, -s, side="right") - 1
         np.clip(row, 0, self.height - 1, out=row)
-        flat = (row * self.width + column).reshape(-1)
-        out = self.prefix.take(flat, axis=0)  # take releases the GIL; fancy indexing may not
-        frac = (self.s_edges.take(row) - s).reshape(-1, 1)
+        column = np.broadcast_to(column, row.shape).reshape(-1)
+        row = row.reshape(-1)
+        flat = row * self.width + column
+        # take() releases the GIL; fancy indexing may not
+        out = self.coarse.take((row // self.BLOCK_ROWS) * self.width + column, axis=0)
+        out += self.fine.take(flat, axis=0)
+        frac = (self.s_edges.take(row) - np.reshape(s, -1)).reshape(-1, 1)
         out += frac * self.values.take(flat, axis=0)
-        return out.reshape(row.shape + (out.shape[-1],))
+        return out.reshape(np.shape(s) + (out.shape[-1],))
 
 
 def _side_face(
