@@ -49,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _truth  # noqa: E402
 
-from envtool.core import conventions, projections  # noqa: E402
+from envtool.core import conventions, parallel, projections  # noqa: E402
 
 WORK = ROOT / "benchmarks" / "_work"
 DOCS = ROOT / "docs"
@@ -102,7 +102,7 @@ def machine() -> dict:
         "scipy": scipy.__version__,
         "py360convert": py360_version,
         "opencv": opencv,
-        "envtool_threads": projections.worker_count(),
+        "envtool_threads": parallel.worker_count(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
     }
 

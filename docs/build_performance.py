@@ -24,9 +24,9 @@ to 2x with it. Compute timings are best of 3 in one process.
 
 | command | target | measured | |
 |---|---|---|---|
-| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.158 s vs 0.846 s = 0.19 x | PASS |
+| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.157 s vs 0.873 s = 0.18 x | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
-| convert | whole process 4096x2048 -> 1024 under 600 MiB | 413 MiB, 2.2 s (py360convert script: 601 MiB, 3.1 s) | PASS |
+| convert | whole process 4096x2048 -> 1024 under 600 MiB | 288 MiB, 1.11 s (py360convert script: 601 MiB, 2.66 s) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.23 s; sobel 0.28, scharr 0.29, prewitt 0.42 s | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 339-403 MiB = 1.8-2.1 x | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB | PASS |
@@ -36,7 +36,10 @@ to 2x with it. Compute timings are best of 3 in one process.
 
 For context (from the brief, same machine): cmft converts a 4096x2048 HDR to
 six 1024 faces in 0.41 s whole process (227 MiB) but samples texel corners and
-clamps the seam; py360convert takes about 1 s (505 MiB).
+clamps the seam; py360convert takes about 1 s (505 MiB). envtool's 1.11 s
+whole process is read 0.25 s, resampling 0.16 s, writing six half EXRs
+0.24 s, the seam check 0.15 s and Python start-up with its imports about
+0.3 s: it beats py360convert on every count, not yet cmft's wall time.
 
 """
 
