@@ -207,7 +207,7 @@ def preview_cube(
     if not math.isfinite(exposure):
         raise UsageError(f"--exposure {exposure}: give a finite number of stops")
     faces = _as_rgb(np.asarray(read_cube(cube).faces, dtype=np.float32))
-    padded = pad_cube(faces, 2)
+    padded = pad_cube(faces, 2, mode="gpu")  # filter as GPUs do: adjacent texels, corner means
 
     def cube_lookup(d):
         return sample_cube(faces, d, padded=padded)
