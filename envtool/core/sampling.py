@@ -24,9 +24,15 @@ Boundaries
     side of the pole: row ``-1 - k`` is row ``k`` turned by half a revolution
     (column ``+ W / 2``), so bilinear lookups near a pole are continuous.
 
-Cube maps are sampled seamlessly, as GPUs filter them (Vulkan 1.3, section
-16.5.4 "cube map edge handling"): a tap beyond a face edge reads the adjacent
-face, and a tap beyond a corner the mean of the three corner texels.
+Cube maps are sampled across face edges from a padded copy of the faces
+(``pad_cube``). ``mode="gpu"`` fills the border as GPUs filter seamless cube
+maps (Vulkan 1.3, section 16.5.4, cube map edge handling): a tap beyond a face
+edge reads the adjacent face's edge texel, a tap beyond a corner the mean of
+the three corner texels; lookups are then exactly continuous across every
+edge, and ``envtool preview`` uses it. ``mode="geometric"`` (the default, for
+conversions) fills the border with the neighbour's value where the extended
+face plane really points, which is closer to smooth content near edges
+(``tests/test_core_sampling.py`` measures both).
 """
 
 from __future__ import annotations
