@@ -401,3 +401,28 @@ def test_huge_values_pass_through_float_output(tmp_path):
     )
     assert r.exit_code == 0, r.output
     assert read(tmp_path / "half.exr").max() == 65504
+
+
+def test_alpha_and_sixteen_bits_survive(tmp_path):
+    from envtool.io.images import read_image, write_image
+
+    h = 32
+    d = C.latlong_directions(h, 2 * h)
+    rgba = np.zeros((h, 2 * h, 4), np.float32)
+    rgba[..., :3] = 0.5 + 0.5 * d  # linear colour
+    rgba[..., 3] = np.where(d[..., 1] > 0, 1.0, 0.0)  # opaque sky, transparent ground
+    rgba[..., :3] *= rgba[..., 3:]  # premultiplied in memory
+    src = tmp_path / "rgba16.png"
+    write_image(src, rgba, bits=16)
+    out = tmp_path / "cross.png"
+    r = run("convert", src, "-o", out, "--to", "hcross", "--size", "8", "--no-check")
+    assert r.exit_code == 0, r.output
+    result = read_image(out)
+    assert result.bits == 16 and result.alpha_channel == 3  # 16 bits and alpha kept
+    faces = np.stack(
+        [result.pixels[8:16, 8:16], result.pixels[0:8, 8:16], result.pixels[16:24, 8:16]]
+    )
+    assert faces[1, ..., 3].min() > 0.99  # +Y: opaque
+    assert faces[2, ..., 3].max() < 0.01  # -Y: transparent
+    # premultiplied filtering: no colour bleeds out of the transparent ground
+    assert faces[2, ..., :3].max() < 0.01

@@ -154,6 +154,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
         layout = None if source == "faces" else source
         cube = cubes.read_cube(input, colorspace=o.colorspace, layout=layout)
         pixels, alpha = cube.faces, cube.alpha_channel
+        in_bits, in_float = cube.bits, cube.is_float
         input_paths = [str(p) for p in cube.paths]
     else:
         image = images.read_image(input, colorspace=o.colorspace)
@@ -167,6 +168,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
             check_aspect(input, source, image.pixels.shape[:2])
             pixels = image.pixels
         alpha = image.alpha_channel
+        in_bits, in_float = image.bits, image.is_float
         input_paths = [input]
     is_cube_in = source in CUBE_LAYOUTS
     shape = pixels.shape[1:3] if is_cube_in else pixels.shape[:2]
@@ -209,7 +211,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
 
     # ---- write
     write_options = dict(
-        bits=o.bits,
+        bits=_output_bits(o.bits, output, in_bits, in_float),
         float_type=o.float_type,
         compression=o.compression,
         colorspace=o.colorspace,
@@ -439,6 +441,18 @@ def _report(summary: dict, output: str, as_json: bool) -> None:
         conclusive = seam.conclusive if seam is not None else summary["seam_check"]["conclusive"]
         verdict = ("passed" if conclusive else "not judged") if passed else "FAILED"
         click.echo(f"seam check: {verdict} ({text})")
+
+
+def _output_bits(bits: int | None, output: str, in_bits: int, in_float: bool) -> int | None:
+    """``--bits``, or else a 16-bit integer input keeps 16 bits in PNG and TIFF output."""
+    if bits is not None:
+        return bits
+    if not in_float and in_bits == 16 and os.path.splitext(output)[1].lower() in _SIXTEEN_BIT:
+        return 16
+    return None
+
+
+_SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
 
 def _seam_summary(seam) -> str:
