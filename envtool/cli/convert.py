@@ -40,10 +40,8 @@ def face_paths(spec: str) -> list[str]:
     return [spec.replace("{face}", token) for token in conventions.FACE_TOKENS]
 
 
-def detect_source(path: str, shape: tuple[int, int] | None) -> str:
-    """The input projection for ``--from auto``, by file layout and aspect ratio."""
-    if is_face_spec(path):
-        return "faces"
+def detect_source(path: str, shape: tuple[int, int]) -> str:
+    """The input projection of a single image for ``--from auto``, by aspect ratio."""
     height, width = shape
     if height == width:
         raise UsageError(
@@ -244,7 +242,6 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
         "seconds": round(time.perf_counter() - started, 4),
         "compute_seconds": round(compute_seconds, 4),
         "seam_check": None if seam is None else seam.as_dict(),
-        "_seam": seam,
     }
 
 
@@ -394,8 +391,7 @@ def convert(
             if not as_json:
                 _report(summary, out, False)
     if as_json:
-        clean = [{k: v for k, v in s.items() if not k.startswith("_")} for s in summaries]
-        click.echo(json.dumps({"results": clean, "failed": failed}, indent=2))
+        click.echo(json.dumps({"results": summaries, "failed": failed}, indent=2))
     if failed:
         click.get_current_context().exit(1)
 
@@ -404,43 +400,31 @@ def _convert_task(args):
     """One batch item in a worker process: (summary without objects, error)."""
     input, output, options = args
     try:
-        summary = convert_file(input, output, options)
+        return convert_file(input, output, options), None
     except EnvtoolError as exc:
         return None, str(exc)  # a string pickles across processes with its file name
-    summary.pop("_seam", None)
-    return summary, None
 
 
 def _report(summary: dict, output: str, as_json: bool) -> None:
-    seam = summary.get("_seam")
-    if seam is None and summary.get("seam_check") is not None:
-        passed = summary["seam_check"]["passed"]
-        text = f"worst edge score {summary['seam_check']['max_edge_score']:.2f}"
-    else:
-        passed = None if seam is None else seam.passed
-        text = None if seam is None else _seam_summary(seam)
-    if passed is False:
-        suspects = (
-            seam.suspect_faces
-            if seam is not None
-            else summary["seam_check"].get("suspect_faces", ())
-        )
+    seam = summary["seam_check"]
+    if seam is not None and not seam["passed"]:
+        suspects = seam["suspect_faces"]
         blame = f" (suspect faces {', '.join(suspects)})" if suspects else ""
-        click.echo(f"envtool: warning: {output}: seam check failed{blame}: {text}", err=True)
-    if as_json:
         click.echo(
-            json.dumps({k: v for k, v in summary.items() if not k.startswith("_")}, indent=2)
+            f"envtool: warning: {output}: seam check failed{blame}: {_seam_summary(seam)}",
+            err=True,
         )
+    if as_json:
+        click.echo(json.dumps(summary, indent=2))
         return
     shape_text = "x".join(str(s) for s in summary["shape"][:-1])
     click.echo(
         f"{summary['input']} ({summary['from']}) -> {output} "
         f"({summary['to']}, {shape_text}, {summary['filter_used']})"
     )
-    if passed is not None:
-        conclusive = seam.conclusive if seam is not None else summary["seam_check"]["conclusive"]
-        verdict = ("passed" if conclusive else "not judged") if passed else "FAILED"
-        click.echo(f"seam check: {verdict} ({text})")
+    if seam is not None:
+        verdict = ("passed" if seam["conclusive"] else "not judged") if seam["passed"] else "FAILED"
+        click.echo(f"seam check: {verdict} ({_seam_summary(seam)})")
 
 
 def _output_bits(bits: int | None, output: str, in_bits: int, in_float: bool) -> int | None:
@@ -455,13 +439,14 @@ def _output_bits(bits: int | None, output: str, in_bits: int, in_float: bool) ->
 _SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
 
-def _seam_summary(seam) -> str:
-    worst = seam.worst_edge
+def _seam_summary(seam: dict) -> str:
+    """One line from ``SeamReport.as_dict()``: the worst edge against the threshold."""
+    worst = max(seam["edges"], key=lambda e: e["score"])
     text = (
-        f"worst edge {worst.edge.name} score {worst.score:.2f}, "
-        f"threshold {seam.threshold:g}, 12 edges, 8 corners"
+        f"worst edge {worst['name']} score {worst['score']:.2f}, "
+        f"threshold {seam['threshold']:g}, 12 edges, 8 corners"
     )
-    if not seam.conclusive:
+    if not seam["conclusive"]:
         text += f"; faces under {MIN_CONCLUSIVE_SIZE} texels are measured, not judged"
     return text
 
@@ -475,8 +460,7 @@ def _filter_used(filter_: str, source: str, target: str, shape, result) -> str:
         ratio = projections.source_ratio(tuple(shape), "cube", target, result.shape[0])
     else:
         return filter_
-    method, k = projections.choose_filter(filter_, ratio)
-    return method if k == 1 else f"{method} ({k}x{k})" if method != "area" else "area"
+    return projections.choose_filter(filter_, ratio)[0]
 
 
 def _resize_cube(faces, size: int, filter_: str):
