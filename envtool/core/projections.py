@@ -11,16 +11,20 @@ Filters
     One lookup per output texel centre (see ``envtool.core.sampling``).
 ``area``
     Each output texel is the solid-angle-weighted mean of the source over
-    the texel's footprint: the footprint is split into ``k x k`` sub-texels
-    (uniform in the face plane, or in ``(u, v)`` for a lat-long output),
-    each sub-texel is a bilinear lookup weighted by its exact solid angle,
-    and the weights of a texel sum to one. ``k = ceil(r)`` where ``r`` is
-    the number of source pixels an output texel spans along one axis where
-    it spans most (a cube face's centre, a lat-long map's equator), so the
-    sub-texels are at most one source pixel apart. Exact for a constant.
+    the texel's footprint. From a lat-long map (any preset convention) to a
+    cube this is the exact box filter of ``envtool.core.area``. Elsewhere
+    (sphere and angular sources; lat-long, sphere or angular outputs) the
+    footprint is split into ``k x k`` sub-texels (uniform in the face plane,
+    or in ``(u, v)`` for a lat-long output), each a bilinear lookup weighted
+    by its exact solid angle, the weights of a texel summing to one;
+    ``k = ceil(r)``, at least 2. Exact for a constant either way.
 ``auto`` (default)
     ``area`` when ``r > AREA_RATIO`` (an output texel covers more than
     about two source pixels), else ``bilinear``.
+
+``r`` is the number of source pixels an output texel spans along one axis
+where it spans most (a cube face's centre, a lat-long map's equator):
+``source_ratio``.
 """
 
 from __future__ import annotations
@@ -336,7 +340,6 @@ def projection_to_cube(
     if (
         projection == "latlong"
         and method == "area"
-        and k > 1
         and _is_signed_permutation(conv.to_canonical)
     ):
         from .area import latlong_to_cube_area
