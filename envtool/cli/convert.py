@@ -141,6 +141,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     Raises ``EnvtoolError`` subclasses for bad input; writes nothing then.
     """
     from ..io import cubes, images
+    from ..io.atomic import check_writable
 
     o = options
     started = time.perf_counter()
@@ -175,6 +176,8 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     target = o.target or ("latlong" if is_cube_in else "faces")
     is_cube_out = target in CUBE_LAYOUTS
     out_paths = face_paths(output) if target == "faces" else [output]
+    for out in out_paths:
+        check_writable(out)  # fail now, not after the resampling
     for out in out_paths:
         for inp in input_paths:
             if os.path.exists(out) and _same_file(out, inp):

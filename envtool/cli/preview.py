@@ -83,28 +83,14 @@ def _write_sheet(path: str, sheet: np.ndarray) -> None:
 
 def _check_output(output: str | None) -> None:
     """Refuse a sheet path that cannot be written, before any rendering."""
-    import os
-    from pathlib import Path
 
-    from ..errors import ImageIOError
+    from ..io.atomic import check_writable
 
     if output is None:
         return
     if not str(output).lower().endswith(".png"):
         raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
-    folder = Path(output).parent
-    if not folder.is_dir():
-        raise ImageIOError(
-            f"cannot write here: the folder {str(folder)!r} does not exist; "
-            "create it first or choose another output path",
-            path=str(output),
-        )
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ImageIOError(
-            f"cannot write here: the folder {str(folder)!r} is not writable; "
-            "check its permissions or choose another output path",
-            path=str(output),
-        )
+    check_writable(output)
 
 
 def _source_projection(shape, projection: str, path: str) -> str:

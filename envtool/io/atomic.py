@@ -16,6 +16,34 @@ from pathlib import Path
 from ..errors import ImageIOError
 
 
+def check_writable(path: str | os.PathLike, *, error_class: type = ImageIOError) -> Path:
+    """Refuse an output path that cannot be written; return its folder.
+
+    Raises ``error_class`` (one line naming the path and what to do) when the
+    path is an existing folder, or its folder is missing or not writable. Call it
+    before expensive work so that a bad output fails at once.
+    """
+    target = Path(os.fspath(path))
+    folder = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise error_class(
+            "the output path is an existing folder; give a file name instead", path=str(target)
+        )
+    if not folder.is_dir():
+        raise error_class(
+            f"cannot write here: the folder {str(folder)!r} does not exist; create it first "
+            "or choose another output path",
+            path=str(target),
+        )
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise error_class(
+            f"cannot write here: the folder {str(folder)!r} is not writable; check its "
+            "permissions or choose another output path",
+            path=str(target),
+        )
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) -> Iterator[str]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
@@ -54,23 +82,7 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     nothing is renamed and ``error_class`` is raised.
     """
     target = Path(os.fspath(path))
-    folder = target.parent if str(target.parent) else Path(".")
-    if target.is_dir():
-        raise error_class(
-            "the output path is an existing folder; give a file name instead", path=str(target)
-        )
-    if not folder.is_dir():
-        raise error_class(
-            f"cannot write here: the folder {str(folder)!r} does not exist; create it first "
-            "or choose another output path",
-            path=str(target),
-        )
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise error_class(
-            f"cannot write here: the folder {str(folder)!r} is not writable; check its "
-            "permissions or choose another output path",
-            path=str(target),
-        )
+    folder = check_writable(target, error_class=error_class)
     suffix = "".join(target.suffixes[-1:])
     stem = target.name[: len(target.name) - len(suffix)] if suffix else target.name
     temporary = folder / f".{stem}.tmp-{secrets.token_hex(4)}{suffix}"
