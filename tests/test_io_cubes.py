@@ -173,6 +173,26 @@ def test_failed_write_leaves_no_partial_set(tmp_path, monkeypatch):
     assert sorted(os.listdir(tmp_path)) == []  # the three written are gone, no temporaries
 
 
+def test_failed_rewrite_keeps_the_previous_faces(tmp_path, monkeypatch):
+    old = random_cube(4)
+    write_cube(tmp_path / "{face}.exr", old, float_type="float")
+    before = {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)}
+    calls = []
+    real = cubes.images.write_image
+
+    def flaky(path, pixels, **kw):
+        calls.append(path)
+        if len(calls) == 5:
+            raise ImageIOError("disk full", path=str(path))
+        real(path, pixels, **kw)
+
+    monkeypatch.setattr(cubes.images, "write_image", flaky)
+    with pytest.raises(ImageIOError, match="disk full"):
+        write_cube(tmp_path / "{face}.exr", random_cube(4) + 1, float_type="float")
+    after = {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)}
+    assert after == before  # all six old faces, byte for byte, and no temporaries
+
+
 def test_unwritable_folder(tmp_path):
     with pytest.raises(ImageIOError, match="does not exist"):
         write_cube(tmp_path / "missing" / "{face}.exr", random_cube(4))

@@ -27,6 +27,7 @@ from ..core import layouts as _layouts
 from ..core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
 from ..errors import InvalidInputError, UsageError
 from . import images
+from .atomic import atomic_path
 
 __all__ = ["CubeImage", "IMAGE_EXTENSIONS", "face_spec_paths", "read_cube", "write_cube"]
 
@@ -301,9 +302,10 @@ def write_cube(
 
     Notes
     -----
-    Each file is written atomically (a temporary file renamed into place). If
-    one of the six fails, the faces this call had already written are
-    removed, so no partial set of new faces remains.
+    The six faces are written to temporary files beside their targets and
+    renamed into place only when all six are written: if one fails, nothing is
+    renamed, the temporary files are removed, and files already at the target
+    paths are left as they were.
     """
     _check_layout(layout)
     f = np.asarray(faces)
@@ -321,14 +323,11 @@ def write_cube(
         images.write_image(target, _layouts.pack_layout(f, layout), **options)
         return [target]
     paths = face_spec_paths(spec)
-    written: list[str] = []
-    try:
-        for face, path in enumerate(paths):
-            images.write_image(path, f[face], **options)
-            written.append(path)
-    except BaseException:
-        for path in written:
-            with contextlib.suppress(OSError):
-                os.remove(path)
-        raise
-    return written
+    # all six or none: each face goes to a temporary file beside its target, and
+    # only when all six are written are they renamed into place, so a failure
+    # leaves the previous files (if any) as they were
+    with contextlib.ExitStack() as stack:
+        temporaries = [stack.enter_context(atomic_path(path)) for path in paths]
+        for face, temporary in enumerate(temporaries):
+            images.write_image(temporary, f[face], **options)
+    return paths
