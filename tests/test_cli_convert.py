@@ -262,6 +262,23 @@ def test_usage_errors(tmp_path, args, word):
     assert not any(p.name.startswith("out") for p in tmp_path.iterdir())
 
 
+@pytest.mark.parametrize(
+    "name, args, word",
+    [
+        ("out.xyz", ["--to", "hcross"], ".xyz"),
+        ("out.hdr", ["--to", "hcross", "--bits", "8"], "bits=8"),
+        ("out.exr", ["--to", "hcross", "--compression", "lzw"], "lzw"),
+        ("out.png", ["--to", "hcross", "--compression", "zip"], ".exr output only"),
+    ],
+)
+def test_output_options_refused_before_any_work(tmp_path, name, args, word):
+    r = run("convert", SAMPLE, "-o", tmp_path / name, *args)
+    assert r.exit_code == 2, r.output
+    line = r.stderr.strip()
+    assert len(line.splitlines()) == 1 and name in line and word in line
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_missing_face_is_named(tmp_path):
     assert run("convert", SAMPLE, "-o", tmp_path / "f_{face}.exr", "--size", "8").exit_code == 0
     os.remove(tmp_path / "f_ny.exr")

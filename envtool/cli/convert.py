@@ -176,8 +176,15 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     target = o.target or ("latlong" if is_cube_in else "faces")
     is_cube_out = target in CUBE_LAYOUTS
     out_paths = face_paths(output) if target == "faces" else [output]
-    for out in out_paths:
-        check_writable(out)  # fail now, not after the resampling
+    write_options = dict(
+        bits=_output_bits(o.bits, output, in_bits, in_float),
+        float_type=o.float_type,
+        compression=o.compression,
+        colorspace=o.colorspace,
+    )
+    for out in out_paths:  # fail now, not after the resampling
+        check_writable(out)
+        images.check_write_options(out, **write_options)
     for out in out_paths:
         for inp in input_paths:
             if os.path.exists(out) and _same_file(out, inp):
@@ -211,17 +218,12 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     compute_seconds = time.perf_counter() - started
 
     # ---- write
-    write_options = dict(
-        bits=_output_bits(o.bits, output, in_bits, in_float),
-        float_type=o.float_type,
-        compression=o.compression,
-        colorspace=o.colorspace,
-        alpha_channel=alpha,
-    )
     if is_cube_out:
-        written = cubes.write_cube(output, result, layout=target, **write_options)
+        written = cubes.write_cube(
+            output, result, layout=target, alpha_channel=alpha, **write_options
+        )
     else:
-        images.write_image(output, result, **write_options)
+        images.write_image(output, result, alpha_channel=alpha, **write_options)
         written = [output]
 
     # ---- check what was written

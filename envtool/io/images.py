@@ -454,29 +454,9 @@ def write_image(
     """
     target = Path(os.fspath(path))
     extension = target.suffix.lower()
-    if extension not in WRITE_EXTENSIONS:
-        valid = ", ".join(sorted(WRITE_EXTENSIONS))
-        raise UsageError(
-            f"cannot write images with the extension {extension or '(none)'!r}; use one of {valid}",
-            path=str(target),
-        )
-    kind = WRITE_EXTENSIONS[extension]
-    _check_choice("colorspace", colorspace, COLORSPACES)
-    _check_choice("float_type", float_type, FLOAT_TYPES)
-    if bits is None:
-        bits = (16 if float_type == "half" else 32) if kind == "exr" else _BITS[kind][0]
-    if bits not in _BITS[kind]:
-        valid = ", ".join(str(b) for b in sorted(_BITS[kind]))
-        raise UsageError(f"bits={bits!r} is not possible for {extension} files; use {valid}")
-    if kind == "exr":
-        if compression is None:
-            compression = "zip"
-        _check_choice("compression", compression, EXR_COMPRESSIONS)
-    elif compression is not None:
-        raise UsageError(
-            f"compression={compression!r} applies to .exr output only; leave it unset "
-            f"for {extension}"
-        )
+    kind, bits, compression = check_write_options(
+        target, bits=bits, float_type=float_type, compression=compression, colorspace=colorspace
+    )
 
     values = _as_pixels(pixels, str(target))
     channels = values.shape[2]
@@ -507,6 +487,66 @@ def write_image(
         alpha_channel=alpha_channel,
         float_output=is_float_output,
     )
+
+
+def check_write_options(
+    path: str | os.PathLike,
+    *,
+    bits: int | None = None,
+    float_type: str = "half",
+    compression: str | None = None,
+    colorspace: str = "auto",
+) -> tuple[str, int, str | None]:
+    """Validate :func:`write_image`'s options for ``path`` without writing anything.
+
+    Call it before expensive work so that a bad extension or option fails at once.
+
+    Returns
+    -------
+    kind : str
+        The format (``exr``, ``hdr``, ``png``, ``tiff``, ``jpeg``).
+    bits : int
+        The bits per sample that will be written.
+    compression : str or None
+        The EXR compression that will be used (None for other formats).
+
+    Raises
+    ------
+    UsageError
+        An unknown extension, or an option value the format cannot take.
+    """
+    target = Path(os.fspath(path))
+    extension = target.suffix.lower()
+    if extension not in WRITE_EXTENSIONS:
+        valid = ", ".join(sorted(WRITE_EXTENSIONS))
+        raise UsageError(
+            f"cannot write images with the extension {extension or '(none)'!r}; use one of {valid}",
+            path=str(target),
+        )
+    kind = WRITE_EXTENSIONS[extension]
+    try:
+        _check_choice("colorspace", colorspace, COLORSPACES)
+        _check_choice("float_type", float_type, FLOAT_TYPES)
+        if kind == "exr" and compression is not None:
+            _check_choice("compression", compression, EXR_COMPRESSIONS)
+    except UsageError as exc:
+        raise UsageError(exc.message, path=str(target)) from None
+    if bits is None:
+        bits = (16 if float_type == "half" else 32) if kind == "exr" else _BITS[kind][0]
+    if bits not in _BITS[kind]:
+        valid = ", ".join(str(b) for b in sorted(_BITS[kind]))
+        raise UsageError(
+            f"bits={bits!r} is not possible for {extension} files; use {valid}", path=str(target)
+        )
+    if kind == "exr":
+        compression = compression or "zip"
+    elif compression is not None:
+        raise UsageError(
+            f"compression={compression!r} applies to .exr output only; leave it unset "
+            f"for {extension}",
+            path=str(target),
+        )
+    return kind, bits, compression
 
 
 def _as_pixels(pixels, name: str) -> np.ndarray:
