@@ -38,8 +38,12 @@ For context (from the brief, same machine): cmft converts a 4096x2048 HDR to
 six 1024 faces in 0.41 s whole process (227 MiB) but samples texel corners and
 clamps the seam; py360convert takes about 1 s (505 MiB). envtool's 1.11 s
 whole process is read 0.25 s, resampling 0.16 s, writing six half EXRs
-0.24 s, the seam check 0.15 s and Python start-up with its imports about
-0.3 s: it beats py360convert on every count, not yet cmft's wall time.
+0.24 s, the seam check 0.05-0.15 s and Python start-up with its imports
+about 0.3 s. With cmft's own kind of files, a 4096x2048 Radiance `.hdr` in and
+six 1024 `.hdr` faces out, the whole `envtool convert` process takes
+0.74-0.78 s and 287 MiB (measured 2026-12-13 18:00, quiet machine, 3 runs;
+0.69 s with `--no-check`), of which OpenImageIO's read with its internal copy
+is 0.34 s. envtool beats py360convert on every count, not yet cmft's wall time.
 
 """
 
