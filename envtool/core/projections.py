@@ -337,11 +337,7 @@ def projection_to_cube(
     fine = n * k
     channels = img.shape[2]
     faces = np.empty((6, n, n, channels), np.float32)
-    if (
-        projection == "latlong"
-        and method == "area"
-        and _is_signed_permutation(conv.to_canonical)
-    ):
+    if projection == "latlong" and method == "area" and _is_signed_permutation(conv.to_canonical):
         from .area import latlong_to_cube_area
 
         return latlong_to_cube_area(
