@@ -134,3 +134,9 @@ def tangents(
             elif isinstance(value, float):
                 value = f"{value:.3g}"
             click.echo(f"{key.replace('_', ' '):<{width}}  {value}")
+    else:
+        problems = summary["problems"]
+        click.echo(
+            f"wrote {output_path}: {rep.triangles} triangles, {len(first)} vertices, "
+            f"{method} tangents" + (f" ({len(problems)} problem(s): --report)" if problems else "")
+        )
