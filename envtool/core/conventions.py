@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
+from typing import Final
 
 import numpy as np
 
@@ -592,4 +593,4 @@ def directions_to_angular(dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 #: z out of the surface. OpenGL (glTF, Blender, Unity) stores that y; DirectX
 #: (Unreal, 3ds Max, Substance's default) stores -y.
 NORMAL_MAP_CONVENTIONS: dict[str, float] = {"opengl": 1.0, "directx": -1.0}
-DEFAULT_NORMAL_MAP_CONVENTION = "opengl"
+DEFAULT_NORMAL_MAP_CONVENTION: Final = "opengl"

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import mmap
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -91,9 +91,9 @@ KERNELS: dict[str, Kernel] = {
 WRAP_MODES: tuple[str, ...] = ("repeat", "clamp", "mirror")
 #: Sign of the stored y component relative to the "y up" normal.
 NORMAL_MAP_CONVENTIONS = conventions.NORMAL_MAP_CONVENTIONS  # written once, in conventions
-DEFAULT_KERNEL = "central"
-DEFAULT_WRAP = "repeat"
-DEFAULT_CONVENTION = conventions.DEFAULT_NORMAL_MAP_CONVENTION
+DEFAULT_KERNEL: KernelName = "central"
+DEFAULT_WRAP: WrapMode = "repeat"
+DEFAULT_CONVENTION: NormalMapConvention = conventions.DEFAULT_NORMAL_MAP_CONVENTION
 
 #: Rows per chunk: temporaries stay ~a few MB whatever the image size.
 _CHUNK_ELEMENTS = 1 << 19
@@ -114,10 +114,10 @@ def _kernel(kernel: str) -> Kernel:
         raise UsageError(f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}") from None
 
 
-def _wrap(wrap: str) -> str:
+def _wrap(wrap: str) -> WrapMode:
     if wrap not in WRAP_MODES:
         raise UsageError(f"unknown wrap mode {wrap!r}; use one of {', '.join(WRAP_MODES)}")
-    return wrap
+    return cast(WrapMode, wrap)
 
 
 def _convention_sign(convention: str) -> float:
@@ -526,6 +526,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
         X, Y, T = gx[:n], gy[:n], tmp[:n]
         # x: difference along columns, smoothed across rows
         if kern.side:
+            assert tmp2 is not None  # allocated whenever the kernel smooths
             T2 = tmp2[:n]
             np.subtract(P[1:-1, 2:], P[1:-1, :-2], out=X)
             if w1 != 1:

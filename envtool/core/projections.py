@@ -258,7 +258,7 @@ def _latlong_face_xy(
         dirs = conventions.face_directions(n, dtype=np.float64)
         uv = [conventions.directions_to_latlong(dirs[f], conv) for f in range(6)]
     out = []
-    y_of = {}  # the side faces share one v table: scale it once
+    y_of: dict[int, np.ndarray] = {}  # the side faces share one v table: scale it once
     for u, v in uv:
         rows_alike = u.strides[0] == 0  # a side face: u depends on the column only
         if rows_alike:
@@ -268,9 +268,9 @@ def _latlong_face_xy(
             y = v * np.float32(height - 1)
         else:
             x = u * np.float32(width) - np.float32(0.5)
-            y = y_of.get(id(v))
-            if y is None:
-                y = y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
+            if id(v) not in y_of:
+                y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
+            y = y_of[id(v)]
         if rows_alike:
             x = np.broadcast_to(x, v.shape)
         out.append((np.asarray(x, np.float32), np.asarray(y, np.float32)))
@@ -364,7 +364,7 @@ def projection_to_cube(
         else:
             d = _face_block_directions(f, fine_rows, fine)
             block[...] = sampling.sample_projection(img, projection, d, filter=tap)
-        if k > 1:
+        if weights is not None:  # k > 1
             block = block.reshape(r1 - r0, k, n, k, channels)
             faces[f, r0:r1] = np.einsum("aibjc,aibj->abc", block, weights[r0:r1])
 

@@ -88,7 +88,7 @@ def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
     forward /= length
     up_hint = np.asarray(up, dtype=np.float64)
     right = np.cross(forward, up_hint)
-    if np.linalg.norm(right) < 1e-9 * max(np.linalg.norm(up_hint), 1e-300):
+    if np.linalg.norm(right) < 1e-9 * max(float(np.linalg.norm(up_hint)), 1e-300):
         up_hint = np.array([0.0, 0.0, -1.0 if forward[1] > 0 else 1.0])
         right = np.cross(forward, up_hint)
     right /= np.linalg.norm(right)
@@ -415,5 +415,7 @@ def view_camera(
     """
     f = np.asarray(view.forward, dtype=np.float64)
     f = f / np.linalg.norm(f)
-    eye = tuple(float(v) for v in -distance * f)
-    return Camera(eye=eye, vertical_fov=np.radians(vertical_fov_deg), width=size, height=size)
+    ex, ey, ez = (float(v) for v in -distance * f)
+    return Camera(
+        eye=(ex, ey, ez), vertical_fov=np.radians(vertical_fov_deg), width=size, height=size
+    )

@@ -37,15 +37,14 @@ face plane really points, which is closer to smooth content near edges
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from . import conventions
 
-Filter = Literal["nearest", "bilinear", "bicubic"]
-Boundary = Literal["clamp", "latlong"]
-Projection = Literal["latlong", "sphere", "angular"]
+#: option names, checked at run time (the CLI passes plain strings)
+Filter = str  # "nearest", "bilinear" or "bicubic"
+Boundary = str  # "clamp" or "latlong"
+Projection = str  # "latlong", "sphere" or "angular"
 
 __all__ = [
     "FILTERS",
@@ -262,7 +261,8 @@ def sample_projection(
     ndarray, shape ``(..., C)``, float32
     """
     dirs = np.asarray(dirs)
-    out = np.empty(dirs.shape[:-1] + (image.shape[2] if image.ndim == 3 else 1,), np.float32)
+    channels = int(image.shape[-1]) if image.ndim == 3 else 1
+    out = np.empty((*dirs.shape[:-1], channels), np.float32)
     flat_dirs = dirs.reshape(-1, 3)
     flat_out = out.reshape(-1, out.shape[-1])
     for start in range(0, flat_dirs.shape[0], CHUNK * 4):
@@ -360,7 +360,7 @@ def sample_cube(
     # all six padded faces stacked vertically into one image: face f occupies rows f*m..
     stack = padded.reshape(6 * m, m, padded.shape[3])
     dirs = np.asarray(dirs)
-    out = np.empty(dirs.shape[:-1] + (padded.shape[3],), np.float32)
+    out = np.empty((*dirs.shape[:-1], int(padded.shape[-1])), np.float32)
     flat_dirs = dirs.reshape(-1, 3)
     flat_out = out.reshape(-1, out.shape[-1])
     for start in range(0, flat_dirs.shape[0], CHUNK * 4):

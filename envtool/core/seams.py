@@ -380,7 +380,7 @@ class SeamReport:
     @property
     def failed_faces(self) -> tuple[str, ...]:
         """Faces beside at least one failed edge, in face order."""
-        bad = set()
+        bad: set[int] = set()
         for r in self.edges:
             if not r.passed:
                 bad.update((r.edge.face_a, r.edge.face_b))
