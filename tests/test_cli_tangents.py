@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from gltf_validator import validator_report
 
 from envtool.cli.main import cli
 from envtool.io.meshes import read_gltf
@@ -30,17 +30,7 @@ def run(*args):
 
 
 def validator_errors(path: Path) -> int:
-    if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the Khronos glTF validator")
-    if not (TESTS / "node_modules" / "gltf-validator").is_dir():
-        pytest.fail("tests/node_modules/gltf-validator is missing: run `npm ci --prefix tests`")
-    out = subprocess.run(
-        ["node", str(TESTS / "gltf_validate.cjs"), str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    return json.loads(out.stdout)["issues"]["numErrors"]
+    return validator_report(path)["issues"]["numErrors"]
 
 
 def test_mirror_test_asset_reproduces_blenders_tangents(tmp_path):

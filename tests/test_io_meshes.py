@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+from gltf_validator import validator_report
 
 from envtool.errors import MeshIOError
 from envtool.io.meshes import (
@@ -32,18 +31,7 @@ def need(path: Path) -> Path:
 
 def validate(path: Path) -> dict:
     """The Khronos glTF validator's report; fails the test on errors."""
-    if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the Khronos glTF validator")
-    if not (TESTS / "node_modules" / "gltf-validator").is_dir():
-        pytest.fail("tests/node_modules/gltf-validator is missing: run `npm ci --prefix tests`")
-    out = subprocess.run(
-        ["node", str(TESTS / "gltf_validate.cjs"), str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert out.returncode in (0, 1), out.stderr
-    report = json.loads(out.stdout)
+    report = validator_report(path)
     errors = [m for m in report["issues"]["messages"] if m["severity"] == 0]
     assert report["issues"]["numErrors"] == 0, errors
     return report
