@@ -50,7 +50,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _truth  # noqa: E402
 
-from envtool.core import conventions, parallel, projections  # noqa: E402
+from envtool.core import conventions  # noqa: E402
+from envtool.core._shared import parallel  # noqa: E402
+from envtool.core.cube import projections  # noqa: E402
 
 WORK = ROOT / "benchmarks" / "_work"
 DOCS = ROOT / "docs"
@@ -392,7 +394,7 @@ def whole_process(source_exr: Path, sizes: tuple[int, int], work: Path) -> dict:
 
 def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> None:
     """Seconds (x) against relative RMSE (y), log axes, one panel per face size."""
-    from envtool.core.text import text_mask, text_width
+    from envtool.core.render.text import text_mask, text_width
     from envtool.io.images import write_image
 
     panel_w, panel_h, margin_l, margin_b, margin_t = 520, 400, 70, 50, 40

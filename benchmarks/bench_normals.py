@@ -6,7 +6,7 @@ Run once (the machine is shared): ``python benchmarks/bench_normals.py``
 Measured:
 
 * speed, 4096 x 4096 float32 height map, each kernel: the compute of
-  :func:`envtool.core.normals.height_to_normals` in this process (best of
+  :func:`envtool.core.normals.height.height_to_normals` in this process (best of
   ``--repeat``), and whole ``envtool bake-normals`` processes (float EXR and
   8-bit PNG output) under ``/usr/bin/time -v``: wall seconds, the command's own
   compute figure and the peak resident memory of the process, compared with the
@@ -83,7 +83,7 @@ def analytic_normals(nx, ny):
 
 
 def accuracy_table(n=1024):
-    from envtool.core.normals import angular_error, gaussian_prefilter, height_to_normals
+    from envtool.core.normals.height import angular_error, gaussian_prefilter, height_to_normals
 
     fields = [(f"sine, period {p}", *sine_field(n, p), "repeat") for p in (4, 8, 16, 64)]
     fields.append(("paraboloid, edge slope 1", *paraboloid_field(n), "mirror"))
@@ -120,7 +120,7 @@ def accuracy_table(n=1024):
 
 
 def compute_seconds(h, repeat):
-    from envtool.core.normals import height_to_normals
+    from envtool.core.normals.height import height_to_normals
 
     out = {}
     for kernel in KERNELS:
@@ -188,7 +188,7 @@ def speed_table(size, repeat, workdir):
 
 def io_seconds(height, workdir):
     """Seconds to read the height map and to write its normal map, in this process."""
-    from envtool.core.normals import encode_normals, height_to_normals
+    from envtool.core.normals.height import encode_normals, height_to_normals
     from envtool.io.images import read_image, write_image
 
     start = time.perf_counter()
@@ -213,7 +213,7 @@ def lambert(normals, light=(-1.0, 1.0, 0.7), albedo=0.8, ambient=0.08):
 
 
 def figures():
-    from envtool.core.normals import decode_normals, gaussian_prefilter, height_to_normals
+    from envtool.core.normals.height import decode_normals, gaussian_prefilter, height_to_normals
     from envtool.io.images import read_image, write_image
 
     IMG.mkdir(parents=True, exist_ok=True)

@@ -55,9 +55,9 @@ def main() -> None:
     args = parser.parse_args()
 
     from envtool.cli.preview import flip_error
-    from envtool.core import render
     from envtool.core.conventions import face_directions
-    from envtool.core.sampling import pad_cube, sample_cube, sample_projection
+    from envtool.core.cube.sampling import pad_cube, sample_cube, sample_projection
+    from envtool.core.render import scene as render
     from envtool.io.images import read_image
 
     source = read_image(HDRI).pixels[..., :3]
@@ -110,9 +110,9 @@ def main() -> None:
             )
         )
 
-    from envtool.core import render_mesh
-    from envtool.core.render_raster import torus_mesh
-    from envtool.core.tangents import vertex_tangents
+    from envtool.core.render import mesh as render_mesh
+    from envtool.core.render.raster import torus_mesh
+    from envtool.core.tangents.mikktspace import vertex_tangents
 
     mesh = torus_mesh()
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)

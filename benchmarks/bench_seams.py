@@ -28,8 +28,8 @@ from test_core_seams import (  # noqa: E402  (the tests' broken variants and loo
     read_float,
 )
 
-from envtool.core.projections import latlong_to_cube  # noqa: E402
-from envtool.core.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams  # noqa: E402
+from envtool.core.cube.projections import latlong_to_cube  # noqa: E402
+from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams  # noqa: E402
 from envtool.io.cubes import read_cube  # noqa: E402
 
 ASSETS = ROOT / ".." / "shared" / "assets"

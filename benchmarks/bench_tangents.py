@@ -1,4 +1,4 @@
-"""Benchmark ``envtool.core.tangents``: both methods, 10k to 1M triangles.
+"""Benchmark ``envtool.core.tangents.mikktspace``: both methods, 10k to 1M triangles.
 
 Meshes are UV tori (``n_major x n_minor`` quads split in two, UV seams along both
 circles: the last column and row of vertices repeat the first ones with u = 1 or
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envtool.core.tangents import vertex_tangents
+from envtool.core.tangents.mikktspace import vertex_tangents
 
 
 def torus(n_triangles: int, *, mirrored: bool = False, major: float = 1.0, minor: float = 0.35):

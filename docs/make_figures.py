@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from envtool.core import conventions as C
-from envtool.core import layouts, projections
-from envtool.core.blend import over
-from envtool.core.render import display_to_srgb8, tone_map
-from envtool.core.render_sheet import contact_sheet
-from envtool.core.text import text_mask
+from envtool.core.cube import layouts, projections
+from envtool.core.render.blend import over
+from envtool.core.render.scene import display_to_srgb8, tone_map
+from envtool.core.render.sheet import contact_sheet
+from envtool.core.render.text import text_mask
 from envtool.io.images import read_image, write_image
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,12 +4,12 @@ The Python API works on arrays (channels last, float32 images):
 
 - ``latlong_to_cube``, ``sphere_to_cube``, ``angular_to_cube``,
   ``projection_to_cube``, ``cube_to_latlong``, ``cube_to_projection``
-  (``envtool.core.projections``)
-- ``check_cube_seams`` (``envtool.core.seams``)
-- ``pack_layout``, ``unpack_layout`` (``envtool.core.layouts``)
-- ``height_to_normals`` (``envtool.core.normals``)
-- ``vertex_tangents`` (``envtool.core.tangents``)
-- ``over`` (``envtool.core.blend``)
+  (``envtool.core.cube.projections``)
+- ``check_cube_seams`` (``envtool.core.cube.seams``)
+- ``pack_layout``, ``unpack_layout`` (``envtool.core.cube.layouts``)
+- ``height_to_normals`` (``envtool.core.normals.height``)
+- ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
+- ``over`` (``envtool.core.render.blend``)
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -23,18 +23,18 @@ import importlib
 __version__ = "0.1.0"
 
 _API = {
-    "latlong_to_cube": "envtool.core.projections",
-    "sphere_to_cube": "envtool.core.projections",
-    "angular_to_cube": "envtool.core.projections",
-    "projection_to_cube": "envtool.core.projections",
-    "cube_to_latlong": "envtool.core.projections",
-    "cube_to_projection": "envtool.core.projections",
-    "check_cube_seams": "envtool.core.seams",
-    "pack_layout": "envtool.core.layouts",
-    "unpack_layout": "envtool.core.layouts",
-    "height_to_normals": "envtool.core.normals",
-    "vertex_tangents": "envtool.core.tangents",
-    "over": "envtool.core.blend",
+    "latlong_to_cube": "envtool.core.cube.projections",
+    "sphere_to_cube": "envtool.core.cube.projections",
+    "angular_to_cube": "envtool.core.cube.projections",
+    "projection_to_cube": "envtool.core.cube.projections",
+    "cube_to_latlong": "envtool.core.cube.projections",
+    "cube_to_projection": "envtool.core.cube.projections",
+    "check_cube_seams": "envtool.core.cube.seams",
+    "pack_layout": "envtool.core.cube.layouts",
+    "unpack_layout": "envtool.core.cube.layouts",
+    "height_to_normals": "envtool.core.normals.height",
+    "vertex_tangents": "envtool.core.tangents.mikktspace",
+    "over": "envtool.core.render.blend",
 }
 
 __all__ = sorted(_API)

@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .errors import UsageError
+from envtool.errors import UsageError
 
 __all__ = ["EXECUTORS", "run_tasks", "Progress", "dask_available"]
 

@@ -22,8 +22,7 @@ def slow_square(x):
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
-    from test_core_rules import smooth_latlong
-    from test_io_assets import normal_map
+    from _make import normal_map, smooth_latlong
 
     root = tmp_path_factory.mktemp("batch")
     for i in range(4):

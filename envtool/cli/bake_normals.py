@@ -1,7 +1,7 @@
 """``envtool bake-normals``: a tangent-space normal map from a height map.
 
 A thin layer: parse the options, read the heights (as data, never
-sRGB-decoded), call :func:`envtool.core.normals.height_to_normals`, encode and
+sRGB-decoded), call :func:`envtool.core.normals.height.height_to_normals`, encode and
 write the normals (as data), report. See ``docs/bake-normals.md``.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import click
 
-from ..errors import EnvtoolError, InvalidInputError, UsageError
-from . import options as shared
+from envtool.cli import options as shared
+from envtool.errors import EnvtoolError, InvalidInputError, UsageError
 
 #: output extension -> (allowed bits, default bits); 32 and 16 mean float for EXR
 _OUTPUT_BITS = {
@@ -62,7 +62,7 @@ def _pair(text: str, option: str) -> tuple[float, float]:
 
 
 def _strengths(strength, height_range, texel_size, surface_size, shape) -> tuple[float, float]:
-    from ..core.normals import strength_from_physical
+    from envtool.core.normals.height import strength_from_physical
 
     physical = height_range is not None or texel_size is not None or surface_size is not None
     if physical:
@@ -240,7 +240,7 @@ def bake_normals(
     {stem}, e.g. -o 'normals/{stem}_n.png', and run in --jobs processes.
     """
 
-    from ..core import normals as core
+    from envtool.core.normals import height as core
 
     # ---- options that need no file
     if kernel not in core.KERNELS:
@@ -375,8 +375,8 @@ def bake_file(height: str, output: str, settings: BakeSettings, on_warning=None)
     Warnings go to ``on_warning`` before the file is written (and into the
     summary); bad input raises ``EnvtoolError`` and writes nothing.
     """
-    from ..core import normals as core
-    from ..io.images import read_image, write_image
+    from envtool.core.normals import height as core
+    from envtool.io.images import read_image, write_image
 
     started = time.perf_counter()
     warnings: list[str] = []

@@ -1,9 +1,9 @@
 """``envtool check``: is an asset fit to ship?
 
-One cube PATH gets the detailed seam report of :mod:`envtool.core.seams`
+One cube PATH gets the detailed seam report of :mod:`envtool.core.cube.seams`
 (:func:`check_cube`, as the command first did). Several paths, folders, globs
 or any other asset go through :mod:`envtool.io.assets` (finding, kinds,
-configuration), :mod:`envtool.core.rules` (the rules per kind),
+configuration), :mod:`envtool.core.check.rules` (the rules per kind),
 :mod:`envtool.batch` (serial, ``--jobs N`` processes or Dask) and
 :mod:`envtool.cli.report` (table, ``--json``, ``--junit``).
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import click
 
-from ..errors import UsageError
+from envtool.errors import UsageError
 
 LAYOUT_CHOICES = ("auto", "faces", "hcross", "vcross", "hstrip", "vstrip")
 COLORSPACE_CHOICES = ("auto", "srgb", "linear", "data")
@@ -63,8 +63,8 @@ def asset_kind(path: str, options: dict) -> str:
 
 def check_cube(path: str, options: dict) -> CheckResult:
     """Read a cube map (folder, ``{face}`` template, cross or strip) and check its seams."""
-    from ..core.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams
-    from ..io.cubes import read_cube
+    from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams
+    from envtool.io.cubes import read_cube
 
     layout = options.get("layout")
     cube = read_cube(
@@ -105,8 +105,8 @@ def check_cube(path: str, options: dict) -> CheckResult:
         f"(threshold {seam.corner_threshold:g}), "
         + (f"{len(bad_corners)} failed" if bad_corners else "all ok")
     )
-    # the other cube rules (envtool.core.rules), with the configuration's settings
-    from ..core.rules import cube_rules
+    # the other cube rules (envtool.core.check.rules), with the configuration's settings
+    from envtool.core.check.rules import cube_rules
 
     settings = options.get("settings") or {}
     skip = {"cube.seams", "cube.finite", *settings.get("skip_rules", ())}
@@ -160,15 +160,15 @@ def _is_single_cube(path: str, layout: str) -> bool:
     if "{face}" in path or layout != "auto":
         return True
     if os.path.isdir(path):
-        from ..core.conventions import FACE_TOKEN_ALIASES
-        from ..io.cubes import IMAGE_EXTENSIONS
+        from envtool.core.conventions import FACE_TOKEN_ALIASES
+        from envtool.io.cubes import IMAGE_EXTENSIONS
 
         for entry in os.listdir(path):
             stem, ext = os.path.splitext(entry)
             if ext.lower() in IMAGE_EXTENSIONS and stem.lower() in FACE_TOKEN_ALIASES:
                 return True
         return False
-    from ..core.layouts import layout_from_shape
+    from envtool.core.cube.layouts import layout_from_shape
 
     shape = _image_shape(path)
     return shape is not None and layout_from_shape(*shape) is not None
@@ -176,7 +176,7 @@ def _is_single_cube(path: str, layout: str) -> bool:
 
 def _image_shape(path: str):
     # (height, width) from the file header, or None if it is no readable image.
-    from ..io.cubes import IMAGE_EXTENSIONS
+    from envtool.io.cubes import IMAGE_EXTENSIONS
 
     if os.path.splitext(path)[1].lower() not in IMAGE_EXTENSIONS or not os.path.isfile(path):
         return None
@@ -365,7 +365,7 @@ def _check_single_cube(
     config_path=None,
     no_config=False,
 ):
-    from ..io.assets import find_config, load_config
+    from envtool.io.assets import find_config, load_config
 
     if config_path is not None and not os.path.isfile(config_path):
         raise UsageError(f"--config {config_path}: no such file")
@@ -408,10 +408,10 @@ def _check_many(
     normal_convention,
     verbose,
 ):
-    from ..batch import Progress, run_tasks
-    from ..errors import EnvtoolError
-    from ..io.assets import CheckTask, check_asset, find_assets, find_config, load_config
-    from . import report
+    from envtool.batch import Progress, run_tasks
+    from envtool.cli import report
+    from envtool.errors import EnvtoolError
+    from envtool.io.assets import CheckTask, check_asset, find_assets, find_config, load_config
 
     if config_path is not None and not os.path.isfile(config_path):
         raise UsageError(f"--config {config_path}: no such file")

@@ -1,7 +1,7 @@
 """``envtool convert``: lat-long, sphere and angular maps to cube maps, and back.
 
 A thin layer: decide the projections, read, refuse or fix non-finite pixels,
-call ``envtool.core.projections``, write atomically, check the seams of what
+call ``envtool.core.cube.projections``, write atomically, check the seams of what
 was written, report. See ``docs/convert.md``.
 """
 
@@ -15,10 +15,11 @@ from dataclasses import dataclass
 
 import click
 
-from ..core import conventions, projections
-from ..core.seams import MIN_CONCLUSIVE_SIZE
-from ..errors import EnvtoolError, InvalidInputError, UsageError
-from . import options as shared
+from envtool.cli import options as shared
+from envtool.core import conventions
+from envtool.core.cube import projections
+from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE
+from envtool.errors import EnvtoolError, InvalidInputError, UsageError
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
 SOURCES = ("auto", "latlong", "sphere", "angular", *CUBE_LAYOUTS)
@@ -140,8 +141,8 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
 
     Raises ``EnvtoolError`` subclasses for bad input; writes nothing then.
     """
-    from ..io import cubes, images
-    from ..io.atomic import check_writable
+    from envtool.io import cubes, images
+    from envtool.io.atomic import check_writable
 
     o = options
     started = time.perf_counter()
@@ -160,7 +161,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
         if source == "auto":
             source = detect_source(input, image.pixels.shape[:2])
         if source in CUBE_LAYOUTS:
-            from ..core import layouts
+            from envtool.core.cube import layouts
 
             pixels = layouts.unpack_layout(image.pixels, source)
         else:
@@ -229,7 +230,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     # ---- check what was written
     seam = None
     if is_cube_out and o.check:
-        from ..core.seams import check_cube_seams
+        from envtool.core.cube.seams import check_cube_seams
 
         seam = check_cube_seams(result, alpha_channel=alpha)
     return {
@@ -472,7 +473,7 @@ def _resize_cube(faces, size: int, filter_: str):
     """A cube at another face size: each new texel looked up (or averaged) in the old cube."""
     import numpy as np
 
-    from ..core import sampling
+    from envtool.core.cube import sampling
 
     method, k = projections.choose_filter(filter_, faces.shape[1] / size)
     tap = "bilinear" if method == "area" else method

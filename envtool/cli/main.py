@@ -13,7 +13,7 @@ import sys
 
 import click
 
-from ..errors import EnvtoolError
+from envtool.errors import EnvtoolError
 
 #: subcommand name -> "module:attribute", imported only when the command runs
 COMMANDS = {

@@ -7,7 +7,7 @@ import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-from ..errors import UsageError
+from envtool.errors import UsageError
 
 
 def expand_inputs(inputs: tuple[str, ...] | list[str]) -> list[str]:

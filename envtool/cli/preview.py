@@ -32,7 +32,7 @@ import math
 import click
 import numpy as np
 
-from ..errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, UsageError
 
 __all__ = ["preview", "flip_error"]
 
@@ -56,7 +56,7 @@ def flip_error(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, n
     -----
     ``ImageBufAlgo.FLIP_diff(ref, test, hdr=0)`` with OpenImageIO's default
     viewing condition (pixels per degree) and no tone mapping (the inputs are
-    already tone mapped by :func:`envtool.core.render.tone_map`).
+    already tone mapped by :func:`envtool.core.render.scene.tone_map`).
     """
     import OpenImageIO as oiio
 
@@ -74,7 +74,7 @@ def _json_number(x: float):
 
 
 def _write_sheet(path: str, sheet: np.ndarray) -> None:
-    from ..io.images import write_image
+    from envtool.io.images import write_image
 
     if not str(path).lower().endswith(".png"):
         raise UsageError(f"-o {path!r}: the contact sheet is a PNG; give a name ending in .png")
@@ -84,7 +84,7 @@ def _write_sheet(path: str, sheet: np.ndarray) -> None:
 def _check_output(output: str | None) -> None:
     """Refuse a sheet path that cannot be written, before any rendering."""
 
-    from ..io.atomic import check_writable
+    from envtool.io.atomic import check_writable
 
     if output is None:
         return
@@ -182,10 +182,11 @@ def preview_cube(
     --against SOURCE the views are also rendered from SOURCE directly and
     compared (PSNR on display values, FLIP by OpenImageIO).
     """
-    from ..core import render, render_sheet
-    from ..core.conventions import get_latlong_convention
-    from ..core.sampling import pad_cube, sample_cube, sample_projection
-    from ..io.cubes import read_cube
+    from envtool.core.conventions import get_latlong_convention
+    from envtool.core.cube.sampling import pad_cube, sample_cube, sample_projection
+    from envtool.core.render import scene as render
+    from envtool.core.render import sheet as render_sheet
+    from envtool.io.cubes import read_cube
 
     if max_flip is not None and source is None:
         raise UsageError("--max-flip needs --against SOURCE (there is nothing to compare with)")
@@ -200,7 +201,7 @@ def preview_cube(
 
     source_lookup = None
     if source is not None:
-        from ..io.images import read_image
+        from envtool.io.images import read_image
 
         image = _as_rgb(read_image(source).pixels)
         projection = _source_projection(image.shape, source_projection, source)
@@ -302,10 +303,10 @@ def _torus_pair(normals, height, strength, size):
     Returns the two display-linear pictures ``(size, size, 3)`` and the FLIP mean
     between them over the torus's pixels.
     """
-    from ..core import render_mesh
-    from ..core.normals import height_to_normals
-    from ..core.render_raster import torus_mesh
-    from ..core.tangents import vertex_tangents
+    from envtool.core.normals.height import height_to_normals
+    from envtool.core.render import mesh as render_mesh
+    from envtool.core.render.raster import torus_mesh
+    from envtool.core.tangents.mikktspace import vertex_tangents
 
     mesh = torus_mesh()
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
@@ -377,9 +378,9 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
     also shows a lit torus wearing NORMALMAP beside one wearing envtool's own
     normal map of HEIGHT, both through envtool's MikkTSpace tangents.
     """
-    from ..core import render_normals as rn
-    from ..core import render_sheet
-    from ..io.images import read_image
+    from envtool.core.render import normals as rn
+    from envtool.core.render import sheet as render_sheet
+    from envtool.io.images import read_image
 
     _check_output(output)
     for k in strengths:
@@ -502,9 +503,9 @@ MESH_VIEWS = (
 
 def _mesh_with_tangents(path: str):
     """Positions, faces, per-vertex normals and UVs, and the file's TANGENT (or None)."""
-    from ..core.tangents import angle_weighted_normals
-    from ..errors import MeshIOError
-    from ..io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
+    from envtool.core.tangents.mikktspace import angle_weighted_normals
+    from envtool.errors import MeshIOError
+    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
 
     mesh = load_mesh(path)
     file_tangents = None
@@ -527,8 +528,8 @@ def _mesh_with_tangents(path: str):
 
 
 def _read_normal_map(path: str, convention: str) -> np.ndarray:
-    from ..core.normals import decode_normals
-    from ..io.images import read_image
+    from envtool.core.normals.height import decode_normals
+    from envtool.io.images import read_image
 
     encoded = read_image(path, colorspace="data").pixels
     if encoded.shape[2] < 3:
@@ -586,10 +587,11 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
     envtool's MikkTSpace frames too and compared (FLIP per view, the mean over
     the pixels the mesh covers).
     """
-    from ..core import render_mesh, render_sheet
-    from ..core.render import psnr_db
-    from ..core.render_mesh import procedural_bump_normals
-    from ..core.tangents import vertex_tangents
+    from envtool.core.render import mesh as render_mesh
+    from envtool.core.render import sheet as render_sheet
+    from envtool.core.render.mesh import procedural_bump_normals
+    from envtool.core.render.scene import psnr_db
+    from envtool.core.tangents.mikktspace import vertex_tangents
 
     _check_output(output)
     positions, faces, normals, uvs, file_tangents = _mesh_with_tangents(mesh)

@@ -132,8 +132,8 @@ def format_junit(reports, *, suite: str = "envtool check") -> str:
 
 def write_junit(path: str | os.PathLike, reports) -> None:
     """Write :func:`format_junit` to ``path`` atomically (temporary file, then rename)."""
-    from ..errors import UsageError
-    from ..io.atomic import atomic_path
+    from envtool.errors import UsageError
+    from envtool.io.atomic import atomic_path
 
     with atomic_path(path, error_class=UsageError) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as f:

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ..errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, UsageError
 
 METHODS = ("mikktspace", "lengyel")
 
@@ -60,8 +60,8 @@ def tangents(
 
     Exit codes: 0 ok, 1 bad input or unreadable file, 2 usage error.
     """
-    from ..core.tangents import angle_weighted_normals, vertex_tangents
-    from ..io.meshes import GLTF_EXTENSIONS, load_mesh, split_corners, unwrap_uvs, write_gltf
+    from envtool.core.tangents.mikktspace import angle_weighted_normals, vertex_tangents
+    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, split_corners, unwrap_uvs, write_gltf
 
     if output_path.suffix.lower() not in GLTF_EXTENSIONS:
         raise UsageError(f"--output must end in .glb or .gltf; got {output_path.name!r}")

@@ -325,7 +325,7 @@ def get_latlong_convention(convention: str | LatLongConvention) -> LatLongConven
     try:
         return LATLONG_CONVENTIONS[convention]
     except KeyError:
-        from ..errors import UsageError
+        from envtool.errors import UsageError
 
         names = ", ".join(sorted(LATLONG_CONVENTIONS))
         raise UsageError(

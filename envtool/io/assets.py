@@ -40,7 +40,7 @@ upward (the first folder holding either; ``envtool.toml`` wins in a folder)::
     power_of_two = false             # also require power-of-two sizes
     sizes = [512, 1024, 2048]        # allowed sizes (cube face, lat-long height,
     max_size = 4096                  #   normal-map edges); both optional
-    skip_rules = ["latlong.poles"]   # rule names (envtool.core.rules.RULES)
+    skip_rules = ["latlong.poles"]   # rule names (envtool.core.check.rules.RULES)
     exclude = ["build/**", "*_preview.png"]
     [tool.envtool.check.thresholds]
     "cube.seams" = 2.2
@@ -67,8 +67,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.conventions import FACE_TOKEN_ALIASES
-from ..errors import EnvtoolError, UsageError
+from envtool.core.conventions import FACE_TOKEN_ALIASES
+from envtool.errors import EnvtoolError, UsageError
 
 __all__ = [
     "IMAGE_EXTENSIONS",
@@ -258,7 +258,7 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
     """
     import tomllib
 
-    from ..core.rules import DEFAULT_THRESHOLDS, RULES
+    from envtool.core.check.rules import DEFAULT_THRESHOLDS, RULES
 
     if path is None:
         return CheckConfig()
@@ -594,7 +594,7 @@ def detect_image_kind(
     (the average normal of a surface points up).
     Then cube layouts by aspect ratio, then lat-long (2:1).
     """
-    from ..core.layouts import layout_from_shape
+    from envtool.core.cube.layouts import layout_from_shape
 
     h, w, c = pixels.shape
     if not is_float and c >= 3:
@@ -641,7 +641,7 @@ def check_asset(task: CheckTask) -> AssetReport:
 
 
 def _check(task: CheckTask) -> AssetReport:
-    from ..core import rules
+    from envtool.core.check import rules
 
     s = task.settings or DEFAULT_SETTINGS
     skip = set(s.get("skip_rules") or ())
@@ -657,7 +657,7 @@ def _check(task: CheckTask) -> AssetReport:
     if is_dir or task.kind == "cube":
         return _check_cube(task, s, skip, thresholds, size_opts)
 
-    from .images import read_image
+    from envtool.io.images import read_image
 
     image = read_image(path, colorspace="data")
     kind, why = (
@@ -705,9 +705,9 @@ def _check(task: CheckTask) -> AssetReport:
 
 
 def _check_cube(task, s, skip, thresholds, size_opts) -> AssetReport:
-    from ..core import rules
-    from ..errors import InvalidInputError
-    from .cubes import read_cube
+    from envtool.core.check import rules
+    from envtool.errors import InvalidInputError
+    from envtool.io.cubes import read_cube
 
     try:
         cube = read_cube(task.path, colorspace="auto")
@@ -764,8 +764,8 @@ def _face_shapes(spec: str):
 
 
 def _check_mesh(task, skip, thresholds) -> AssetReport:
-    from ..core import rules
-    from .meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
+    from envtool.core.check import rules
+    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
 
     path = task.path
     tangents = None

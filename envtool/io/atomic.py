@@ -13,7 +13,7 @@ import secrets
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import ImageIOError
+from envtool.errors import ImageIOError
 
 
 def check_writable(path: str | os.PathLike, *, error_class: type = ImageIOError) -> Path:

@@ -8,7 +8,7 @@ A cube on disk is one of
   image I/O reads;
 - a path template containing ``{face}`` (``sky/{face}.exr``), filled with each
   face's tokens in turn;
-- one image in a layout of :mod:`envtool.core.layouts` (``hcross``, ``vcross``,
+- one image in a layout of :mod:`envtool.core.cube.layouts` (``hcross``, ``vcross``,
   ``hstrip``, ``vstrip``), named explicitly or recognised by its aspect ratio.
 
 In memory it is a float32 ``(6, N, N, C)`` array in face order.
@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import layouts as _layouts
-from ..core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
-from ..errors import InvalidInputError, UsageError
-from . import images
-from .atomic import atomic_path
+from envtool.core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
+from envtool.core.cube import layouts as _layouts
+from envtool.errors import InvalidInputError, UsageError
+from envtool.io import images
+from envtool.io.atomic import atomic_path
 
 __all__ = ["CubeImage", "IMAGE_EXTENSIONS", "face_spec_paths", "read_cube", "write_cube"]
 

@@ -40,9 +40,9 @@ from typing import Literal
 
 import numpy as np
 
-from ..core.colour import linear_to_srgb, premultiply, srgb_to_linear, unpremultiply
-from ..errors import ImageIOError, InvalidInputError, UsageError
-from .atomic import atomic_path
+from envtool.core.colour import linear_to_srgb, premultiply, srgb_to_linear, unpremultiply
+from envtool.errors import ImageIOError, InvalidInputError, UsageError
+from envtool.io.atomic import atomic_path
 
 __all__ = [
     "COLORSPACES",

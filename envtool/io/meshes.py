@@ -36,8 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MeshIOError
-from .atomic import atomic_path
+from envtool.errors import MeshIOError
+from envtool.io.atomic import atomic_path
 
 __all__ = [
     "MESH_EXTENSIONS",
@@ -456,7 +456,7 @@ def split_corners(*corner_arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     faces : ndarray of int64, shape ``(F, 3)``
         Output vertex of every corner.
     """
-    from ..core.tangents import weld_rows
+    from envtool.core.tangents.mikktspace import weld_rows
 
     table = np.concatenate([np.asarray(a, dtype=np.float64) for a in corner_arrays], axis=1)
     ids, count = weld_rows(table)

@@ -1,0 +1,1 @@
+"""Asset validation rules, grouped by asset kind."""

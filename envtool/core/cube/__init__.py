@@ -1,0 +1,1 @@
+"""Cube maps: projections to and from faces, sampling, the exact area filter, layouts, seams."""

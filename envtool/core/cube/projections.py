@@ -1,0 +1,559 @@
+"""Conversions between lat-long, sphere, angular maps and cube maps.
+
+Every function takes and returns float32 arrays with channels last; a cube
+map is ``(6, N, N, C)`` in ``conventions.FACE_TOKENS`` order. Colour is
+whatever the caller passes (linear light for correct filtering; alpha, if
+any, premultiplied).
+
+Filters
+-------
+``nearest``, ``bilinear``, ``bicubic``
+    One lookup per output texel centre (see ``envtool.core.cube.sampling``).
+``area``
+    Each output texel is the solid-angle-weighted mean of the source over
+    the texel's footprint. From a lat-long map (any preset convention) to a
+    cube this is the exact box filter of ``envtool.core.cube.area``. Elsewhere
+    (sphere and angular sources; lat-long, sphere or angular outputs) the
+    footprint is split into ``k x k`` sub-texels (uniform in the face plane,
+    or in ``(u, v)`` for a lat-long output), each a bilinear lookup weighted
+    by its exact solid angle, the weights of a texel summing to one;
+    ``k = ceil(r)``, at least 2. Exact for a constant either way.
+``auto`` (default)
+    ``area`` when ``r > AREA_RATIO`` (an output texel covers more than
+    about two source pixels), else ``bilinear``.
+
+``r`` is the number of source pixels an output texel spans along one axis
+where it spans most (a cube face's centre, a lat-long map's equator):
+``source_ratio``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Literal
+
+import numpy as np
+
+from envtool.core import conventions
+from envtool.core._shared import parallel
+from envtool.core.cube import sampling
+from envtool.errors import InvalidInputError, UsageError
+
+__all__ = [
+    "RESAMPLE_FILTERS",
+    "PROJECTIONS",
+    "AREA_RATIO",
+    "source_ratio",
+    "default_cube_size",
+    "default_projection_size",
+    "choose_filter",
+    "latlong_to_cube",
+    "sphere_to_cube",
+    "angular_to_cube",
+    "projection_to_cube",
+    "cube_to_latlong",
+    "cube_to_projection",
+]
+
+ResampleFilter = Literal["auto", "nearest", "bilinear", "bicubic", "area"]
+RESAMPLE_FILTERS: tuple[str, ...] = ("auto", "nearest", "bilinear", "bicubic", "area")
+PROJECTIONS: tuple[str, ...] = ("latlong", "sphere", "angular")
+
+#: ``auto`` picks ``area`` above this many source pixels per output texel (per axis)
+AREA_RATIO = 1.5
+#: sub-texels processed at once by the area filter (bounds memory)
+_BLOCK_SAMPLES = 1 << 18
+
+Progress = Callable[[float], None] | None
+
+
+# ------------------------------------------------------------------ resolution
+
+
+def _source_angle_per_pixel(shape: tuple[int, int], projection: str) -> float:
+    """Angle in radians one source pixel spans where the map is sharpest."""
+    height, width = shape
+    if projection == "latlong":
+        return 2 * math.pi / width
+    if projection == "sphere":
+        return 4.0 / width  # at the centre: reflection angle = 2 x normal angle
+    if projection == "angular":
+        return 2 * math.pi / width
+    if projection == "cube":
+        return 2.0 / width  # a face's centre
+    raise UsageError(f"unknown projection {projection!r}")
+
+
+def source_ratio(shape: tuple[int, int], projection: str, out_projection: str, size: int) -> float:
+    """Source pixels spanned by one output texel, along one axis, at its widest.
+
+    Parameters
+    ----------
+    shape : (H, W)
+        Source image shape (a single face for ``projection="cube"``).
+    projection : {"latlong", "sphere", "angular", "cube"}
+    out_projection : {"cube", "latlong", "sphere", "angular"}
+    size : int
+        Output face size, or lat-long height, or sphere/angular width.
+    """
+    src = _source_angle_per_pixel(shape, projection)
+    if out_projection == "latlong":
+        out = _source_angle_per_pixel((size, 2 * size), "latlong")
+    else:
+        out = _source_angle_per_pixel((size, size), out_projection)
+    return out / src
+
+
+def default_cube_size(shape: tuple[int, int], projection: str) -> int:
+    """Face size that keeps the source's angular resolution: ``W / 4`` for lat-long.
+
+    A face texel at the face centre then spans what a source pixel spans
+    where the source is sharpest, times ``pi / 4`` (no upsampling anywhere).
+    """
+    equivalent_width = 2 * math.pi / _source_angle_per_pixel(shape, projection)
+    return max(1, int(round(equivalent_width / 4)))
+
+
+def default_projection_size(face_size: int, out_projection: str) -> int:
+    """Output size matching a cube of ``face_size``: lat-long height ``2 N``."""
+    if out_projection == "latlong":
+        return 2 * face_size
+    if out_projection == "sphere":
+        return max(1, int(round(8 * face_size / math.pi)))
+    if out_projection == "angular":
+        return 4 * face_size
+    raise UsageError(f"unknown projection {out_projection!r}")
+
+
+def choose_filter(filter: str, ratio: float) -> tuple[str, int]:
+    """Resolve ``auto`` and the area filter's sub-texel count ``k``.
+
+    Returns
+    -------
+    filter : str
+        One of nearest, bilinear, bicubic, area.
+    k : int
+        Sub-texels per axis (1 unless area).
+    """
+    if filter not in RESAMPLE_FILTERS:
+        raise UsageError(f"unknown filter {filter!r}; use one of {', '.join(RESAMPLE_FILTERS)}")
+    if filter == "auto":
+        filter = "area" if ratio > AREA_RATIO else "bilinear"
+    if filter == "area":
+        return "area", max(2, int(math.ceil(ratio - 1e-9)))
+    return filter, 1
+
+
+def _check_image(image: np.ndarray, name: str = "image") -> np.ndarray:
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.ndim != 3 or img.shape[0] < 1 or img.shape[1] < 1 or img.shape[2] < 1:
+        raise InvalidInputError(f"{name} must be (H, W, C) with H, W, C >= 1, got {img.shape}")
+    return np.ascontiguousarray(img, dtype=np.float32)
+
+
+def _check_size(size: int | None, default: int) -> int:
+    if size is None:
+        return default
+    if int(size) != size or size < 1:
+        raise UsageError(f"size must be a positive integer, got {size!r}")
+    return int(size)
+
+
+# -------------------------------------------------------- lat-long face tables
+
+
+def _canonical_face_uv(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Canonical lat-long ``(u, v)`` of every texel centre, per face, by symmetry.
+
+    The four side faces share ``v`` and differ in ``u`` by quarter turns; on
+    them ``u`` depends on the column only (returned as a broadcast view). -Y is
+    +Y flipped. So six faces cost two faces' worth of trigonometry, done in
+    float32 (``u W`` is then exact to 3e-4 pixel for W = 4096).
+    """
+    c = conventions.texel_centres(n).astype(np.float32)
+    two_pi = np.float32(2 * np.pi)
+    half = np.float32(0.5)
+    u_col = np.arctan(c) / two_pi + half
+    tc, sc = c[:, None], c[None, :]
+    v_side = half - np.arctan2(-tc, np.sqrt(np.float32(1.0) + sc * sc)) / np.float32(np.pi)
+    u_top = np.arctan2(sc, tc) / two_pi + half
+    v_top = half - np.arctan2(np.float32(1.0), np.hypot(sc, tc)) / np.float32(np.pi)
+    side = {0: 0.25, 1: -0.25, 4: 0.0, 5: 0.5}
+    tables = []
+    for f in range(6):
+        if f in side:
+            u = np.broadcast_to(u_col[None, :] + np.float32(side[f]), (n, n))
+            tables.append((u, v_side))
+        elif f == 2:
+            tables.append((u_top, v_top))
+        else:
+            tables.append((u_top[::-1], np.float32(1.0) - v_top[::-1]))
+    return tables
+
+
+def _face_in_canonical(matrix: np.ndarray) -> list[tuple[int, bool, bool, bool]]:
+    """For each world face: (canonical face, transpose, flip rows, flip columns).
+
+    ``matrix`` is a signed permutation (every lat-long preset is one), so it
+    maps the cube onto itself and each world face onto a canonical face up to
+    a flip or transposition of its texel grid.
+    """
+    axes = conventions.FACE_AXES
+    result = []
+    for f in range(6):
+        major, s_axis, t_axis = (matrix @ a for a in axes[f])
+        g = int(np.argmax([np.dot(major, axes[k, 0]) for k in range(6)]))
+        s_on_s = float(np.dot(s_axis, axes[g, 1]))
+        if abs(s_on_s) > 0.5:  # s stays s: (sc_g, tc_g) = (+-sc, +-tc)
+            flip_cols = s_on_s < 0
+            flip_rows = float(np.dot(t_axis, axes[g, 2])) < 0
+            result.append((g, False, flip_rows, flip_cols))
+        else:  # s becomes t: sc_g = +-tc, tc_g = +-sc
+            flip_rows = float(np.dot(t_axis, axes[g, 1])) < 0
+            flip_cols = float(np.dot(s_axis, axes[g, 2])) < 0
+            result.append((g, True, flip_rows, flip_cols))
+    return result
+
+
+def _canonical_to_world(canonical: list[np.ndarray], matrix: np.ndarray) -> np.ndarray:
+    """Six world faces ``(6, N, N, C)`` from the six faces of the canonical frame."""
+    out = []
+    for g, transpose, flip_rows, flip_cols in _face_in_canonical(matrix):
+        a = canonical[g]
+        if transpose:
+            a = a.transpose(1, 0, 2)
+        if flip_rows:
+            a = a[::-1]
+        if flip_cols:
+            a = a[:, ::-1]
+        out.append(a)
+    return np.ascontiguousarray(np.stack(out))
+
+
+def _is_signed_permutation(m: np.ndarray) -> bool:
+    return bool(
+        np.all(np.isin(np.round(m, 12), (-1.0, 0.0, 1.0))) and np.all(np.abs(m).sum(0) == 1)
+    )
+
+
+def _latlong_face_xy(
+    n: int, shape: tuple[int, int], conv: conventions.LatLongConvention
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Source pixel coordinates ``(x, y)`` of every texel centre of the six faces."""
+    height, width = shape
+    if _is_signed_permutation(conv.to_canonical):
+        canonical = _canonical_face_uv(n)
+        uv = []
+        for g, transpose, flip_rows, flip_cols in _face_in_canonical(conv.to_canonical):
+            u, v = canonical[g]
+            if transpose:
+                u, v = u.T, v.T
+            if flip_rows:
+                u, v = u[::-1], v[::-1]
+            if flip_cols:
+                u, v = u[:, ::-1], v[:, ::-1]
+            uv.append((u, v))
+    else:  # any other orthogonal matrix: direct trigonometry
+        dirs = conventions.face_directions(n, dtype=np.float64)
+        uv = [conventions.directions_to_latlong(dirs[f], conv) for f in range(6)]
+    out = []
+    y_of: dict[int, np.ndarray] = {}  # the side faces share one v table: scale it once
+    for u, v in uv:
+        rows_alike = u.strides[0] == 0  # a side face: u depends on the column only
+        if rows_alike:
+            u = u[:1]
+        if conv.edge_inclusive:
+            x = np.mod(u, np.float32(1.0)) * np.float32(width - 1)
+            y = v * np.float32(height - 1)
+        else:
+            x = u * np.float32(width) - np.float32(0.5)
+            if id(v) not in y_of:
+                y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
+            y = y_of[id(v)]
+        if rows_alike:
+            x = np.broadcast_to(x, v.shape)
+        out.append((np.asarray(x, np.float32), np.asarray(y, np.float32)))
+    return out
+
+
+# ------------------------------------------------------------------ to a cube
+
+
+def _face_block_directions(face: int, rows: slice, n: int) -> np.ndarray:
+    """Unit directions of texel centres ``rows`` of face ``face`` at size ``n``."""
+    c = conventions.texel_centres(n)
+    major, s_axis, t_axis = conventions.FACE_AXES[face]
+    tc = c[rows][:, None, None]
+    sc = c[None, :, None]
+    d = major + sc * s_axis + tc * t_axis
+    d /= np.sqrt(1.0 + sc * sc + tc * tc)
+    return d
+
+
+def _area_weights(n: int, k: int) -> np.ndarray:
+    """Sub-texel solid angles normalised per texel: ``(n, k, n, k)`` float32."""
+    omega = conventions.face_texel_solid_angles(n * k).reshape(n, k, n, k)
+    return (omega / omega.sum(axis=(1, 3), keepdims=True)).astype(np.float32)
+
+
+def projection_to_cube(
+    image: np.ndarray,
+    projection: str,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
+    progress: Progress = None,
+) -> np.ndarray:
+    """Resample a lat-long, sphere or angular map into six cube faces.
+
+    Parameters
+    ----------
+    image : ndarray, shape ``(H, W, C)``
+        Source map, float32 linear (premultiplied alpha if any).
+    projection : {"latlong", "sphere", "angular"}
+    size : int, optional
+        Face size ``N``; default ``default_cube_size`` (lat-long width / 4).
+    filter : {"auto", "nearest", "bilinear", "bicubic", "area"}
+    convention : str or LatLongConvention
+        Lat-long convention (ignored for sphere and angular maps).
+    progress : callable, optional
+        Called with the finished fraction in ``[0, 1]``.
+
+    Returns
+    -------
+    ndarray, shape ``(6, N, N, C)``, float32
+        ``faces[f, i, j]`` samples the direction
+        ``conventions.face_directions(N)[f, i, j]``.
+    """
+    img = _check_image(image)
+    if projection not in PROJECTIONS:
+        raise UsageError(f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}")
+    n = _check_size(size, default_cube_size(img.shape[:2], projection))
+    conv = conventions.get_latlong_convention(convention)
+    method, k = choose_filter(filter, source_ratio(img.shape[:2], projection, "cube", n))
+    tap = "bilinear" if method == "area" else method
+    fine = n * k
+    channels = img.shape[2]
+    faces = np.empty((6, n, n, channels), np.float32)
+    if projection == "latlong" and method == "area" and _is_signed_permutation(conv.to_canonical):
+        from envtool.core.cube.area import latlong_to_cube_area
+
+        return latlong_to_cube_area(
+            img,
+            n,
+            conv,
+            canonical_to_world=lambda c: _canonical_to_world(c, conv.to_canonical),
+            progress=progress,
+        )
+    if projection == "latlong":
+        tables = _latlong_face_xy(fine, img.shape[:2], conv)
+        boundary = "clamp" if conv.edge_inclusive else "latlong"
+    weights = _area_weights(n, k) if k > 1 else None
+    rows_per_block = max(1, _BLOCK_SAMPLES // (fine * k))  # output rows per block
+
+    def run_block(f: int, r0: int) -> None:
+        r1 = min(n, r0 + rows_per_block)
+        fine_rows = slice(r0 * k, r1 * k)
+        # without sub-texels, lookups land in the output directly
+        block = faces[f, r0:r1] if k == 1 else np.empty(((r1 - r0) * k, fine, channels), np.float32)
+        if projection == "latlong":
+            x, y = tables[f][0][fine_rows], tables[f][1][fine_rows]
+            sampling.sample_pixels(img, x, y, filter=tap, boundary=boundary, out=block)
+        else:
+            d = _face_block_directions(f, fine_rows, fine)
+            block[...] = sampling.sample_projection(img, projection, d, filter=tap)
+        if weights is not None:  # k > 1
+            block = block.reshape(r1 - r0, k, n, k, channels)
+            faces[f, r0:r1] = np.einsum("aibjc,aibj->abc", block, weights[r0:r1])
+
+    tasks = [(f, r0) for f in range(6) for r0 in range(0, n, rows_per_block)]
+    parallel.run_parallel(run_block, tasks, progress)
+    return faces
+
+
+def latlong_to_cube(
+    image: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
+    progress: Progress = None,
+) -> np.ndarray:
+    """Lat-long (equirectangular) map to six cube faces.
+
+    See ``projection_to_cube``; ``image`` is ``(H, W, C)``, usually ``W = 2 H``.
+
+    Returns
+    -------
+    ndarray, shape ``(6, N, N, C)``, float32
+    """
+    return projection_to_cube(
+        image, "latlong", size, filter=filter, convention=convention, progress=progress
+    )
+
+
+def sphere_to_cube(
+    image: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    progress: Progress = None,
+) -> np.ndarray:
+    """GL sphere map (mirror ball seen from +Z) to six cube faces.
+
+    The back direction -Z is the sphere map's whole rim, where it is
+    infinitely compressed: faces near -Z are the least accurate.
+
+    Returns
+    -------
+    ndarray, shape ``(6, N, N, C)``, float32
+    """
+    return projection_to_cube(image, "sphere", size, filter=filter, progress=progress)
+
+
+def angular_to_cube(
+    image: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    progress: Progress = None,
+) -> np.ndarray:
+    """Debevec angular map (centre -Z, rim +Z) to six cube faces.
+
+    Returns
+    -------
+    ndarray, shape ``(6, N, N, C)``, float32
+    """
+    return projection_to_cube(image, "angular", size, filter=filter, progress=progress)
+
+
+# ---------------------------------------------------------------- from a cube
+
+
+def _check_cube(faces: np.ndarray) -> np.ndarray:
+    f = np.asarray(faces)
+    if f.ndim == 3:
+        f = f[..., None]
+    if f.ndim != 4 or f.shape[0] != 6 or f.shape[1] != f.shape[2] or f.shape[1] < 1:
+        raise InvalidInputError(f"a cube map must be (6, N, N, C), got {f.shape}")
+    return np.ascontiguousarray(f, dtype=np.float32)
+
+
+def _projection_block_directions(
+    projection: str,
+    height: int,
+    width: int,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    conv: conventions.LatLongConvention,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Directions at fractional pixel positions ``rows x cols`` (pixel units).
+
+    Returns the directions ``(len(rows), len(cols), 3)`` and a validity mask
+    (False outside the disc of a sphere or angular map).
+    """
+    if projection == "latlong":
+        if conv.edge_inclusive:
+            u = cols / max(width - 1, 1)
+            v = rows / max(height - 1, 1)
+        else:
+            u = (cols + 0.5) / width
+            v = (rows + 0.5) / height
+        d = conventions.latlong_grid_directions(u, v, conv)
+        return d, np.ones(d.shape[:2], bool)
+    p = ((cols + 0.5) * (2.0 / width) - 1.0)[None, :]
+    q = (1.0 - (rows + 0.5) * (2.0 / height))[:, None]
+    if projection == "sphere":
+        return conventions.sphere_disc_directions(p, q)
+    return conventions.angular_disc_directions(p, q)
+
+
+def cube_to_projection(
+    faces: np.ndarray,
+    projection: str,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
+    progress: Progress = None,
+) -> np.ndarray:
+    """Resample a cube map into a lat-long, sphere or angular map.
+
+    Parameters
+    ----------
+    faces : ndarray, shape ``(6, N, N, C)``
+    projection : {"latlong", "sphere", "angular"}
+    size : int, optional
+        Lat-long height (the width is ``2 size``), or sphere/angular width;
+        default ``default_projection_size(N, projection)`` (lat-long ``2N x 4N``).
+    filter : {"auto", "nearest", "bilinear", "bicubic", "area"}
+        Lookups are seamless across face edges (``sampling.sample_cube``).
+    convention : str or LatLongConvention
+        Lat-long convention of the output.
+
+    Returns
+    -------
+    ndarray, float32
+        ``(size, 2 size, C)`` for lat-long, ``(size, size, C)`` otherwise;
+        pixels outside the disc of a sphere or angular map are 0.
+    """
+    cube = _check_cube(faces)
+    if projection not in PROJECTIONS:
+        raise UsageError(f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}")
+    n = cube.shape[1]
+    size = _check_size(size, default_projection_size(n, projection))
+    conv = conventions.get_latlong_convention(convention)
+    height, width = (size, 2 * size) if projection == "latlong" else (size, size)
+    method, k = choose_filter(filter, source_ratio((n, n), "cube", projection, size))
+    tap = "bilinear" if method == "area" else method
+    padded = sampling.pad_cube(cube, 2)
+    channels = cube.shape[3]
+    out = np.empty((height, width, channels), np.float32)
+    sub = (np.arange(k) + 0.5) / k - 0.5  # sub-pixel offsets in pixel units
+    cols = (np.arange(width)[:, None] + sub[None, :]).reshape(-1)
+    rows_per_block = max(1, _BLOCK_SAMPLES // (width * k * k))
+    if projection == "latlong" and k > 1:
+        row_omega = conventions.latlong_pixel_solid_angles(height * k, width * k, conv)
+
+    def run_block(r0: int) -> None:
+        r1 = min(height, r0 + rows_per_block)
+        rows = (np.arange(r0, r1)[:, None] + sub[None, :]).reshape(-1)
+        d, inside = _projection_block_directions(projection, height, width, rows, cols, conv)
+        block = sampling.sample_cube(cube, d, filter=tap, padded=padded)
+        block *= inside[..., None]
+        if k == 1:
+            out[r0:r1] = block
+            return
+        block = block.reshape(r1 - r0, k, width, k, channels)
+        if projection == "latlong":
+            w = row_omega[r0 * k : r1 * k].reshape(r1 - r0, k)
+            w = (w / w.sum(axis=1, keepdims=True) / k).astype(np.float32)
+            out[r0:r1] = np.einsum("aibjc,ai->abc", block, w)
+        else:  # uniform sub-pixel weights; the disc mask already applied
+            out[r0:r1] = block.mean(axis=(1, 3))
+
+    parallel.run_parallel(run_block, [(r0,) for r0 in range(0, height, rows_per_block)], progress)
+    return out
+
+
+def cube_to_latlong(
+    faces: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
+    progress: Progress = None,
+) -> np.ndarray:
+    """Cube map to a lat-long map of height ``size`` and width ``2 size``.
+
+    Returns
+    -------
+    ndarray, shape ``(size, 2 size, C)``, float32
+    """
+    return cube_to_projection(
+        faces, "latlong", size, filter=filter, convention=convention, progress=progress
+    )

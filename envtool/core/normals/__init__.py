@@ -1,0 +1,1 @@
+"""Normal maps: height-to-normal baking, encoding and the OpenGL/DirectX conventions."""

@@ -1,0 +1,1 @@
+"""The deterministic software renderer: cameras, mirror spheres, rasteriser, shading, sheets."""

@@ -1,0 +1,1 @@
+"""Per-vertex tangent frames (MikkTSpace, Lengyel) and the mesh helpers they need."""

@@ -1,0 +1,49 @@
+"""Small analytic assets shared by several test modules (not tests themselves)."""
+
+import numpy as np
+
+from envtool.core.normals.height import encode_normals, gaussian_prefilter, height_to_normals
+from envtool.core.tangents.mikktspace import vertex_tangents
+
+
+def smooth_latlong(h=32):
+    w = 2 * h
+    theta = (np.arange(h) + 0.5) / h * np.pi  # polar angle
+    phi = (np.arange(w) + 0.5) / w * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    x, y, z = np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)
+    return np.stack([np.exp(x + 0.5 * y), np.exp(0.7 * z), 1.5 + y], -1).astype(np.float32)
+
+
+def smooth_cube(n=16):
+    from envtool.core.conventions import face_directions
+
+    d = face_directions(n, dtype=np.float64)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    return np.stack([np.exp(x + 0.5 * y), np.exp(0.7 * z), 1.5 + y], -1).astype(np.float32)
+
+
+def grid(n=4):
+    xs, ys = np.meshgrid(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
+    p = np.stack([xs, ys, 0.1 * np.sin(3 * xs)], -1).reshape(-1, 3)
+    uv = np.stack([xs, ys], -1).reshape(-1, 2)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    from envtool.core.tangents.mikktspace import angle_weighted_normals
+
+    normals = angle_weighted_normals(p, faces)
+    return p, normals, uv, faces
+
+
+def per_vertex_tangents(p, n, uv, f):
+    t = vertex_tangents(p, n, uv, f).tangents
+    out = np.zeros((len(p), 4))
+    out[f.reshape(-1)] = t
+    return out
+
+
+def normal_map(convention="opengl", n=32, seed=0):
+    h = gaussian_prefilter(np.random.default_rng(seed).standard_normal((n, n)), 2.0)
+    return encode_normals(height_to_normals(h, strength=8.0, convention=convention))

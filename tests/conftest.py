@@ -1,0 +1,6 @@
+"""Shared test set-up: the helper modules beside this file are importable from every test folder."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
