@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from envtool.errors import UsageError
+from envtool.errors import ParameterError
 
 __all__ = ["EXECUTORS", "run_tasks", "Progress", "dask_available"]
 
@@ -128,16 +128,16 @@ def run_tasks(
 
     Raises
     ------
-    UsageError
+    ParameterError
         ``jobs < 1``, an unknown executor, Dask asked for but not installed,
         or a scheduler that cannot be reached.
     """
     if not isinstance(jobs, int) or jobs < 1:
-        raise UsageError(f"--jobs must be a whole number >= 1; got {jobs!r}")
+        raise ParameterError(f"--jobs must be a whole number >= 1; got {jobs!r}")
     if scheduler:
         executor = "dask"
     if executor not in EXECUTORS:
-        raise UsageError(f"unknown executor {executor!r}; use one of {', '.join(EXECUTORS)}")
+        raise ParameterError(f"unknown executor {executor!r}; use one of {', '.join(EXECUTORS)}")
     tasks = list(tasks)
     if executor == "dask":
         return _run_dask(func, tasks, jobs, scheduler, progress)
@@ -200,7 +200,7 @@ def _run_processes(func, tasks, jobs, progress):
 
 def _run_dask(func, tasks, jobs, scheduler, progress):
     if not dask_available():
-        raise UsageError(
+        raise ParameterError(
             "the Dask executor needs the optional dependency: pip install 'envtool[dask]' "
             "(dask[distributed])"
         )
@@ -213,7 +213,7 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
             except (OSError, TimeoutError) as exc:
-                raise UsageError(
+                raise ParameterError(
                     f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
                 ) from None
         else:

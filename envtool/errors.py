@@ -1,8 +1,14 @@
 """The one error hierarchy of envtool.
 
-Nothing here imports click: the core and the I/O layer raise these, and the CLI
-turns them into one line on stderr and an exit code (see ``envtool.cli.main``).
-Any other exception escaping to the CLI is a bug and keeps its traceback.
+Nothing here imports click: the core, the I/O layer and the pipelines raise these,
+and the CLI turns them into one line on stderr and an exit code (see
+``envtool.cli.main``). Any other exception escaping to the CLI is a bug and keeps
+its traceback.
+
+They are also the built-in exceptions a Python caller expects: a
+:class:`ParameterError` or :class:`InvalidInputError` is a ``ValueError``, an
+:class:`ImageIOError` or :class:`MeshIOError` an ``OSError``, so ``except
+ValueError`` works without knowing envtool's classes.
 
 Exit codes: 0 success, 1 failed check or error in the input, 2 usage error.
 """
@@ -32,19 +38,22 @@ class EnvtoolError(Exception):
         return f"{self.path}: {self.message}" if self.path else self.message
 
 
-class InvalidInputError(EnvtoolError):
+class InvalidInputError(EnvtoolError, ValueError):
     """The input data is unusable: wrong shape, aspect ratio, NaN pixels, ..."""
 
 
-class ImageIOError(EnvtoolError):
+class ImageIOError(EnvtoolError, OSError):
     """An image could not be read or written."""
 
 
-class MeshIOError(EnvtoolError):
+class MeshIOError(EnvtoolError, OSError):
     """A mesh could not be read or written."""
 
 
-class UsageError(EnvtoolError):
-    """The options contradict each other or name something that does not exist."""
+class ParameterError(EnvtoolError, ValueError):
+    """A parameter is out of range, contradicts another or names something that does not exist.
+
+    The CLI reports it as a usage error (exit code 2).
+    """
 
     exit_code = 2

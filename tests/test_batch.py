@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from envtool import batch
-from envtool.errors import UsageError
+from envtool.errors import ParameterError
 from envtool.io import assets
 from envtool.io.images import write_image
 
@@ -71,9 +71,9 @@ def test_progress_only_on_a_terminal():
 
 
 def test_bad_options():
-    with pytest.raises(UsageError, match="--jobs"):
+    with pytest.raises(ParameterError, match="--jobs"):
         batch.run_tasks(slow_square, [1], jobs=0)
-    with pytest.raises(UsageError, match="executor"):
+    with pytest.raises(ParameterError, match="executor"):
         batch.run_tasks(slow_square, [1], executor="ray")
 
 
@@ -98,7 +98,7 @@ def test_dask_cluster_gives_the_same_reports(folder, cluster):
 
 def test_unreachable_scheduler_is_a_usage_error():
     pytest.importorskip("distributed", reason="dask[distributed] not installed")
-    with pytest.raises(UsageError, match="cannot reach"):
+    with pytest.raises(ParameterError, match="cannot reach"):
         batch.run_tasks(slow_square, [1], scheduler="tcp://127.0.0.1:9")
 
 

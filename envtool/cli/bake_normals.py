@@ -17,7 +17,7 @@ from pathlib import Path
 import click
 
 from envtool.cli import options as shared
-from envtool.errors import EnvtoolError, InvalidInputError, UsageError
+from envtool.errors import EnvtoolError, InvalidInputError, ParameterError
 
 #: output extension -> (allowed bits, default bits); 32 and 16 mean float for EXR
 _OUTPUT_BITS = {
@@ -39,11 +39,11 @@ def _number(text: str, option: str, *, allow_inf: bool = False) -> float:
     try:
         value = float(text)
     except (TypeError, ValueError):
-        raise UsageError(f"{option} must be a number, got {text!r}") from None
+        raise ParameterError(f"{option} must be a number, got {text!r}") from None
     if math.isnan(value):
-        raise UsageError(f"{option} must be a number, got {text!r}")
+        raise ParameterError(f"{option} must be a number, got {text!r}")
     if math.isinf(value) and not allow_inf:
-        raise UsageError(f"{option} must be finite, got {text!r}")
+        raise ParameterError(f"{option} must be finite, got {text!r}")
     return value
 
 
@@ -57,7 +57,7 @@ def _pair(text: str, option: str) -> tuple[float, float]:
         v = _number(parts[0], option)
         return v, v
     if len(parts) != 2:
-        raise UsageError(f"{option} must be a number or WIDTHxHEIGHT (e.g. 2x2), got {text!r}")
+        raise ParameterError(f"{option} must be a number or WIDTHxHEIGHT (e.g. 2x2), got {text!r}")
     return _number(parts[0], option), _number(parts[1], option)
 
 
@@ -67,30 +67,32 @@ def _strengths(strength, height_range, texel_size, surface_size, shape) -> tuple
     physical = height_range is not None or texel_size is not None or surface_size is not None
     if physical:
         if strength is not None:
-            raise UsageError("give either --strength or --height-range (with a size), not both")
+            raise ParameterError("give either --strength or --height-range (with a size), not both")
         if height_range is None:
-            raise UsageError("--texel-size and --surface-size need --height-range")
+            raise ParameterError("--texel-size and --surface-size need --height-range")
         if (texel_size is None) == (surface_size is None):
-            raise UsageError("--height-range needs exactly one of --texel-size and --surface-size")
+            raise ParameterError(
+                "--height-range needs exactly one of --texel-size and --surface-size"
+            )
         hr = _number(height_range, "--height-range")
         if hr < 0:
-            raise UsageError(f"--height-range must be >= 0, got {height_range!r}")
+            raise ParameterError(f"--height-range must be >= 0, got {height_range!r}")
         if texel_size is not None:
             ts = _pair(texel_size, "--texel-size")
             if min(ts) <= 0:
-                raise UsageError(f"--texel-size must be > 0, got {texel_size!r}")
+                raise ParameterError(f"--texel-size must be > 0, got {texel_size!r}")
             return strength_from_physical(hr, shape=shape, texel_size=ts)
         if "x" not in surface_size.lower():
-            raise UsageError(
+            raise ParameterError(
                 f"--surface-size must be WIDTHxHEIGHT (e.g. 2x2), got {surface_size!r}"
             )
         ss = _pair(surface_size, "--surface-size")
         if min(ss) <= 0:
-            raise UsageError(f"--surface-size must be > 0, got {surface_size!r}")
+            raise ParameterError(f"--surface-size must be > 0, got {surface_size!r}")
         return strength_from_physical(hr, shape=shape, surface_size=ss)
     k = 1.0 if strength is None else _number(strength, "--strength", allow_inf=True)
     if k < 0:
-        raise UsageError(f"--strength must be >= 0, got {strength!r}; use --invert to flip")
+        raise ParameterError(f"--strength must be >= 0, got {strength!r}; use --invert to flip")
     return k, k
 
 
@@ -244,24 +246,26 @@ def bake_normals(
 
     # ---- options that need no file
     if kernel not in core.KERNELS:
-        raise UsageError(f"--kernel {kernel!r} is unknown; use one of {', '.join(core.KERNELS)}")
+        raise ParameterError(
+            f"--kernel {kernel!r} is unknown; use one of {', '.join(core.KERNELS)}"
+        )
     if wrap not in core.WRAP_MODES:
-        raise UsageError(f"--wrap {wrap!r} is unknown; use one of {', '.join(core.WRAP_MODES)}")
+        raise ParameterError(f"--wrap {wrap!r} is unknown; use one of {', '.join(core.WRAP_MODES)}")
     if convention not in core.NORMAL_MAP_CONVENTIONS:
-        raise UsageError(
+        raise ParameterError(
             f"--convention {convention!r} is unknown; use one of "
             f"{', '.join(core.NORMAL_MAP_CONVENTIONS)}"
         )
     if channel is not None and channel not in _CHANNELS:
-        raise UsageError(f"--channel {channel!r} is unknown; use one of {', '.join(_CHANNELS)}")
+        raise ParameterError(f"--channel {channel!r} is unknown; use one of {', '.join(_CHANNELS)}")
     sigma = None
     if prefilter is not None:
         sigma = _number(prefilter, "--prefilter")
         if sigma < 0:
-            raise UsageError(f"--prefilter must be >= 0 (texels), got {prefilter!r}")
+            raise ParameterError(f"--prefilter must be >= 0 (texels), got {prefilter!r}")
     ext = Path(output).suffix.lower()
     if ext not in _OUTPUT_BITS:
-        raise UsageError(
+        raise ParameterError(
             f"cannot tell the output format from {output!r}; use one of "
             f"{', '.join(sorted(_OUTPUT_BITS))}"
         )
@@ -272,15 +276,15 @@ def bake_normals(
         try:
             out_bits = int(bits)
         except ValueError:
-            raise UsageError(f"--bits must be 8, 16 or 32, got {bits!r}") from None
+            raise ParameterError(f"--bits must be 8, 16 or 32, got {bits!r}") from None
         if out_bits not in allowed:
-            raise UsageError(
+            raise ParameterError(
                 f"--bits {bits} is not possible for {ext} output; use one of "
                 f"{', '.join(map(str, allowed))}"
             )
     is_float_out = ext == ".exr" or out_bits == 32
     if raw and not is_float_out:
-        raise UsageError("--raw needs a float output (.exr, or .tif with --bits 32)")
+        raise ParameterError("--raw needs a float output (.exr, or .tif with --bits 32)")
     settings = BakeSettings(
         strength=strength,
         height_range=height_range,
@@ -394,7 +398,7 @@ def bake_file(height: str, output: str, settings: BakeSettings, on_warning=None)
     if os.path.abspath(output) == os.path.abspath(height) or (
         os.path.exists(output) and os.path.samefile(output, height)
     ):
-        raise UsageError(
+        raise ParameterError(
             f"the output {output!r} is the input; write the normal map to another file"
         )
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import click
 
-from envtool.errors import UsageError
+from envtool.errors import ParameterError
 
 LAYOUT_CHOICES = ("auto", "faces", "hcross", "vcross", "hstrip", "vstrip")
 COLORSPACE_CHOICES = ("auto", "srgb", "linear", "data")
@@ -28,7 +28,7 @@ COLORSPACE_CHOICES = ("auto", "srgb", "linear", "data")
 
 def _choice(option: str, value: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
-        raise UsageError(f"unknown {option} value {value!r}; use one of {', '.join(choices)}")
+        raise ParameterError(f"unknown {option} value {value!r}; use one of {', '.join(choices)}")
     return value
 
 
@@ -41,7 +41,7 @@ def _threshold(option: str, value: str | None) -> float | None:
     except ValueError:
         number = float("nan")
     if not (0 < number < float("inf")):
-        raise UsageError(f"{option} must be a finite positive number, got {value!r}")
+        raise ParameterError(f"{option} must be a finite positive number, got {value!r}")
     return number
 
 
@@ -199,7 +199,7 @@ def _jobs(value: str) -> int:
     except (TypeError, ValueError):
         jobs = 0
     if jobs < 1:
-        raise UsageError(f"--jobs must be a whole number >= 1, got {value!r}")
+        raise ParameterError(f"--jobs must be a whole number >= 1, got {value!r}")
     return jobs
 
 
@@ -319,7 +319,7 @@ def check(
         normal_convention = _choice("--normal-convention", normal_convention, ("opengl", "directx"))
     for path in paths:
         if "{face}" not in path and not os.path.exists(path) and not any(c in path for c in "*?["):
-            raise UsageError(f"{path}: no such file or folder")
+            raise ParameterError(f"{path}: no such file or folder")
     batch_options = junit_path or jobs > 1 or executor != "local" or scheduler
     if len(paths) == 1 and not batch_options and _is_single_cube(paths[0], layout):
         _check_single_cube(
@@ -335,7 +335,7 @@ def check(
         return
     if layout != "auto" or colorspace != "auto":
         option = "--layout" if layout != "auto" else "--colorspace"
-        raise UsageError(
+        raise ParameterError(
             f"{option} applies to one cube PATH only; configure kinds per path "
             "pattern in the configuration instead"
         )
@@ -368,7 +368,7 @@ def _check_single_cube(
     from envtool.io.assets import find_config, load_config
 
     if config_path is not None and not os.path.isfile(config_path):
-        raise UsageError(f"--config {config_path}: no such file")
+        raise ParameterError(f"--config {config_path}: no such file")
     config = load_config(None if no_config else (config_path or find_config()))
     settings = config.settings_for(os.path.abspath(path))[1]
     if threshold is None and "cube.seams" in settings["thresholds"]:
@@ -414,7 +414,7 @@ def _check_many(
     from envtool.io.assets import CheckTask, check_asset, find_assets, find_config, load_config
 
     if config_path is not None and not os.path.isfile(config_path):
-        raise UsageError(f"--config {config_path}: no such file")
+        raise ParameterError(f"--config {config_path}: no such file")
     config = load_config(None if no_config else (config_path or find_config()))
     tasks = find_assets(paths, config)
     overrides = {}

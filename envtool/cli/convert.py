@@ -19,7 +19,7 @@ from envtool.cli import options as shared
 from envtool.core import conventions
 from envtool.core.cube import projections
 from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE
-from envtool.errors import EnvtoolError, InvalidInputError, UsageError
+from envtool.errors import EnvtoolError, InvalidInputError, ParameterError
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
 SOURCES = ("auto", "latlong", "sphere", "angular", *CUBE_LAYOUTS)
@@ -45,7 +45,7 @@ def detect_source(path: str, shape: tuple[int, int]) -> str:
     """The input projection of a single image for ``--from auto``, by aspect ratio."""
     height, width = shape
     if height == width:
-        raise UsageError(
+        raise ParameterError(
             f"{path}: a square image ({width}x{height}) may be a sphere map or an angular map; "
             "say which with --from sphere or --from angular"
         )
@@ -189,7 +189,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
     for out in out_paths:
         for inp in input_paths:
             if os.path.exists(out) and _same_file(out, inp):
-                raise UsageError(
+                raise ParameterError(
                     f"{out}: the output would overwrite the input; choose another path"
                 )
 
@@ -359,7 +359,7 @@ def convert(
       envtool convert 'hdri/*.hdr' -o 'cubes/{stem}_{face}.exr' --jobs 2
     """
     if size is not None and size < 1:
-        raise UsageError(f"--size must be a positive integer, got {size}")
+        raise ParameterError(f"--size must be a positive integer, got {size}")
     options = ConvertOptions(
         source=source,
         target=target,

@@ -1,7 +1,7 @@
 """The ``envtool`` command group and the one place errors become exit codes.
 
 Exit codes: 0 success, 1 failed check or bad input, 2 usage error (click's own
-and :class:`envtool.errors.UsageError`). An :class:`envtool.errors.EnvtoolError`
+and :class:`envtool.errors.ParameterError`). An :class:`envtool.errors.EnvtoolError`
 prints one line ``envtool: error: <file>: <problem>`` on stderr, no traceback;
 any other exception is a bug and keeps its traceback.
 """

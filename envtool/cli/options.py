@@ -7,7 +7,7 @@ import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-from envtool.errors import UsageError
+from envtool.errors import ParameterError
 
 
 def expand_inputs(inputs: tuple[str, ...] | list[str]) -> list[str]:
@@ -17,7 +17,7 @@ def expand_inputs(inputs: tuple[str, ...] | list[str]) -> list[str]:
         if any(ch in item for ch in "*?[") and not os.path.exists(item):
             matches = sorted(glob.glob(item, recursive=True))
             if not matches:
-                raise UsageError(f"{item}: the pattern matches no file")
+                raise ParameterError(f"{item}: the pattern matches no file")
             paths.extend(matches)
         else:
             paths.append(item)
@@ -34,14 +34,14 @@ def output_for(template: str, input: str) -> str:
 def batch_outputs(inputs: list[str], template: str) -> list[tuple[str, str]]:
     """``(input, output)`` pairs of a batch; the template must hold ``{stem}``."""
     if "{stem}" not in template:
-        raise UsageError(
+        raise ParameterError(
             f"-o {template}: with several inputs the output needs {{stem}} "
             "(the input's name), e.g. -o 'out/{stem}_{face}.exr'"
         )
     pairs = [(path, output_for(template, path)) for path in inputs]
     outputs = [out for _, out in pairs]
     if len(set(outputs)) != len(outputs):
-        raise UsageError(
+        raise ParameterError(
             f"-o {template}: two inputs have the same name; their outputs would collide"
         )
     return pairs

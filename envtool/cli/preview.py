@@ -32,7 +32,7 @@ import math
 import click
 import numpy as np
 
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = ["preview", "flip_error"]
 
@@ -77,7 +77,7 @@ def _write_sheet(path: str, sheet: np.ndarray) -> None:
     from envtool.io.images import write_image
 
     if not str(path).lower().endswith(".png"):
-        raise UsageError(f"-o {path!r}: the contact sheet is a PNG; give a name ending in .png")
+        raise ParameterError(f"-o {path!r}: the contact sheet is a PNG; give a name ending in .png")
     write_image(path, sheet, bits=8, colorspace="srgb")
 
 
@@ -89,7 +89,9 @@ def _check_output(output: str | None) -> None:
     if output is None:
         return
     if not str(output).lower().endswith(".png"):
-        raise UsageError(f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png")
+        raise ParameterError(
+            f"-o {output!r}: the contact sheet is a PNG; give a name ending in .png"
+        )
     check_writable(output)
 
 
@@ -104,7 +106,7 @@ def _source_projection(shape, projection: str, path: str) -> str:
     if width == 2 * height:
         return "latlong"
     if width == height:
-        raise UsageError(
+        raise ParameterError(
             f"--against {path}: a square image may be a sphere map or an angular map; "
             "pass --source-projection sphere or --source-projection angular"
         )
@@ -189,10 +191,10 @@ def preview_cube(
     from envtool.io.cubes import read_cube
 
     if max_flip is not None and source is None:
-        raise UsageError("--max-flip needs --against SOURCE (there is nothing to compare with)")
+        raise ParameterError("--max-flip needs --against SOURCE (there is nothing to compare with)")
     _check_output(output)
     if not math.isfinite(exposure):
-        raise UsageError(f"--exposure {exposure}: give a finite number of stops")
+        raise ParameterError(f"--exposure {exposure}: give a finite number of stops")
     faces = _as_rgb(np.asarray(read_cube(cube).faces, dtype=np.float32))
     padded = pad_cube(faces, 2, mode="gpu")  # filter as GPUs do: adjacent texels, corner means
 
@@ -385,7 +387,7 @@ def preview_normals(normal_map, height_path, strengths, convention, size, output
     _check_output(output)
     for k in strengths:
         if not math.isfinite(k):
-            raise UsageError(f"--strength {k}: give a finite number")
+            raise ParameterError(f"--strength {k}: give a finite number")
     normals = _read_normal_map(normal_map, convention)
     height = read_image(height_path, colorspace="data").pixels[..., 0]
     if height.shape != normals.shape[:2]:
@@ -596,7 +598,7 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
     _check_output(output)
     positions, faces, normals, uvs, file_tangents = _mesh_with_tangents(mesh)
     if source == "file" and file_tangents is None:
-        raise UsageError(
+        raise ParameterError(
             f"--tangents file: {mesh} has no TANGENT attribute; use --tangents mikktspace"
         )
     texture = (

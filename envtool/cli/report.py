@@ -132,9 +132,9 @@ def format_junit(reports, *, suite: str = "envtool check") -> str:
 
 def write_junit(path: str | os.PathLike, reports) -> None:
     """Write :func:`format_junit` to ``path`` atomically (temporary file, then rename)."""
-    from envtool.errors import UsageError
+    from envtool.errors import ParameterError
     from envtool.io.atomic import atomic_path
 
-    with atomic_path(path, error_class=UsageError) as tmp:
+    with atomic_path(path, error_class=ParameterError) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as f:
             f.write(format_junit(reports))

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 METHODS = ("mikktspace", "lengyel")
 
@@ -64,9 +64,9 @@ def tangents(
     from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, split_corners, unwrap_uvs, write_gltf
 
     if output_path.suffix.lower() not in GLTF_EXTENSIONS:
-        raise UsageError(f"--output must end in .glb or .gltf; got {output_path.name!r}")
+        raise ParameterError(f"--output must end in .glb or .gltf; got {output_path.name!r}")
     if input_path.exists() and output_path.exists() and os.path.samefile(input_path, output_path):
-        raise UsageError(
+        raise ParameterError(
             f"--output {str(output_path)!r} is the input file; choose another output path"
         )
     mesh = load_mesh(input_path)

@@ -325,10 +325,10 @@ def get_latlong_convention(convention: str | LatLongConvention) -> LatLongConven
     try:
         return LATLONG_CONVENTIONS[convention]
     except KeyError:
-        from envtool.errors import UsageError
+        from envtool.errors import ParameterError
 
         names = ", ".join(sorted(LATLONG_CONVENTIONS))
-        raise UsageError(
+        raise ParameterError(
             f"unknown lat-long convention {convention!r}; use one of {names}"
         ) from None
 

@@ -68,7 +68,7 @@ from pathlib import Path
 import numpy as np
 
 from envtool.core.conventions import FACE_TOKEN_ALIASES
-from envtool.errors import EnvtoolError, UsageError
+from envtool.errors import EnvtoolError, ParameterError
 
 __all__ = [
     "IMAGE_EXTENSIONS",
@@ -252,7 +252,7 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
 
     Raises
     ------
-    UsageError
+    ParameterError
         Unreadable TOML, an unknown key, kind, convention or rule, a value of
         the wrong type (the message names the file and the key).
     """
@@ -266,7 +266,7 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, OSError) as exc:
-        raise UsageError(f"{path}: cannot read the configuration ({exc})") from None
+        raise ParameterError(f"{path}: cannot read the configuration ({exc})") from None
     if path.name == "pyproject.toml":
         table = data.get("tool", {}).get("envtool", {}).get("check", {})
         where = "[tool.envtool.check]"
@@ -280,31 +280,31 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
             if key in allowed_extra:
                 continue
             if key not in _SETTING_TYPES:
-                raise UsageError(
+                raise ParameterError(
                     f"{path}: unknown key {key!r} in {context}; use one of "
                     + ", ".join(sorted((*_SETTING_TYPES, *allowed_extra)))
                 )
             want = _SETTING_TYPES[key]
             if not isinstance(value, want) or (want is int and isinstance(value, bool)):
-                raise UsageError(
+                raise ParameterError(
                     f"{path}: {context} {key} must be a {want.__name__}; got {value!r}"
                 )
             if key == "normal_convention" and value not in NORMAL_CONVENTIONS:
-                raise UsageError(
+                raise ParameterError(
                     f"{path}: {context} normal_convention {value!r} is not one of "
                     + ", ".join(NORMAL_CONVENTIONS)
                 )
             if key == "skip_rules":
                 unknown = [r for r in value if r not in RULES]
                 if unknown:
-                    raise UsageError(
+                    raise ParameterError(
                         f"{path}: {context} skip_rules names unknown rule(s) "
                         f"{', '.join(map(str, unknown))}; see docs/check-ci.md for the list"
                     )
             if key == "thresholds":
                 for name, number in value.items():
                     if name not in DEFAULT_THRESHOLDS:
-                        raise UsageError(
+                        raise ParameterError(
                             f"{path}: {context} thresholds names unknown rule {name!r}"
                         )
                     if (
@@ -313,12 +313,12 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
                         or not math.isfinite(number)
                         or number < 0
                     ):
-                        raise UsageError(
+                        raise ParameterError(
                             f"{path}: {context} threshold {name} must be a number >= 0; "
                             f"got {number!r}"
                         )
             if key == "sizes" and not all(isinstance(s, int) and s > 0 for s in value):
-                raise UsageError(f"{path}: {context} sizes must be positive integers")
+                raise ParameterError(f"{path}: {context} sizes must be positive integers")
             out[key] = value
         return out
 
@@ -326,14 +326,14 @@ def load_config(path: str | os.PathLike | None) -> CheckConfig:
     settings = check_settings({k: v for k, v in table.items() if k not in extra}, where)
     exclude = table.get("exclude", [])
     if not isinstance(exclude, list) or not all(isinstance(p, str) for p in exclude):
-        raise UsageError(f"{path}: {where} exclude must be a list of path patterns")
+        raise ParameterError(f"{path}: {where} exclude must be a list of path patterns")
     entries = []
     for i, entry in enumerate(table.get("assets", [])):
         context = f"{where} assets[{i}]"
         if not isinstance(entry, dict) or not isinstance(entry.get("pattern"), str):
-            raise UsageError(f'{path}: {context} needs a pattern = "..."')
+            raise ParameterError(f'{path}: {context} needs a pattern = "..."')
         if "kind" in entry and entry["kind"] not in KINDS:
-            raise UsageError(
+            raise ParameterError(
                 f"{path}: {context} kind {entry['kind']!r} is not one of {', '.join(KINDS)}"
             )
         check_settings(entry, context, allowed_extra=("pattern", "kind"))
@@ -443,7 +443,7 @@ def find_assets(paths, config: CheckConfig | None = None) -> list[CheckTask]:
 
     Raises
     ------
-    UsageError
+    ParameterError
         A path that does not exist, or a glob that matches nothing.
     """
     config = config or CheckConfig()
@@ -467,11 +467,11 @@ def find_assets(paths, config: CheckConfig | None = None) -> list[CheckTask]:
         if glob.has_magic(given) and not os.path.exists(given):
             matches = sorted(glob.glob(given, recursive=True))
             if not matches:
-                raise UsageError(f"{given}: the pattern matches no file; check the path")
+                raise ParameterError(f"{given}: the pattern matches no file; check the path")
             targets = [(Path(m), m) for m in matches]
         else:
             if not os.path.exists(given):
-                raise UsageError(f"{given}: no such file or folder")
+                raise ParameterError(f"{given}: no such file or folder")
             targets = [(Path(given), given)]
         for target, display in targets:
             if target.is_dir():

@@ -25,7 +25,7 @@ import numpy as np
 
 from envtool.core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
 from envtool.core.cube import layouts as _layouts
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 from envtool.io import images
 from envtool.io.atomic import atomic_path
 
@@ -77,7 +77,9 @@ class CubeImage:
 
 def _check_layout(layout: str | None) -> None:
     if layout is not None and layout not in CUBE_LAYOUTS:
-        raise UsageError(f"unknown cube layout {layout!r}; use one of {', '.join(CUBE_LAYOUTS)}")
+        raise ParameterError(
+            f"unknown cube layout {layout!r}; use one of {', '.join(CUBE_LAYOUTS)}"
+        )
 
 
 def _aliases(face: int) -> list[str]:
@@ -178,14 +180,14 @@ def read_cube(
         aspect ratio matches no layout (or not the one asked for).
     ImageIOError
         A file cannot be read (missing, corrupt, truncated, empty).
-    UsageError
+    ParameterError
         Unknown ``layout`` or ``colorspace``.
     """
     _check_layout(layout)
     text = os.fspath(spec)
     if "{face}" in text or os.path.isdir(text):
         if layout not in (None, "faces"):
-            raise UsageError(
+            raise ParameterError(
                 f"{text}: --layout {layout} names a single image, but this is a "
                 + ("{face} template" if "{face}" in text else "folder")
             )
@@ -296,7 +298,7 @@ def write_cube(
     ------
     InvalidInputError
         ``faces`` is not ``(6, N, N, C)``.
-    ImageIOError, UsageError
+    ImageIOError, ParameterError
         As :func:`envtool.io.images.write_image`; then no file of this call is
         left behind.
 

@@ -41,7 +41,7 @@ from typing import Literal
 import numpy as np
 
 from envtool.core.colour import linear_to_srgb, premultiply, srgb_to_linear, unpremultiply
-from envtool.errors import ImageIOError, InvalidInputError, UsageError
+from envtool.errors import ImageIOError, InvalidInputError, ParameterError
 from envtool.io.atomic import atomic_path
 
 __all__ = [
@@ -134,7 +134,7 @@ class Image:
 def _check_choice(name: str, value, choices) -> None:
     if value not in choices:
         valid = ", ".join(repr(c) for c in choices)
-        raise UsageError(f"{name}={value!r} is not one of {valid}")
+        raise ParameterError(f"{name}={value!r} is not one of {valid}")
 
 
 @functools.lru_cache(maxsize=8)
@@ -223,7 +223,7 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
         The file does not exist, is a folder, is empty, is not an image
         OpenImageIO can read, is truncated or corrupt, or has no pixels. The
         message names the file.
-    UsageError
+    ParameterError
         ``colorspace`` is not one of the four values.
 
     Notes
@@ -414,7 +414,7 @@ def write_image(
 
     Raises
     ------
-    UsageError
+    ParameterError
         Unknown extension, or an option value that is not valid for the format
         (the message lists the valid ones).
     InvalidInputError
@@ -463,7 +463,7 @@ def write_image(
     if alpha_channel is None:
         alpha_channel = {2: 1, 4: 3}.get(channels)
     elif not (isinstance(alpha_channel, (int, np.integer)) and 0 <= alpha_channel < channels):
-        raise UsageError(
+        raise ParameterError(
             f"alpha_channel={alpha_channel!r} is not a channel of a {channels}-channel image; "
             f"use 0 .. {channels - 1} or None"
         )
@@ -512,14 +512,14 @@ def check_write_options(
 
     Raises
     ------
-    UsageError
+    ParameterError
         An unknown extension, or an option value the format cannot take.
     """
     target = Path(os.fspath(path))
     extension = target.suffix.lower()
     if extension not in WRITE_EXTENSIONS:
         valid = ", ".join(sorted(WRITE_EXTENSIONS))
-        raise UsageError(
+        raise ParameterError(
             f"cannot write images with the extension {extension or '(none)'!r}; use one of {valid}",
             path=str(target),
         )
@@ -529,19 +529,19 @@ def check_write_options(
         _check_choice("float_type", float_type, FLOAT_TYPES)
         if kind == "exr" and compression is not None:
             _check_choice("compression", compression, EXR_COMPRESSIONS)
-    except UsageError as exc:
-        raise UsageError(exc.message, path=str(target)) from None
+    except ParameterError as exc:
+        raise ParameterError(exc.message, path=str(target)) from None
     if bits is None:
         bits = (16 if float_type == "half" else 32) if kind == "exr" else _BITS[kind][0]
     if bits not in _BITS[kind]:
         valid = ", ".join(str(b) for b in sorted(_BITS[kind]))
-        raise UsageError(
+        raise ParameterError(
             f"bits={bits!r} is not possible for {extension} files; use {valid}", path=str(target)
         )
     if kind == "exr":
         compression = compression or "zip"
     elif compression is not None:
-        raise UsageError(
+        raise ParameterError(
             f"compression={compression!r} applies to .exr output only; leave it unset "
             f"for {extension}",
             path=str(target),
@@ -591,12 +591,12 @@ def _fit_channels(values, alpha, kind, extension, name):
             path=name,
         )
     if kind in ("png", "tiff") and alpha is not None and alpha != channels - 1:
-        raise UsageError(
+        raise ParameterError(
             f"alpha_channel={alpha} but {extension} files need alpha in the last channel "
             f"({channels - 1}); reorder the channels or write .exr"
         )
     if kind == "png" and alpha is not None and channels not in (2, 4):
-        raise UsageError(
+        raise ParameterError(
             f"a {channels}-channel .png cannot have alpha; PNG alpha is channel 1 of 2 or 3 of 4"
         )
     return values, alpha

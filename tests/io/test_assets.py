@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from _make import normal_map, smooth_cube, smooth_latlong
 
-from envtool.errors import UsageError
+from envtool.errors import ParameterError
 from envtool.io import assets
 from envtool.io.cubes import write_cube
 from envtool.io.images import write_image
@@ -66,9 +66,9 @@ def test_globs_files_and_duplicates(tree, monkeypatch):
         "tex/pano.exr",
         "tex/rock_n.png",
     ]
-    with pytest.raises(UsageError, match="matches no file"):
+    with pytest.raises(ParameterError, match="matches no file"):
         assets.find_assets(["*.tga"])
-    with pytest.raises(UsageError, match="no such file"):
+    with pytest.raises(ParameterError, match="no such file"):
         assets.find_assets(["missing.png"])
 
 
@@ -191,7 +191,7 @@ def test_no_config_is_defaults(tmp_path):
 )
 def test_bad_config_is_a_usage_error(tmp_path, text, needle):
     path = write_config(tmp_path, text)
-    with pytest.raises(UsageError, match=needle.replace(".", r"\.")) as err:
+    with pytest.raises(ParameterError, match=needle.replace(".", r"\.")) as err:
         assets.load_config(path)
     assert str(path) in str(err.value)
 

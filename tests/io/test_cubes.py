@@ -11,7 +11,7 @@ from _paths import ASSETS as _ASSETS_ROOT
 
 from envtool.core.conventions import FACE_TOKENS
 from envtool.core.cube.layouts import LAYOUTS, pack_layout
-from envtool.errors import ImageIOError, InvalidInputError, UsageError
+from envtool.errors import ImageIOError, InvalidInputError, ParameterError
 from envtool.io import cubes
 from envtool.io.cubes import face_spec_paths, read_cube, write_cube
 from envtool.io.images import read_image, write_image
@@ -143,15 +143,15 @@ def test_corrupt_face_file_is_named(tmp_path):
 
 
 def test_layout_option_errors(tmp_path):
-    with pytest.raises(UsageError, match="unknown cube layout 'dice'"):
+    with pytest.raises(ParameterError, match="unknown cube layout 'dice'"):
         read_cube(tmp_path, layout="dice")
-    with pytest.raises(UsageError, match="single image"):
+    with pytest.raises(ParameterError, match="single image"):
         read_cube(tmp_path, layout="hcross")
     path = tmp_path / "x.exr"
     write_image(path, np.ones((12, 16, 3), np.float32))
     with pytest.raises(InvalidInputError, match="six face files"):
         read_cube(path, layout="faces")
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         write_cube(tmp_path / "y.exr", random_cube(4), layout="dice")
     with pytest.raises(InvalidInputError, match=r"\(6, N, N, C\)"):
         write_cube(tmp_path / "y.exr", np.ones((6, 4, 5, 3)))

@@ -17,7 +17,7 @@ import pytest
 from _paths import ASSETS as _ASSETS_ROOT
 
 from envtool.core.colour import linear_to_srgb, srgb_to_linear
-from envtool.errors import ImageIOError, InvalidInputError, UsageError
+from envtool.errors import ImageIOError, InvalidInputError, ParameterError
 from envtool.io import images
 from envtool.io.atomic import atomic_path
 from envtool.io.images import HALF_MAX, Image, read_image, write_image
@@ -710,13 +710,13 @@ def test_zero_pixel_image_is_refused(tmp_path, monkeypatch):
     ],
 )
 def test_bad_options_are_usage_errors_naming_the_value(tmp_path, name, options, match):
-    with pytest.raises(UsageError, match=match):
+    with pytest.raises(ParameterError, match=match):
         write_image(tmp_path / name, np.zeros((2, 2, 4), np.float32), **options)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_bad_read_colorspace(tmp_path):
-    with pytest.raises(UsageError, match="colorspace='sRGB'"):
+    with pytest.raises(ParameterError, match="colorspace='sRGB'"):
         read_image(tmp_path / "whatever.png", colorspace="sRGB")
 
 

@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 
 from envtool.core.conventions import FACE_NAMES
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
     "LAYOUTS",
@@ -109,11 +109,11 @@ LAYOUTS: tuple[str, ...] = tuple(_LAYOUTS)
 
 
 def get_layout(layout: str) -> Layout:
-    """The :class:`Layout` called ``layout``; :class:`UsageError` if there is none."""
+    """The :class:`Layout` called ``layout``; :class:`ParameterError` if there is none."""
     try:
         return _LAYOUTS[layout]
     except (KeyError, TypeError):
-        raise UsageError(
+        raise ParameterError(
             f"unknown cube layout {layout!r}; use one of {', '.join(LAYOUTS)}"
         ) from None
 
@@ -150,7 +150,7 @@ def pack_layout(faces: np.ndarray, layout: LayoutName) -> np.ndarray:
 
     Raises
     ------
-    UsageError
+    ParameterError
         Unknown ``layout``.
     InvalidInputError
         ``faces`` is not ``(6, N, N, C)`` with ``N >= 1``.
@@ -185,7 +185,7 @@ def unpack_layout(image: np.ndarray, layout: LayoutName) -> np.ndarray:
 
     Raises
     ------
-    UsageError
+    ParameterError
         Unknown ``layout``.
     InvalidInputError
         The image's shape does not fit the layout.

@@ -38,7 +38,7 @@ import numpy as np
 from envtool.core import conventions
 from envtool.core._shared import parallel
 from envtool.core.cube import sampling
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
     "RESAMPLE_FILTERS",
@@ -82,7 +82,7 @@ def _source_angle_per_pixel(shape: tuple[int, int], projection: str) -> float:
         return 2 * math.pi / width
     if projection == "cube":
         return 2.0 / width  # a face's centre
-    raise UsageError(f"unknown projection {projection!r}")
+    raise ParameterError(f"unknown projection {projection!r}")
 
 
 def source_ratio(shape: tuple[int, int], projection: str, out_projection: str, size: int) -> float:
@@ -123,7 +123,7 @@ def default_projection_size(face_size: int, out_projection: str) -> int:
         return max(1, int(round(8 * face_size / math.pi)))
     if out_projection == "angular":
         return 4 * face_size
-    raise UsageError(f"unknown projection {out_projection!r}")
+    raise ParameterError(f"unknown projection {out_projection!r}")
 
 
 def choose_filter(filter: str, ratio: float) -> tuple[str, int]:
@@ -137,7 +137,7 @@ def choose_filter(filter: str, ratio: float) -> tuple[str, int]:
         Sub-texels per axis (1 unless area).
     """
     if filter not in RESAMPLE_FILTERS:
-        raise UsageError(f"unknown filter {filter!r}; use one of {', '.join(RESAMPLE_FILTERS)}")
+        raise ParameterError(f"unknown filter {filter!r}; use one of {', '.join(RESAMPLE_FILTERS)}")
     if filter == "auto":
         filter = "area" if ratio > AREA_RATIO else "bilinear"
     if filter == "area":
@@ -158,7 +158,7 @@ def _check_size(size: int | None, default: int) -> int:
     if size is None:
         return default
     if int(size) != size or size < 1:
-        raise UsageError(f"size must be a positive integer, got {size!r}")
+        raise ParameterError(f"size must be a positive integer, got {size!r}")
     return int(size)
 
 
@@ -331,7 +331,9 @@ def projection_to_cube(
     """
     img = _check_image(image)
     if projection not in PROJECTIONS:
-        raise UsageError(f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}")
+        raise ParameterError(
+            f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}"
+        )
     n = _check_size(size, default_cube_size(img.shape[:2], projection))
     conv = conventions.get_latlong_convention(convention)
     method, k = choose_filter(filter, source_ratio(img.shape[:2], projection, "cube", n))
@@ -503,7 +505,9 @@ def cube_to_projection(
     """
     cube = _check_cube(faces)
     if projection not in PROJECTIONS:
-        raise UsageError(f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}")
+        raise ParameterError(
+            f"unknown projection {projection!r}; use one of {', '.join(PROJECTIONS)}"
+        )
     n = cube.shape[1]
     size = _check_size(size, default_projection_size(n, projection))
     conv = conventions.get_latlong_convention(convention)

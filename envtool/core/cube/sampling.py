@@ -152,9 +152,9 @@ def _sample_chunk(flat, height, width, x, y, filter, boundary):
                 row += flat.take(idx, axis=0) * wx[b]
             out += row * wy[a]
         return out
-    from envtool.errors import UsageError
+    from envtool.errors import ParameterError
 
-    raise UsageError(f"unknown filter {filter!r}; use one of {', '.join(FILTERS)}")
+    raise ParameterError(f"unknown filter {filter!r}; use one of {', '.join(FILTERS)}")
 
 
 def sample_pixels(
@@ -230,9 +230,9 @@ def projection_pixel_coordinates(
     elif projection == "angular":
         u, v = conventions.directions_to_angular(dirs)
     else:
-        from envtool.errors import UsageError
+        from envtool.errors import ParameterError
 
-        raise UsageError(f"unknown projection {projection!r}; use latlong, sphere or angular")
+        raise ParameterError(f"unknown projection {projection!r}; use latlong, sphere or angular")
     return u * width - 0.5, v * height - 0.5, "clamp"
 
 

@@ -26,7 +26,7 @@ from typing import Literal, cast
 import numpy as np
 
 from envtool.core import conventions
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
     "KERNELS",
@@ -111,12 +111,14 @@ def _kernel(kernel: str) -> Kernel:
     try:
         return KERNELS[kernel]
     except (KeyError, TypeError):
-        raise UsageError(f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}") from None
+        raise ParameterError(
+            f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}"
+        ) from None
 
 
 def _wrap(wrap: str) -> WrapMode:
     if wrap not in WRAP_MODES:
-        raise UsageError(f"unknown wrap mode {wrap!r}; use one of {', '.join(WRAP_MODES)}")
+        raise ParameterError(f"unknown wrap mode {wrap!r}; use one of {', '.join(WRAP_MODES)}")
     return cast(WrapMode, wrap)
 
 
@@ -124,7 +126,7 @@ def _convention_sign(convention: str) -> float:
     try:
         return NORMAL_MAP_CONVENTIONS[convention]
     except (KeyError, TypeError):
-        raise UsageError(
+        raise ParameterError(
             f"unknown normal-map convention {convention!r}; use one of "
             f"{', '.join(NORMAL_MAP_CONVENTIONS)}"
         ) from None
@@ -137,9 +139,9 @@ def _strengths(strength) -> tuple[float, float]:
     elif s.shape == (2,):
         kx, ky = float(s[0]), float(s[1])
     else:
-        raise UsageError(f"strength must be a number or a pair (kx, ky), got {strength!r}")
+        raise ParameterError(f"strength must be a number or a pair (kx, ky), got {strength!r}")
     if math.isnan(kx) or math.isnan(ky):
-        raise UsageError(f"strength must not be NaN, got {strength!r}")
+        raise ParameterError(f"strength must not be NaN, got {strength!r}")
     return kx, ky
 
 
@@ -240,10 +242,10 @@ def strength_from_physical(
     is ``H / sx``, so non-square texels get different ``kx`` and ``ky``.
     """
     if (texel_size is None) == (surface_size is None):
-        raise UsageError("give exactly one of texel_size and surface_size with height_range")
+        raise ParameterError("give exactly one of texel_size and surface_size with height_range")
     hr = float(height_range)
     if not math.isfinite(hr) or hr < 0:
-        raise UsageError(f"height range must be a finite number >= 0, got {height_range!r}")
+        raise ParameterError(f"height range must be a finite number >= 0, got {height_range!r}")
     if texel_size is not None:
         ts = np.broadcast_to(np.asarray(texel_size, dtype=np.float64), (2,))
         sx, sy = float(ts[0]), float(ts[1])
@@ -251,11 +253,11 @@ def strength_from_physical(
     else:
         ss = np.asarray(surface_size, dtype=np.float64)
         if ss.shape != (2,):
-            raise UsageError(f"surface size must be (width, height), got {surface_size!r}")
+            raise ParameterError(f"surface size must be (width, height), got {surface_size!r}")
         sx, sy = float(ss[0]) / shape[1], float(ss[1]) / shape[0]
         what = f"surface size {surface_size!r}"
     if not (math.isfinite(sx) and math.isfinite(sy) and sx > 0 and sy > 0):
-        raise UsageError(f"{what} must be finite and > 0")
+        raise ParameterError(f"{what} must be finite and > 0")
     return hr / sx, hr / sy
 
 
@@ -394,7 +396,7 @@ def height_to_normals(
     ------
     InvalidInputError
         The heights are not a 2-D array or hold NaN or infinite values.
-    UsageError
+    ParameterError
         Unknown kernel, wrap mode or convention, or a NaN strength.
 
     Notes
@@ -686,7 +688,7 @@ def gaussian_prefilter(height, sigma: float, *, wrap: WrapMode = DEFAULT_WRAP) -
     """
     sigma = float(sigma)
     if not math.isfinite(sigma) or sigma < 0:
-        raise UsageError(f"prefilter sigma must be a finite number >= 0, got {sigma!r}")
+        raise ParameterError(f"prefilter sigma must be a finite number >= 0, got {sigma!r}")
     h = _as_height(height)
     wrap = _wrap(wrap)
     if sigma == 0:

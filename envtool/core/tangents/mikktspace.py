@@ -43,7 +43,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
     "TANGENT_METHODS",
@@ -358,7 +358,7 @@ def vertex_tangents(
     ------
     InvalidInputError
         Wrong shapes, face indices out of range.
-    UsageError
+    ParameterError
         An unknown ``method``.
 
     Notes
@@ -389,7 +389,7 @@ def vertex_tangents(
        Mesh", Terathon Software, 2001.
     """
     if method not in TANGENT_METHODS:
-        raise UsageError(
+        raise ParameterError(
             f"unknown tangent method {method!r} (parameter 'method'); use one of "
             + ", ".join(TANGENT_METHODS)
         )

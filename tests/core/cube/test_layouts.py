@@ -13,7 +13,7 @@ from envtool.core.cube.layouts import (
     pack_layout,
     unpack_layout,
 )
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 RNG = np.random.default_rng(20261213)
 
@@ -154,9 +154,9 @@ def test_non_neighbours_are_far_apart():
 
 def test_errors():
     faces = np.zeros((6, 4, 4, 3), np.float32)
-    with pytest.raises(UsageError, match="unknown cube layout 'dice'"):
+    with pytest.raises(ParameterError, match="unknown cube layout 'dice'"):
         pack_layout(faces, "dice")
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         unpack_layout(np.zeros((12, 16, 3)), "cross")
     with pytest.raises(InvalidInputError, match=r"\(6, N, N, C\)"):
         pack_layout(np.zeros((5, 4, 4, 3)), "hcross")

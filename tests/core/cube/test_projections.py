@@ -201,14 +201,14 @@ def test_result_does_not_depend_on_thread_count(monkeypatch):
 
 
 def test_bad_arguments():
-    from envtool.errors import InvalidInputError, UsageError
+    from envtool.errors import InvalidInputError, ParameterError
 
     image = np.zeros((4, 8, 3), np.float32)
-    with pytest.raises(UsageError, match="size"):
+    with pytest.raises(ParameterError, match="size"):
         P.latlong_to_cube(image, 0)
-    with pytest.raises(UsageError, match="filter"):
+    with pytest.raises(ParameterError, match="filter"):
         P.latlong_to_cube(image, 2, filter="lanczos")
-    with pytest.raises(UsageError, match="convention"):
+    with pytest.raises(ParameterError, match="convention"):
         P.latlong_to_cube(image, 2, convention="maya")
     with pytest.raises(InvalidInputError):
         P.cube_to_latlong(np.zeros((5, 4, 4, 3)))

@@ -26,7 +26,7 @@ from envtool.core.normals.height import (
     quantisation_step_tilt,
     strength_from_physical,
 )
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 ASSETS = _ASSETS_ROOT / "height_normal"
 KERNEL_NAMES = list(KERNELS)
@@ -272,9 +272,9 @@ def test_physical_units_equal_the_strength_they_imply():
     ],
 )
 def test_physical_units_refuse_nonsense(bad):
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         strength_from_physical(0.1, shape=(4, 4), **bad)
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         strength_from_physical(float("nan"), shape=(4, 4), texel_size=1)
 
 
@@ -386,7 +386,7 @@ def test_nonfinite_heights_are_refused_with_a_count():
     ],
 )
 def test_bad_options_are_usage_errors(bad):
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         height_to_normals(np.zeros((3, 3)), **bad)
 
 
@@ -438,7 +438,7 @@ def test_prefilter_keeps_constants_means_and_equivariance(wrap):
     s = gaussian_prefilter(np.sin(w * x), 2.0, wrap="repeat")
     # (the taps stop at 4 sigma and are renormalised: a few 1e-5 off the continuous value)
     assert np.allclose(s, np.exp(-((2.0 * w) ** 2) / 2) * np.sin(w * x), atol=2e-4)
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         gaussian_prefilter(h, -1)
 
 

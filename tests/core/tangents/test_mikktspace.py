@@ -21,7 +21,7 @@ from envtool.core.tangents.mikktspace import (
     vertex_tangents,
     weld_rows,
 )
-from envtool.errors import InvalidInputError, UsageError
+from envtool.errors import InvalidInputError, ParameterError
 
 TESTS = _TESTS
 ASSETS = TESTS.parents[0] / ".." / "shared" / "assets"
@@ -478,7 +478,7 @@ def test_bad_input_is_named():
         vertex_tangents(p, n, uv[:, :1], faces)
     with pytest.raises(InvalidInputError, match="multiple of 3"):
         vertex_tangents(p[:4], n[:4], uv[:4])
-    with pytest.raises(UsageError, match="method"):
+    with pytest.raises(ParameterError, match="method"):
         vertex_tangents(p, n, uv, faces, method="blender")
 
 
