@@ -28,6 +28,8 @@ Executors
 
 from __future__ import annotations
 
+import glob
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -35,7 +37,68 @@ from typing import Any
 
 from envtool.errors import ParameterError
 
-__all__ = ["EXECUTORS", "run_tasks", "Progress", "dask_available"]
+__all__ = [
+    "EXECUTORS",
+    "run_tasks",
+    "Progress",
+    "dask_available",
+    "worker_count",
+    "expand_inputs",
+    "output_for",
+    "batch_outputs",
+]
+
+
+def expand_inputs(inputs: Sequence[str]) -> list[str]:
+    """Inputs with globs expanded (sorted); a pattern that matches nothing is an error."""
+    paths = []
+    for item in inputs:
+        if any(ch in item for ch in "*?[") and not os.path.exists(item):
+            matches = sorted(glob.glob(item, recursive=True))
+            if not matches:
+                raise ParameterError(f"{item}: the pattern matches no file")
+            paths.extend(matches)
+        else:
+            paths.append(item)
+    return paths
+
+
+def output_for(template: str, input: str) -> str:
+    """``template`` with ``{stem}`` replaced by the input's name without extension."""
+    name = os.path.basename(os.path.normpath(input.replace("{face}", "")))
+    stem = os.path.splitext(name)[0].rstrip("_") or "cube"
+    return template.replace("{stem}", stem)
+
+
+def batch_outputs(inputs: list[str], template: str) -> list[tuple[str, str]]:
+    """``(input, output)`` pairs of a batch; the template must hold ``{stem}``."""
+    if "{stem}" not in template:
+        raise ParameterError(
+            f"-o {template}: with several inputs the output needs {{stem}} "
+            "(the input's name), e.g. -o 'out/{stem}_{face}.exr'"
+        )
+    pairs = [(path, output_for(template, path)) for path in inputs]
+    outputs = [out for _, out in pairs]
+    if len(set(outputs)) != len(outputs):
+        raise ParameterError(
+            f"-o {template}: two inputs have the same name; their outputs would collide"
+        )
+    return pairs
+
+
+def worker_count(jobs: int, tasks: int) -> int:
+    """Local worker processes for ``jobs`` asked and ``tasks`` to run.
+
+    Never more than the tasks, nor than the CPU cores this process may use
+    (``os.sched_getaffinity`` where the OS has it): ``--jobs 1000`` on two cores
+    starts two processes, not a thousand.
+    """
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - macOS, Windows
+        cores = os.cpu_count() or 1
+    return max(1, min(jobs, tasks, cores))
+
 
 EXECUTORS = ("local", "dask")
 
@@ -132,7 +195,7 @@ def run_tasks(
         ``jobs < 1``, an unknown executor, Dask asked for but not installed,
         or a scheduler that cannot be reached.
     """
-    if not isinstance(jobs, int) or jobs < 1:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ParameterError(f"--jobs must be a whole number >= 1; got {jobs!r}")
     if scheduler:
         executor = "dask"
@@ -141,7 +204,7 @@ def run_tasks(
     tasks = list(tasks)
     if executor == "dask":
         return _run_dask(func, tasks, jobs, scheduler, progress)
-    if jobs == 1 or len(tasks) <= 1:
+    if worker_count(jobs, len(tasks)) == 1:
         out = []
         for t in tasks:
             out.append(func(t))
@@ -181,7 +244,7 @@ def _run_processes(func, tasks, jobs, progress):
 
     context = multiprocessing.get_context("spawn")
     results: list = [None] * len(tasks)
-    workers = min(jobs, len(tasks))
+    workers = worker_count(jobs, len(tasks))
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=context, initializer=_worker_init
     ) as pool:
@@ -219,7 +282,7 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
         else:
             cluster = stack.enter_context(
                 LocalCluster(
-                    n_workers=jobs,
+                    n_workers=worker_count(jobs, len(tasks)),
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",

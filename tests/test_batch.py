@@ -110,3 +110,14 @@ def test_tasks_are_small(folder):
     report = assets.check_asset(tasks[0])
     assert len(pickle.dumps(report)) < 4000
     assert not any(isinstance(v, np.ndarray) for v in vars(report).values())
+
+
+def test_worker_count_never_exceeds_inputs_or_cores():
+    import os
+
+    from envtool.batch import worker_count
+
+    cores = len(os.sched_getaffinity(0))
+    assert worker_count(1000, 5000) == cores
+    assert worker_count(1000, 1) == 1
+    assert worker_count(2, 1000) == min(2, cores)

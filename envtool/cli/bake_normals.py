@@ -16,7 +16,7 @@ from pathlib import Path
 
 import click
 
-from envtool.cli import options as shared
+from envtool.batch import batch_outputs, expand_inputs, run_tasks
 from envtool.errors import EnvtoolError, InvalidInputError, ParameterError
 
 #: output extension -> (allowed bits, default bits); 32 and 16 mean float for EXR
@@ -300,13 +300,13 @@ def bake_normals(
         raw=raw,
         fix_nonfinite=fix_nonfinite,
     )
-    paths = shared.expand_inputs(heights)
+    paths = expand_inputs(heights)
     if len(paths) == 1 and "{stem}" not in output:
         summary = bake_file(paths[0], output, settings, on_warning=_warn)
         _report(summary, as_json)
         return
-    pairs = shared.batch_outputs(paths, output)
-    results = shared.run_in_processes(_bake_task, [(h, o, settings) for h, o in pairs], jobs)
+    pairs = batch_outputs(paths, output)
+    results = run_tasks(_bake_task, [(h, o, settings) for h, o in pairs], jobs=jobs)
     failed = 0
     summaries = []
     for (height, _), (summary, error) in zip(pairs, results, strict=True):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import click
 
-from envtool.cli import options as shared
+from envtool.batch import batch_outputs, expand_inputs, run_tasks
 from envtool.core import conventions
 from envtool.core.cube import projections
 from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE
@@ -373,7 +373,7 @@ def convert(
         fix_nonfinite=fix_nonfinite,
         check=not no_check,
     )
-    paths = shared.expand_inputs(inputs)
+    paths = expand_inputs(inputs)
     if len(paths) == 1 and "{stem}" not in output:
         progress = _Progress("converting")
         try:
@@ -382,9 +382,9 @@ def convert(
             progress.close()
         _report(summary, output, as_json)
         return
-    jobs_list = shared.batch_outputs(paths, output)
+    jobs_list = batch_outputs(paths, output)
     tasks = [(inp, out, options) for inp, out in jobs_list]
-    results = shared.run_in_processes(_convert_task, tasks, jobs)
+    results = run_tasks(_convert_task, tasks, jobs=jobs)
     failed = 0
     summaries = []
     for (inp, out), (summary, error) in zip(jobs_list, results, strict=True):

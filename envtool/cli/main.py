@@ -59,6 +59,9 @@ def cli():
 
     Exit codes: 0 ok, 1 failed check or bad input, 2 usage error.
     """
+    from envtool.io.atomic import install_signal_cleanup
+
+    install_signal_cleanup()
 
 
 def main():  # pragma: no cover - console entry for ``python -m envtool``

@@ -1,60 +1,72 @@
-"""What several commands share: batch inputs, output templates, worker processes."""
+"""Click options every command spells the same way (rasterio's ``rio`` keeps its own in one module).
+
+Each is a decorator: ``@options.jobs`` adds ``--jobs N``. A command declares the
+options it has with these, so ``--jobs``, ``--executor``/``--scheduler``, ``--json``,
+``--quiet``, ``--latlong-convention`` and ``--normal-convention`` mean one thing
+everywhere and are documented once.
+"""
 
 from __future__ import annotations
 
-import glob
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
+import click
 
-from envtool.errors import ParameterError
+from envtool.batch import EXECUTORS
+from envtool.core.conventions import (
+    DEFAULT_LATLONG_CONVENTION,
+    DEFAULT_NORMAL_MAP_CONVENTION,
+    LATLONG_CONVENTIONS,
+    NORMAL_MAP_CONVENTIONS,
+)
+
+jobs = click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Worker processes for several inputs (never more than the inputs or the CPU cores).",
+)
+
+executor = click.option(
+    "--executor",
+    type=click.Choice(EXECUTORS),
+    default="local",
+    show_default=True,
+    help="Where a batch runs: local processes, or a Dask cluster (pip install 'envtool[dask]').",
+)
+
+scheduler = click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="Address of a running Dask scheduler (tcp://host:8786); implies --executor dask.",
+)
+
+as_json = click.option(
+    "--json", "as_json", is_flag=True, help="Print the report as JSON on stdout."
+)
+
+quiet = click.option(
+    "--quiet", "-q", is_flag=True, help="No progress bar and no summary line on stderr."
+)
+
+latlong_convention = click.option(
+    "--latlong-convention",
+    type=click.Choice(tuple(LATLONG_CONVENTIONS)),
+    default=DEFAULT_LATLONG_CONVENTION,
+    show_default=True,
+    help="Orientation of lat-long maps (docs/conventions.md).",
+)
+
+normal_convention = click.option(
+    "--normal-convention",
+    type=click.Choice(tuple(NORMAL_MAP_CONVENTIONS)),
+    default=DEFAULT_NORMAL_MAP_CONVENTION,
+    show_default=True,
+    help="Green channel of normal maps: opengl (Y up) or directx (Y down).",
+)
 
 
-def expand_inputs(inputs: tuple[str, ...] | list[str]) -> list[str]:
-    """Inputs with globs expanded (sorted); a pattern that matches nothing is an error."""
-    paths = []
-    for item in inputs:
-        if any(ch in item for ch in "*?[") and not os.path.exists(item):
-            matches = sorted(glob.glob(item, recursive=True))
-            if not matches:
-                raise ParameterError(f"{item}: the pattern matches no file")
-            paths.extend(matches)
-        else:
-            paths.append(item)
-    return paths
-
-
-def output_for(template: str, input: str) -> str:
-    """``template`` with ``{stem}`` replaced by the input's name without extension."""
-    name = os.path.basename(os.path.normpath(input.replace("{face}", "")))
-    stem = os.path.splitext(name)[0].rstrip("_") or "cube"
-    return template.replace("{stem}", stem)
-
-
-def batch_outputs(inputs: list[str], template: str) -> list[tuple[str, str]]:
-    """``(input, output)`` pairs of a batch; the template must hold ``{stem}``."""
-    if "{stem}" not in template:
-        raise ParameterError(
-            f"-o {template}: with several inputs the output needs {{stem}} "
-            "(the input's name), e.g. -o 'out/{stem}_{face}.exr'"
-        )
-    pairs = [(path, output_for(template, path)) for path in inputs]
-    outputs = [out for _, out in pairs]
-    if len(set(outputs)) != len(outputs):
-        raise ParameterError(
-            f"-o {template}: two inputs have the same name; their outputs would collide"
-        )
-    return pairs
-
-
-def run_in_processes(task, items: list, jobs: int) -> list:
-    """``task(item)`` for every item, in ``jobs`` processes; results in input order.
-
-    Processes are spawned, not forked: OpenImageIO and the resamplers keep
-    threads, and a forked child can inherit a lock held by one of them and hang.
-    """
-    if jobs == 1 or len(items) <= 1:
-        return [task(item) for item in items]
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items)), mp_context=context) as pool:
-        return list(pool.map(task, items))
+def batch(command):
+    """``--jobs``, ``--executor`` and ``--scheduler`` together: the options of a batch command."""
+    return jobs(executor(scheduler(command)))

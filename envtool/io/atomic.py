@@ -3,17 +3,107 @@
 :func:`atomic_path` hands out a temporary path in the folder of the target and
 renames it onto the target when the ``with`` block succeeds, so a reader (or a
 user looking at the folder after a failure) never sees a partial or empty file.
+
+Every temporary file lives in a registry until it is renamed or removed, so that
+nothing survives an exit of any kind: :func:`remove_temporary_files` runs at
+interpreter exit, and :func:`install_signal_cleanup` (called by the CLI) makes
+SIGTERM and SIGHUP remove them before the process dies. SIGINT raises
+``KeyboardInterrupt``, which the ``with`` block of :func:`atomic_path` handles.
+:func:`refuse_overwriting_inputs` keeps a command from writing onto its own input.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import secrets
-from collections.abc import Iterator
+import signal
+import threading
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from envtool.errors import ImageIOError
+from envtool.errors import ImageIOError, ParameterError
+
+#: temporary files created and not yet renamed or removed
+_LIVE: set[str] = set()
+_LIVE_LOCK = threading.Lock()
+#: longest file name most file systems take (bytes)
+_NAME_MAX = 255
+
+
+def remove_temporary_files() -> None:
+    """Remove every temporary file :func:`atomic_path` handed out and has not finished."""
+    with _LIVE_LOCK:
+        paths = list(_LIVE)
+        _LIVE.clear()
+    for path in paths:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+
+
+atexit.register(remove_temporary_files)
+
+
+def _on_signal(signum, frame):  # pragma: no cover - exercised in a subprocess test
+    remove_temporary_files()
+    signal.signal(signum, signal.SIG_DFL)
+    os.kill(os.getpid(), signum)
+
+
+def install_signal_cleanup() -> None:
+    """Remove unfinished temporary files on SIGTERM and SIGHUP, then die of the signal.
+
+    For command-line use: a library caller keeps its own signal handlers. Only the
+    main thread can install handlers; elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) in (signal.SIG_DFL, None):
+            signal.signal(sig, _on_signal)
+
+
+def _identity(path: str | os.PathLike) -> tuple:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return ("path", os.path.realpath(os.fspath(path)))
+    return ("inode", st.st_dev, st.st_ino)
+
+
+def refuse_overwriting_inputs(
+    outputs: Iterable[str | os.PathLike], inputs: Iterable[str | os.PathLike]
+) -> None:
+    """Raise :class:`ParameterError` when an output is one of the inputs.
+
+    Compares device and inode where the files exist (so hard links, symbolic links
+    and other spellings of the same file are caught), resolved paths otherwise.
+    """
+    seen = {}
+    for item in inputs:
+        seen.setdefault(_identity(item), os.fspath(item))
+    for out in outputs:
+        hit = seen.get(_identity(out))
+        if hit is not None:
+            raise ParameterError(
+                f"the output is the input {hit!r}; writing it would destroy the input: "
+                "choose another output path",
+                path=os.fspath(out),
+            )
+
+
+def _temporary_name(target: Path) -> str:
+    suffix = "".join(target.suffixes[-1:])
+    stem = target.name[: len(target.name) - len(suffix)] if suffix else target.name
+    token = secrets.token_hex(4)
+    extra = len(f"..tmp-{token}{suffix}".encode())
+    # a legal 250-byte output name must not give an illegal temporary one
+    budget = _NAME_MAX - extra
+    while len(stem.encode()) > budget:
+        stem = stem[:-1]
+    return f".{stem}.tmp-{token}{suffix}"
 
 
 def check_writable(path: str | os.PathLike, *, error_class: type = ImageIOError) -> Path:
@@ -60,7 +150,8 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     Yields
     ------
     str
-        ``<folder>/.<name>.tmp-<8 hex digits><ext>``: hidden, in the same folder
+        ``<folder>/.<name>.tmp-<8 hex digits><ext>`` (the name shortened where the
+        whole would pass 255 bytes): hidden, in the same folder
         (so that the final rename is atomic, on the same file system) and with
         the same extension as ``path`` (OpenImageIO and trimesh choose the file
         format by extension).
@@ -83,9 +174,9 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     """
     target = Path(os.fspath(path))
     folder = check_writable(target, error_class=error_class)
-    suffix = "".join(target.suffixes[-1:])
-    stem = target.name[: len(target.name) - len(suffix)] if suffix else target.name
-    temporary = folder / f".{stem}.tmp-{secrets.token_hex(4)}{suffix}"
+    temporary = folder / _temporary_name(target)
+    with _LIVE_LOCK:
+        _LIVE.add(str(temporary))
     try:
         yield str(temporary)
         if not temporary.exists():
@@ -104,3 +195,6 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
         with contextlib.suppress(OSError):
             temporary.unlink()
         raise
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(str(temporary))
