@@ -23,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 
+from envtool.core._shared.arrays import unit_vectors
 from envtool.core.cube.seams import (
     DEFAULT_CORNER_THRESHOLD,
     DEFAULT_SEAM_THRESHOLD,
@@ -936,11 +937,6 @@ def rule_tangent_unit(tangents: np.ndarray, *, threshold: float | None = None) -
     )
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
-
-
 def rule_tangent_orthogonal(
     tangents: np.ndarray, normals: np.ndarray, *, threshold: float | None = None
 ) -> RuleResult:
@@ -951,8 +947,8 @@ def rule_tangent_orthogonal(
     tangents : ndarray, shape ``(V, 4)``; normals : ndarray, shape ``(V, 3)``
     """
     t = DEFAULT_THRESHOLDS["mesh.tangent_orthogonal"] if threshold is None else float(threshold)
-    tv = _unit(np.asarray(tangents, dtype=np.float64)[:, :3])
-    nv = _unit(np.asarray(normals, dtype=np.float64))
+    tv = unit_vectors(np.asarray(tangents, dtype=np.float64)[:, :3])
+    nv = unit_vectors(np.asarray(normals, dtype=np.float64))
     dots = np.abs(np.einsum("ij,ij->i", tv, nv))
     fig = float(np.max(dots)) if dots.size else 0.0
     ok = fig <= t
@@ -1054,7 +1050,7 @@ def rule_tangent_mikktspace(
         return _result("mesh.tangent_mikktspace", True, 0.0, t, "no triangles")
     ref = vertex_tangents(positions, normals, uvs, f).tangents
     stored = np.asarray(tangents, dtype=np.float64)[f.reshape(-1)]
-    cosang = np.einsum("ij,ij->i", _unit(stored[:, :3]), _unit(ref[:, :3]))
+    cosang = np.einsum("ij,ij->i", unit_vectors(stored[:, :3]), unit_vectors(ref[:, :3]))
     with np.errstate(invalid="ignore"):
         bad = ~(cosang >= math.cos(math.radians(a))) | (np.sign(stored[:, 3]) != ref[:, 3])
     frac = float(np.count_nonzero(bad)) / len(bad)

@@ -26,6 +26,7 @@ from typing import Literal, cast
 import numpy as np
 
 from envtool.core import conventions
+from envtool.core._shared.arrays import count_nonfinite, fix_nonfinite
 from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
@@ -160,51 +161,6 @@ def _as_height(height) -> np.ndarray:
             raise InvalidInputError(f"heights must be numbers, got dtype {h.dtype}")
         if h.dtype != np.float32:
             h = h.astype(np.float32)
-    return h
-
-
-def count_nonfinite(height) -> int:
-    """Number of NaN or infinite heights.
-
-    Parameters
-    ----------
-    height : array_like, any shape, float
-
-    Returns
-    -------
-    int
-    """
-    h = np.asarray(height)
-    if not np.issubdtype(h.dtype, np.floating):
-        return 0
-    return int(h.size - np.count_nonzero(np.isfinite(h)))
-
-
-def fix_nonfinite(height) -> np.ndarray:
-    """Replace NaN and infinite heights by finite ones.
-
-    Parameters
-    ----------
-    height : array_like, shape ``(H, W)``, float
-
-    Returns
-    -------
-    ndarray, same shape and dtype (a copy)
-        ``+inf`` becomes the largest finite height, ``-inf`` the smallest and
-        ``NaN`` the mean of the finite heights; a map with no finite height at
-        all becomes 0 everywhere.
-    """
-    h = np.array(height, copy=True)
-    finite = np.isfinite(h)
-    if finite.all():
-        return h
-    if not finite.any():
-        h[...] = 0
-        return h
-    values = h[finite]
-    h[np.isposinf(h)] = values.max()
-    h[np.isneginf(h)] = values.min()
-    h[np.isnan(h)] = values.astype(np.float64).mean()
     return h
 
 

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from envtool.core._shared.arrays import unit_vectors
 from envtool.core.render.blend import composite_fragments
 from envtool.core.render.raster import (
     RasterBuffer,
@@ -117,11 +118,6 @@ class MeshRender(NamedTuple):
     buffer: RasterBuffer
 
 
-def _unit(v):
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1)
-
-
 def render_normal_mapped(
     positions,
     faces,
@@ -170,14 +166,14 @@ def render_normal_mapped(
     shading = np.zeros(mask.shape, dtype=np.float32)
     if not mask.any():
         return MeshRender(shading, mask, buffer)
-    n = _unit(interpolate(corner_normals, buffer)[mask])
+    n = unit_vectors(interpolate(corner_normals, buffer)[mask])
     t4 = interpolate(corner_tangents, buffer)[mask]
     uv = interpolate(corner_uvs, buffer)[mask]
-    t = _unit(t4[:, :3] - np.sum(n * t4[:, :3], axis=1, keepdims=True) * n)
+    t = unit_vectors(t4[:, :3] - np.sum(n * t4[:, :3], axis=1, keepdims=True) * n)
     w = np.where(t4[:, 3] < 0, -1.0, 1.0)[:, None]
     b = w * np.cross(n, t)
-    nts = _unit(sample_texture(normal_map, uv))
-    shaded_n = _unit(nts[:, :1] * t + nts[:, 1:2] * b + nts[:, 2:3] * n)
+    nts = unit_vectors(sample_texture(normal_map, uv))
+    shaded_n = unit_vectors(nts[:, :1] * t + nts[:, 1:2] * b + nts[:, 2:3] * n)
     to_light = np.asarray(light, dtype=np.float64)
     to_light = to_light / np.linalg.norm(to_light)
     shading[mask] = ambient + (1 - ambient) * np.maximum(shaded_n @ to_light, 0.0)
@@ -228,11 +224,11 @@ def frame_segments(
         0 for T, 1 for B, 2 for N (index into ``FRAME_COLOURS``).
     """
     p = np.asarray(corner_positions, dtype=np.float64).reshape(-1, 3)
-    n = _unit(np.asarray(corner_normals, dtype=np.float64).reshape(-1, 3))
+    n = unit_vectors(np.asarray(corner_normals, dtype=np.float64).reshape(-1, 3))
     t4 = np.asarray(corner_tangents, dtype=np.float64).reshape(-1, 4)
     sel = _spread_corners(p, max(int(max_frames), 0))
     p, n, t4 = p[sel], n[sel], t4[sel]
-    t = _unit(t4[:, :3])
+    t = unit_vectors(t4[:, :3])
     b = np.where(t4[:, 3:] < 0, -1.0, 1.0) * np.cross(n, t)
     axes = np.stack([t, b, n], axis=1)  # (m, 3, 3)
     starts = np.repeat(p, 3, axis=0)

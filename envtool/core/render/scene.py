@@ -31,6 +31,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 
+from envtool.core._shared.arrays import unit_vectors
 from envtool.core.colour import linear_to_srgb
 
 __all__ = [
@@ -50,11 +51,6 @@ __all__ = [
 ]
 
 Lookup = Callable[[np.ndarray], np.ndarray]
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.sqrt(np.einsum("...k,...k->...", v, v))[..., None]
-    return v / np.where(n > 0, n, 1)
 
 
 def look_at(eye, target, up=(0.0, 1.0, 0.0)) -> np.ndarray:
@@ -160,7 +156,7 @@ def _camera_rays(camera: Camera) -> np.ndarray:
     y = (1.0 - (np.arange(camera.height) + 0.5) * (2.0 / camera.height)) * h
     rot = camera.rotation
     d = x[None, :, None] * rot[:, 0] + y[:, None, None] * rot[:, 1] - rot[:, 2][None, None, :]
-    rays = _unit(d).astype(np.float32)
+    rays = unit_vectors(d).astype(np.float32)
     rays.setflags(write=False)
     return rays
 
@@ -275,8 +271,8 @@ def render_mirror_sphere(
         # only the pixels on the sphere need the reflection (in float64)
         d = dirs[hit].astype(np.float64)
         points = np.asarray(camera.eye, dtype=np.float64) + t[hit][:, None] * d
-        normals = _unit(points - np.asarray(centre, dtype=np.float64))
-        env_dirs[hit] = _unit(reflect(d, normals))
+        normals = unit_vectors(points - np.asarray(centre, dtype=np.float64))
+        env_dirs[hit] = unit_vectors(reflect(d, normals))
     radiance = np.asarray(lookup(env_dirs), dtype=np.float32)
     return MirrorSphereRender(radiance, hit, env_dirs)
 

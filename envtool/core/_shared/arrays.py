@@ -1,0 +1,79 @@
+"""Array helpers every domain uses: unit vectors and the one non-finite policy."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite"]
+
+
+def unit_vectors(v) -> np.ndarray:
+    """``v / |v|`` along the last axis; zero vectors stay zero.
+
+    Parameters
+    ----------
+    v : array_like, shape ``(..., k)``, float
+
+    Returns
+    -------
+    ndarray, same shape (float32 stays float32, other input becomes float64)
+    """
+    v = np.asarray(v)
+    if not np.issubdtype(v.dtype, np.floating):
+        v = v.astype(np.float64)
+    n = np.sqrt(np.einsum("...k,...k->...", v, v))[..., None]
+    return v / np.where(n > 0, n, 1)
+
+
+def count_nonfinite(values) -> int:
+    """Number of NaN or infinite samples (0 for integer arrays).
+
+    Parameters
+    ----------
+    values : array_like, any shape
+
+    Returns
+    -------
+    int
+    """
+    a = np.asarray(values)
+    if not np.issubdtype(a.dtype, np.floating):
+        return 0
+    # one float64 sum is finite exactly when every sample is (no float32 sum overflows it)
+    if np.isfinite(a.sum(dtype=np.float64)):
+        return 0
+    return int(a.size - np.count_nonzero(np.isfinite(a)))
+
+
+def fix_nonfinite(values) -> np.ndarray:
+    """Replace NaN and infinite samples by finite ones: the one policy of every command.
+
+    Parameters
+    ----------
+    values : array_like, shape ``(H, W)`` or ``(..., C)``, float
+        A height map (2-D) or an image with channels last.
+
+    Returns
+    -------
+    ndarray, same shape and dtype (a copy)
+        Per channel (the last axis of an image; the whole of a 2-D map):
+        ``+inf`` becomes the largest finite value, ``-inf`` the smallest and
+        ``NaN`` the mean of the finite values; a channel with no finite value at
+        all becomes 0. So a height map gets no cliff and a radiance map neither
+        a hole nor an invented highlight brighter than its brightest real texel.
+    """
+    out = np.array(values, copy=True)
+    channels = out[..., None] if out.ndim == 2 else out
+    for c in range(channels.shape[-1]):
+        plane = channels[..., c]
+        finite = np.isfinite(plane)
+        if finite.all():
+            continue
+        if not finite.any():
+            plane[...] = 0
+            continue
+        good = plane[finite]
+        plane[np.isposinf(plane)] = good.max()
+        plane[np.isneginf(plane)] = good.min()
+        plane[np.isnan(plane)] = good.astype(np.float64).mean()
+    return out
