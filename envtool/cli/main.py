@@ -3,7 +3,9 @@
 Exit codes: 0 success, 1 failed check or bad input, 2 usage error (click's own
 and :class:`envtool.errors.ParameterError`). An :class:`envtool.errors.EnvtoolError`
 prints one line ``envtool: error: <file>: <problem>`` on stderr, no traceback;
-any other exception is a bug and keeps its traceback.
+so does a usage error click finds while parsing (``envtool: error: <command>:
+<problem> (see 'envtool <command> --help')``), instead of click's three-line
+usage block. Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
@@ -38,12 +40,41 @@ class LazyGroup(click.Group):
         module, attr = target.split(":")
         return getattr(importlib.import_module(module), attr)
 
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as exc:
+            raise _one_line_usage(exc) from None
+
     def invoke(self, ctx):
         try:
             return super().invoke(ctx)
+        except click.UsageError as exc:
+            raise _one_line_usage(exc) from None
         except EnvtoolError as exc:
-            click.echo(f"envtool: error: {exc}", err=True)
+            click.echo(f"envtool: error: {one_line(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
+
+
+class OneLineUsageError(click.ClickException):
+    """A usage error click found while parsing, shown on one line (exit code 2)."""
+
+    exit_code = 2
+
+    def show(self, file=None):
+        click.echo(f"envtool: error: {one_line(self.message)}", err=True)
+
+
+def _one_line_usage(exc: click.UsageError) -> click.ClickException:
+    if isinstance(exc, click.exceptions.NoArgsIsHelpError):
+        return exc
+    where = exc.ctx.command_path if exc.ctx is not None else "envtool"
+    return OneLineUsageError(f"{where}: {exc.format_message()} (see '{where} --help')")
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line: line breaks (from a file name, say) shown as ``\\n``."""
+    return message.replace("\r", "\\r").replace("\n", "\\n")
 
 
 def _module_exists(target: str) -> bool:
