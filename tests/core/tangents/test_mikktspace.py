@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ASSETS as _ASSETS
 from _paths import TESTS as _TESTS
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -24,7 +25,7 @@ from envtool.core.tangents.mikktspace import (
 from envtool.errors import InvalidInputError, ParameterError
 
 TESTS = _TESTS
-ASSETS = TESTS.parents[0] / ".." / "shared" / "assets"
+ASSETS = _ASSETS
 MIRROR_TEST = ASSETS / "meshes" / "NormalTangentMirrorTest" / "NormalTangentMirrorTest.gltf"
 METHODS = ("mikktspace", "lengyel")
 
