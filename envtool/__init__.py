@@ -10,6 +10,7 @@ The Python API works on arrays (channels last, float32 images):
 - ``height_to_normals`` (``envtool.core.normals.height``)
 - ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
 - ``over`` (``envtool.core.render.blend``)
+- ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -35,6 +36,7 @@ _API = {
     "height_to_normals": "envtool.core.normals.height",
     "vertex_tangents": "envtool.core.tangents.mikktspace",
     "over": "envtool.core.render.blend",
+    "tangents": "envtool.pipelines.tangents",
 }
 
 __all__ = sorted(_API)

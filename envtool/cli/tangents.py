@@ -1,15 +1,12 @@
-"""``envtool tangents``: per-vertex tangents for a mesh, written as glTF 2.0."""
+"""``envtool tangents``: TANGENT for the primitives of a glTF scene that need it."""
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 import click
-import numpy as np
 
-from envtool.errors import InvalidInputError, ParameterError
+from envtool.cli import options
 
 METHODS = ("mikktspace", "lengyel")
 
@@ -22,121 +19,99 @@ METHODS = ("mikktspace", "lengyel")
     "output_path",
     required=True,
     type=click.Path(dir_okay=False, path_type=Path),
-    help="Output glTF 2.0 file: .glb (binary) or .gltf (one JSON file).",
+    help="Output glTF 2.0: .glb (images embedded) or .gltf (external images kept beside it).",
 )
 @click.option(
     "--method",
     type=click.Choice(METHODS),
     default="mikktspace",
     show_default=True,
-    help="mikktspace: the reference tangent space of bakers and glTF; "
-    "lengyel: the per-triangle formula, faster, not the same at seams.",
+    help="mikktspace: the tangent space of bakers and glTF; lengyel: the per-triangle "
+    "formula (Lengyel 2001), not the same at seams.",
+)
+@click.option(
+    "--all",
+    "all_primitives",
+    is_flag=True,
+    help="Tangents for every triangle primitive, not only those whose material has a "
+    "normal texture.",
+)
+@click.option(
+    "--keep-existing",
+    is_flag=True,
+    help="Leave primitives that already have TANGENT as they are (default: recompute them).",
+)
+@click.option(
+    "--fix-nonfinite",
+    is_flag=True,
+    help="Replace NaN and infinite positions, normals and UVs instead of refusing the file.",
 )
 @click.option(
     "--unwrap",
     is_flag=True,
-    help="Generate UVs with xatlas (needed when the mesh has none; replaces "
-    "the file's UVs otherwise).",
+    help="Generate UVs with xatlas for an OBJ, PLY or OFF (materials are then dropped).",
 )
 @click.option(
-    "--report",
-    "show_report",
-    is_flag=True,
-    help="Print a summary of the mesh and what was done on stdout.",
+    "--report", "show_report", is_flag=True, help="Print what was done to every primitive."
 )
-@click.option(
-    "--json", "as_json", is_flag=True, help="Print the summary as one JSON object on stdout."
-)
+@options.as_json
 def tangents(
-    input_path: Path, output_path: Path, method: str, unwrap: bool, show_report: bool, as_json: bool
+    input_path: Path,
+    output_path: Path,
+    method: str,
+    all_primitives: bool,
+    keep_existing: bool,
+    fix_nonfinite: bool,
+    unwrap: bool,
+    show_report: bool,
+    as_json: bool,
 ):
-    """Compute MikkTSpace (or Lengyel) tangents of INPUT and write them to a glTF.
+    """Add TANGENT to a glTF scene (or OBJ/PLY/OFF) and keep everything else.
 
-    INPUT is OBJ, PLY, OFF, glTF or GLB. Normals come from the file, or are
-    computed (angle-weighted smooth) when it has none; UVs come from the file
-    or from --unwrap. The output keeps POSITION, NORMAL and TEXCOORD_0, adds a
-    TANGENT (VEC4, w = +-1) and splits vertices only where the tangent frame
-    differs. Materials are not copied.
+    A primitive gets MikkTSpace tangents when its material has a normal texture,
+    from the UV set that texture reads (KHR_texture_transform applied); others
+    only with --all. Every scene, node, material, texture, image, animation,
+    skin, morph target and extension is written back; vertices are split only
+    where the tangent frame differs. A mesh file without materials gets tangents
+    everywhere. The output container follows the extension of --output.
 
     Exit codes: 0 ok, 1 bad input or unreadable file, 2 usage error.
     """
-    from envtool.core.tangents.mikktspace import angle_weighted_normals, vertex_tangents
-    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, split_corners, unwrap_uvs, write_gltf
+    from envtool.pipelines.report import to_json
+    from envtool.pipelines.tangents import tangents as run
 
-    if output_path.suffix.lower() not in GLTF_EXTENSIONS:
-        raise ParameterError(f"--output must end in .glb or .gltf; got {output_path.name!r}")
-    if input_path.exists() and output_path.exists() and os.path.samefile(input_path, output_path):
-        raise ParameterError(
-            f"--output {str(output_path)!r} is the input file; choose another output path"
-        )
-    mesh = load_mesh(input_path)
-    if unwrap:
-        mesh = unwrap_uvs(mesh)
-    if mesh.uvs is None:
-        raise InvalidInputError(
-            "the mesh has no texture coordinates, and tangents follow the UVs; add --unwrap "
-            "to generate UVs with xatlas",
-            path=str(input_path),
-        )
-    normals = mesh.normals
-    normals_source = mesh.normals_source
-    if normals is None:
-        normals = angle_weighted_normals(mesh.positions, mesh.faces)
-        normals_source = "computed"
-    result = vertex_tangents(mesh.positions, normals, mesh.uvs, mesh.faces, method=method)
-    rep = result.report
-    corners = mesh.faces.reshape(-1)
-    corner_positions = mesh.positions[corners]
-    corner_uvs = mesh.uvs[corners]
-    # weld on the values as written (float32), so that equal frames become one vertex
-    written = [
-        corner_positions,
-        result.normals.astype(np.float32),
-        corner_uvs.astype(np.float32),
-        result.tangents.astype(np.float32),
-    ]
-    first, out_faces = split_corners(*written)
-    write_gltf(
+    report = run(
+        input_path,
         output_path,
-        corner_positions[first],
-        result.normals[first],
-        corner_uvs[first],
-        result.tangents[first],
-        out_faces,
-        generator="envtool tangents",
+        method=method,
+        all_primitives=all_primitives,
+        keep_existing=keep_existing,
+        fix_nonfinite=fix_nonfinite,
+        unwrap=unwrap,
     )
-    summary = {
-        "input": str(input_path),
-        "output": str(output_path),
-        "method": method,
-        "triangles": rep.triangles,
-        "corners": rep.corners,
-        "vertices_in": int(len(mesh.positions)),
-        "vertices_out": int(len(first)),
-        "welded_vertices": rep.welded_vertices,
-        "degenerate_triangles": rep.degenerate_triangles,
-        "zero_uv_area_triangles": rep.zero_uv_area_triangles,
-        "mirrored_triangles": rep.mirrored_triangles,
-        "default_tangent_corners": rep.default_tangent_corners,
-        "repaired_normals": rep.repaired_normals,
-        "max_abs_tangent_dot_normal": rep.max_abs_tangent_dot_normal,
-        "normals": normals_source,
-        "uvs": mesh.uvs_source,
-        "problems": rep.problems(),
-    }
     if as_json:
-        click.echo(json.dumps(summary, indent=2))
-    elif show_report:
-        width = max(len(k) for k in summary)
-        for key, value in summary.items():
-            if key == "problems":
-                value = "; ".join(value) if value else "none"
-            elif isinstance(value, float):
-                value = f"{value:.3g}"
-            click.echo(f"{key.replace('_', ' '):<{width}}  {value}")
-    else:
-        problems = summary["problems"]
-        click.echo(
-            f"wrote {output_path}: {rep.triangles} triangles, {len(first)} vertices, "
-            f"{method} tangents" + (f" ({len(problems)} problem(s): --report)" if problems else "")
-        )
+        click.echo(to_json(report))
+        return
+    summary = report.as_dict()
+    if show_report:
+        for p in summary["primitives"]:
+            line = f"mesh {p['mesh']} primitive {p['primitive']}: {p['status']}"
+            if p["reason"]:
+                line += f" ({p['reason']})"
+            if p["status"] in ("added", "recomputed"):
+                line += (
+                    f", TEXCOORD_{p['texcoord']}, {p['triangles']} triangles, "
+                    f"{p['vertices_in']} -> {p['vertices_out']} vertices"
+                )
+                if p["changed_corners"] is not None:
+                    line += f", {p['changed_corners']} corners changed > 1 deg"
+            click.echo(line)
+        for note in summary["problems"]:
+            click.echo(f"note: {note}")
+    problems = summary["problems"]
+    click.echo(
+        f"wrote {output_path}: tangents on {summary['primitives_with_tangents']} of "
+        f"{len(summary['primitives'])} primitive(s), {summary['triangles']} triangles, "
+        f"{method}"
+        + (f" ({len(problems)} note(s): --report)" if problems and not show_report else "")
+    )

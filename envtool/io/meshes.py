@@ -9,9 +9,9 @@ called directly so that none of trimesh's gaps get in the way:
   the file's vertex normals, and ``maintain_order=True`` merges OBJ corners by
   position index and so loses UV seams; the loader's own output keeps both.
 * glTF: trimesh reads ``TEXCOORD_0`` only when the primitive has a material and
-  drops ``TANGENT``. envtool reads glTF primitives itself (:func:`read_gltf`):
-  every triangle primitive of the default scene, with node transforms applied,
-  ``TEXCOORD_0`` whether or not there is a material.
+  drops ``TANGENT``. envtool reads glTF itself (:mod:`envtool.io.gltf`;
+  :func:`read_gltf` is :func:`envtool.io.gltf.read_triangles`): every triangle
+  primitive of the default scene, with node transforms applied.
 
 UVs are returned with ``v`` up, trimesh's and MikkTSpace's convention: a glTF
 ``TEXCOORD_0`` ``(u, v)`` becomes ``(u, 1 - v)``; OBJ ``vt`` is already ``v`` up.
@@ -46,7 +46,6 @@ __all__ = [
     "load_mesh",
     "unwrap_uvs",
     "read_gltf",
-    "GltfPrimitive",
     "write_gltf",
     "split_corners",
 ]
@@ -170,219 +169,16 @@ def _combine(path, positions, normals, uvs, faces) -> MeshData:
 
 # ------------------------------------------------------------------- glTF reader
 
-_COMPONENT = {
-    5120: np.int8,
-    5121: np.uint8,
-    5122: np.int16,
-    5123: np.uint16,
-    5125: np.uint32,
-    5126: np.float32,
-}
-_COMPRESSION_EXTENSIONS = {
-    "KHR_draco_mesh_compression",
-    "EXT_meshopt_compression",
-    "KHR_meshopt_compression",
-}
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
+def read_gltf(path: str | os.PathLike) -> list:
+    """Every triangle primitive of a glTF file's default scene, in world space.
 
-@dataclass
-class GltfPrimitive:
-    """One triangle primitive of a glTF file, in world space.
-
-    Attributes
-    ----------
-    attributes : dict of str to ndarray
-        ``POSITION`` ``(V, 3)``, ``NORMAL``, ``TANGENT`` ``(V, 4)``, ``TEXCOORD_0``
-        ``(V, 2)`` as stored (glTF ``v`` down), float64; normalised integer
-        texture coordinates are scaled to ``[0, 1]``. Positions, normals and
-        tangents have the node's world transform applied.
-    faces : ndarray, shape ``(F, 3)``, int64
-    has_material : bool
+    The same as :func:`envtool.io.gltf.read_triangles` (the one glTF flattener),
+    kept under this name for the callers that use it.
     """
+    from envtool.io.gltf.flatten import read_triangles
 
-    attributes: dict
-    faces: np.ndarray
-    has_material: bool
-
-
-def _gltf_document(path: Path) -> tuple[dict, list[bytes]]:
-    data = path.read_bytes()
-    chunk_bin = None
-    if data[:4] == b"glTF":
-        if len(data) < 20:
-            raise MeshIOError("truncated GLB header", path=str(path))
-        _, _, length = struct.unpack_from("<III", data, 0)
-        pos = 12
-        doc = None
-        while pos + 8 <= min(length, len(data)):
-            chunk_len, chunk_type = struct.unpack_from("<II", data, pos)
-            body = data[pos + 8 : pos + 8 + chunk_len]
-            if chunk_type == 0x4E4F534A:
-                doc = json.loads(body.decode("utf-8"))
-            elif chunk_type == 0x004E4942:
-                chunk_bin = body
-            pos += 8 + chunk_len
-        if doc is None:
-            raise MeshIOError("the GLB has no JSON chunk", path=str(path))
-    else:
-        doc = json.loads(data.decode("utf-8"))
-    buffers = []
-    for i, buf in enumerate(doc.get("buffers", [])):
-        uri = buf.get("uri")
-        if uri is None:
-            if chunk_bin is None:
-                raise MeshIOError(
-                    f"buffer {i} has no uri and there is no GLB chunk", path=str(path)
-                )
-            buffers.append(chunk_bin)
-        elif uri.startswith("data:"):
-            buffers.append(base64.b64decode(uri.split(",", 1)[1]))
-        else:
-            from urllib.parse import unquote
-
-            target = path.parent / unquote(uri)
-            if not target.is_file():
-                raise MeshIOError(
-                    f"the buffer file {uri!r} it refers to is missing", path=str(path)
-                )
-            buffers.append(target.read_bytes())
-    return doc, buffers
-
-
-def _accessor(doc, buffers, index: int, path: Path) -> np.ndarray:
-    acc = doc["accessors"][index]
-    if "sparse" in acc:
-        raise MeshIOError(f"accessor {index} is sparse, which is not supported", path=str(path))
-    dtype = np.dtype(_COMPONENT[acc["componentType"]])
-    width = _WIDTH[acc["type"]]
-    count = acc["count"]
-    if "bufferView" not in acc:
-        return np.zeros((count, width), dtype=np.float64)
-    view = doc["bufferViews"][acc["bufferView"]]
-    buf = buffers[view["buffer"]]
-    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-    element = dtype.itemsize * width
-    stride = view.get("byteStride") or element
-    need = start + stride * (count - 1) + element if count else start
-    if need > len(buf):
-        raise MeshIOError(f"accessor {index} runs past the end of its buffer", path=str(path))
-    raw = np.ndarray(
-        shape=(count, width),
-        dtype=dtype.newbyteorder("<"),
-        buffer=buf,
-        offset=start,
-        strides=(stride, dtype.itemsize),
-    )
-    out = raw.astype(np.float64)
-    if acc.get("normalized") and dtype.kind in "iu":
-        info = np.iinfo(dtype)
-        out = np.maximum(out / info.max, -1.0)
-    return out
-
-
-def _node_matrix(node: dict) -> np.ndarray:
-    if "matrix" in node:
-        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T
-    t = np.asarray(node.get("translation", [0, 0, 0]), dtype=np.float64)
-    x, y, z, w = node.get("rotation", [0, 0, 0, 1])
-    s = np.asarray(node.get("scale", [1, 1, 1]), dtype=np.float64)
-    r = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-    m = np.eye(4)
-    m[:3, :3] = r * s[None, :]
-    m[:3, 3] = t
-    return m
-
-
-def read_gltf(path: str | os.PathLike) -> list[GltfPrimitive]:
-    """Every triangle primitive of a glTF 2.0 file's default scene, in world space.
-
-    Nodes are visited depth first in the order the scene lists them; a node's
-    world matrix is applied to ``POSITION``, its inverse transpose to ``NORMAL``
-    and its linear part to ``TANGENT`` ``xyz``; a mirroring matrix reverses the
-    winding back to counter-clockwise. Primitives with another ``mode`` than
-    triangles (4) are skipped.
-
-    Raises
-    ------
-    MeshIOError
-    """
-    path = Path(os.fspath(path))
-    try:
-        doc, buffers = _gltf_document(path)
-    except MeshIOError:
-        raise
-    except (ValueError, KeyError, UnicodeDecodeError, struct.error) as exc:
-        raise MeshIOError(f"not a valid glTF file ({exc})", path=str(path)) from exc
-    compressed = sorted(set(doc.get("extensionsRequired", [])) & _COMPRESSION_EXTENSIONS)
-    if compressed:
-        raise MeshIOError(
-            f"the file needs the extension {compressed[0]} (compressed geometry), which "
-            "envtool does not decode; decompress it first (e.g. gltf-transform copy)",
-            path=str(path),
-        )
-    nodes = doc.get("nodes", [])
-    scenes = doc.get("scenes", [])
-    if scenes:
-        roots = scenes[doc.get("scene", 0)].get("nodes", [])
-    else:
-        roots = list(range(len(nodes)))
-    out: list[GltfPrimitive] = []
-
-    def visit(index: int, parent: np.ndarray, depth: int) -> None:
-        if depth > 64:
-            raise MeshIOError("the node hierarchy is deeper than 64 (a cycle?)", path=str(path))
-        node = nodes[index]
-        world = parent @ _node_matrix(node)
-        if "mesh" in node:
-            for prim in doc["meshes"][node["mesh"]].get("primitives", []):
-                if prim.get("mode", 4) != 4:
-                    continue
-                attrs = {}
-                for name in ("POSITION", "NORMAL", "TANGENT", "TEXCOORD_0"):
-                    if name in prim["attributes"]:
-                        attrs[name] = _accessor(doc, buffers, prim["attributes"][name], path)
-                if "POSITION" not in attrs:
-                    continue
-                n_vertices = len(attrs["POSITION"])
-                if "indices" in prim:
-                    faces = _accessor(doc, buffers, prim["indices"], path).astype(np.int64)
-                else:
-                    faces = np.arange(n_vertices, dtype=np.int64)
-                faces = faces.reshape(-1)
-                faces = faces[: len(faces) // 3 * 3].reshape(-1, 3)
-                linear = world[:3, :3]
-                if not np.allclose(world, np.eye(4)):
-                    attrs["POSITION"] = attrs["POSITION"] @ linear.T + world[:3, 3]
-                    if "NORMAL" in attrs:
-                        nrm = attrs["NORMAL"] @ np.linalg.inv(linear)
-                        attrs["NORMAL"] = nrm / np.maximum(
-                            np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300
-                        )
-                    if "TANGENT" in attrs:
-                        t = attrs["TANGENT"][:, :3] @ linear.T
-                        t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-                        attrs["TANGENT"] = np.concatenate([t, attrs["TANGENT"][:, 3:]], axis=1)
-                    if np.linalg.det(linear) < 0:
-                        faces = faces[:, ::-1].copy()
-                out.append(GltfPrimitive(attrs, faces, "material" in prim))
-        for child in node.get("children", []):
-            visit(child, world, depth + 1)
-
-    try:
-        for root in roots:
-            visit(root, np.eye(4), 0)
-    except (KeyError, IndexError, TypeError, ValueError) as exc:
-        if isinstance(exc, MeshIOError):
-            raise
-        raise MeshIOError(f"malformed glTF ({type(exc).__name__}: {exc})", path=str(path)) from exc
-    return out
+    return read_triangles(path)
 
 
 def _load_gltf_mesh(path: Path) -> MeshData:
@@ -441,28 +237,10 @@ def unwrap_uvs(mesh: MeshData) -> MeshData:
 
 
 def split_corners(*corner_arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices of a per-corner mesh: corners with equal attributes welded.
+    """:func:`envtool.core.tangents.mesh.split_corners` (welding lives in the core)."""
+    from envtool.core.tangents.mesh import split_corners as weld
 
-    Parameters
-    ----------
-    *corner_arrays : ndarray, shape ``(3 F, k_i)``
-        Per-corner attributes, compared exactly (as the values to be written).
-
-    Returns
-    -------
-    first_corner : ndarray of int64, shape ``(V,)``
-        For each output vertex, the first corner that has its attributes (output
-        vertices are in order of first appearance).
-    faces : ndarray of int64, shape ``(F, 3)``
-        Output vertex of every corner.
-    """
-    from envtool.core.tangents.mikktspace import weld_rows
-
-    table = np.concatenate([np.asarray(a, dtype=np.float64) for a in corner_arrays], axis=1)
-    ids, count = weld_rows(table)
-    first = np.zeros(count, dtype=np.int64)
-    first[ids[::-1]] = np.arange(len(ids) - 1, -1, -1)
-    return first, ids.reshape(-1, 3)
+    return weld(*corner_arrays)
 
 
 def _local_origin(positions: np.ndarray) -> np.ndarray:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import ASSETS as _ASSETS
 from _paths import TESTS as _TESTS
 from gltf_validator import validator_report
 
@@ -20,7 +21,7 @@ from envtool.io.meshes import (
 )
 
 TESTS = _TESTS
-ASSETS = TESTS.parents[0] / ".." / "shared" / "assets"
+ASSETS = _ASSETS
 MESHES = ASSETS / "meshes"
 
 
