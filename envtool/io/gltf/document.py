@@ -195,6 +195,23 @@ def _check_shape(doc: dict, path: Path) -> None:
     for i, image in enumerate(doc.get("images", [])):
         if "bufferView" in image:
             index(image["bufferView"], "bufferViews", f"images[{i}].bufferView")
+    for i, texture in enumerate(doc.get("textures", [])):
+        for name, array in (("source", "images"), ("sampler", "samplers")):
+            if name in texture:
+                index(texture[name], array, f"textures[{i}].{name}")
+    for i, material in enumerate(doc.get("materials", [])):
+        for where, info in _texture_infos(material, f"materials[{i}]"):
+            index(info.get("index"), "textures", f"{where}.index")
+
+
+def _texture_infos(value, where: str):
+    """``(where, textureInfo)`` of every ``...Texture`` object in a material (extensions too)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if key.endswith("Texture") and isinstance(item, dict):
+                yield f"{where}.{key}", item
+            elif isinstance(item, dict):
+                yield from _texture_infos(item, f"{where}.{key}")
 
 
 def _list(value, where: str, bad) -> list:
