@@ -165,7 +165,7 @@ def main() -> None:
     for label, src in files.items():
         ours, theirs = src.parent / "envtool.glb", src.parent / "gltf-transform.glb"
         envtool_cmd = [sys.executable, "-m", "envtool", "tangents", str(src), "-o", str(ours)]
-        gt_cmd = [str(GLTF_TRANSFORM), "tangents", str(src), str(theirs)]
+        gt_cmd = [str(GLTF_TRANSFORM), "tangents", str(src), str(theirs), "--overwrite"]
         times = {"envtool": [], "gltf-transform": []}
         for _ in range(opts.repeat):
             for name, command in (("envtool", envtool_cmd), ("gltf-transform", gt_cmd)):
@@ -183,7 +183,8 @@ def main() -> None:
         f"Machine: {cpu_model()}, {os.cpu_count()} cores, 24 GiB. Date: "
         f"{datetime.date.today().isoformat()}; load average at the end {os.getloadavg()[0]:.1f} "
         "(shared machine). Script: `benchmarks/bench_tangents_scene.py`; gltf-transform is npm "
-        "`@gltf-transform/cli` 4.5.1 (MikkTSpace in WebAssembly).",
+        "`@gltf-transform/cli` 4.5.1 (MikkTSpace in WebAssembly), run with `--overwrite` so that "
+        "both recompute existing tangents (envtool's default; gltf-transform's default keeps them).",
         "",
         f"Whole processes, run alternately, median of {opts.repeat}; peak RSS from GNU `time -f %M`. "
         "Agreement: share of corners whose tangents are within 0.1 degree with equal w, per "

@@ -21,7 +21,7 @@ from envtool.core.tangents.mikktspace import vertex_tangents
 from envtool.errors import InvalidInputError
 from envtool.io.gltf.accessors import accessor_raw, accessor_values, add_accessor
 from envtool.io.gltf.document import GltfDocument
-from envtool.io.gltf.flatten import triangle_indices
+from envtool.io.gltf.flatten import check_attributes, triangle_indices
 
 __all__ = ["PrimitiveOutcome", "normal_texture_uv", "edit_primitive"]
 
@@ -143,6 +143,7 @@ def edit_primitive(
         if needed not in attributes:
             outcome.status, outcome.reason = "skipped", why
             return outcome
+    check_attributes(document, prim, where, replaced=("TANGENT",))
     positions = accessor_values(document, attributes["POSITION"])
     n_vertices = len(positions)
     faces = triangle_indices(document, prim, n_vertices)
@@ -179,14 +180,14 @@ def edit_primitive(
     if old is not None:
         outcome.status = "recomputed"
         before = accessor_values(document, old)
-        if before.shape[1] == 4:
+        if before.shape == (n_vertices, 4):
             before = before[corner_vertex]
             cos = np.einsum("ij,ij->i", _unit32(before[:, :3]), corner_tangents[:, :3])
             turned = cos < np.cos(np.radians(1.0))
             flipped = np.sign(before[:, 3]) != corner_tangents[:, 3]
             outcome.changed_corners = int(np.count_nonzero(turned | flipped))
         else:
-            outcome.notes.append("the old TANGENT was not VEC4 and was replaced")
+            outcome.notes.append("the old TANGENT was not VEC4 of one per vertex; replaced")
             outcome.changed_corners = len(corner_vertex)
 
     first, new_faces = split_corners(corner_vertex[:, None], corner_tangents)

@@ -287,7 +287,8 @@ def test_out_of_range_indices_and_short_accessors(tmp_path):
     with pytest.raises(MeshIOError, match="does not exist"):
         read_triangles(src)
     doc = json.loads(src.read_text())
-    doc["accessors"][0]["count"] = 400  # POSITION longer than its view
+    for i in range(3):  # POSITION, NORMAL and TEXCOORD_0 longer than their views
+        doc["accessors"][i]["count"] = 400
     src.write_text(json.dumps(doc))
     with pytest.raises(MeshIOError, match="runs past the end"):
         envtool.tangents(src, tmp_path / "o.glb")
@@ -303,6 +304,18 @@ def test_vec3_tangent_is_replaced_and_reported(tmp_path):
     assert report["primitives"][0]["status"] == "recomputed"
     assert any("not VEC4" in note for note in report["problems"])
     np.testing.assert_allclose(corner_tangents(out), np.tile([1, 0, 0, 1], (6, 1)), atol=1e-6)
+    with pytest.raises(MeshIOError, match="TANGENT is VEC3; glTF requires VEC4"):
+        read_triangles(src)  # what check and preview read
+
+
+def test_short_attribute_is_refused(tmp_path):
+    document = quad_document(tmp_path)
+    prim = document.json["meshes"][0]["primitives"][0]
+    prim["attributes"]["TEXCOORD_1"] = add_accessor(document, QUAD_UV[:2].copy(), target=34962)
+    src = write(document, tmp_path / "s.glb")
+    for call in (read_triangles, lambda path: envtool.tangents(path, tmp_path / "o.glb")):
+        with pytest.raises(MeshIOError, match="TEXCOORD_1 has 2 elements but POSITION has 4"):
+            call(src)
 
 
 def test_glb_embeds_images_and_gltf_keeps_them_resolvable(tmp_path):

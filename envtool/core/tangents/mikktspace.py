@@ -278,9 +278,10 @@ def _reference_cosines(mesh: PreparedMesh, corners: np.ndarray) -> tuple[np.ndar
 
     ``vOs`` and ``vOt`` of each corner's triangle, scaled, projected on the
     corner's tangent plane and normalised in float32 with the reference's exact
-    sequence of operations; returns the ``(m, m)`` float32 matrices of their dot
-    products. Its subgroup test ``cos <= -1`` is only met by exact symmetry, and
-    single-precision rounding decides it, so it is replayed here to the bit.
+    sequence of operations; returns the two ``(m, 3)`` float32 arrays, whose dot
+    products :func:`_cosines` takes. Its subgroup test ``cos <= -1`` is only met
+    by exact symmetry, and single-precision rounding decides it, so it is
+    replayed here to the bit.
     """
     f32 = np.float32
     tri = corners // 3
@@ -310,12 +311,18 @@ def _reference_cosines(mesh: PreparedMesh, corners: np.ndarray) -> tuple[np.ndar
         inverse = f32(1) / np.where(nonzero, length(v), f32(1))
         return np.where(nonzero[:, None], inverse[:, None] * v, v)
 
-    def cosines(a):
-        return (a[:, None, 0] * a[None, :, 0] + a[:, None, 1] * a[None, :, 1]) + (
-            a[:, None, 2] * a[None, :, 2]
-        )
+    return project(scaled(v_os)), project(scaled(v_ot))
 
-    return cosines(project(scaled(v_os))), cosines(project(scaled(v_ot)))
+
+def _cosines(rows: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """float32 dot products of ``rows`` with every row of ``a``, summed as the reference sums."""
+    return (rows[:, None, 0] * a[None, :, 0] + rows[:, None, 1] * a[None, :, 1]) + (
+        rows[:, None, 2] * a[None, :, 2]
+    )
+
+
+#: Rows of the pairwise cosine matrix evaluated at once (bounds memory to ~block * m).
+_COSINE_BLOCK = 1024
 
 
 def _split_antiparallel(flat_group, proj_s, v_ot, mesh, weights, group_with_any, n_groups):
@@ -355,12 +362,15 @@ def _split_antiparallel(flat_group, proj_s, v_ot, mesh, weights, group_with_any,
     members_all = idx[pick][order]
     bounds = np.flatnonzero(np.diff(g[pick][order])) + 1
     for members in np.split(members_all, bounds):
-        cos_s, cos_t = _reference_cosines(mesh, members)
-        compatible = (cos_s > -1.0) & (cos_t > -1.0)
-        if compatible.all():
-            continue
+        a_s, a_t = _reference_cosines(mesh, members)
         w = weights[members]
-        for row, corner in enumerate(members.tolist()):
-            sub = compatible[row]
-            overrides[corner] = (w[sub, None] * proj_s[members[sub]]).sum(axis=0)
+        for start in range(0, len(members), _COSINE_BLOCK):
+            block = slice(start, start + _COSINE_BLOCK)
+            compatible = (_cosines(a_s[block], a_s) > -1.0) & (_cosines(a_t[block], a_t) > -1.0)
+            # a corner compatible with its whole group keeps the group's sum
+            for row in np.flatnonzero(~compatible.all(axis=1)).tolist():
+                sub = compatible[row]
+                overrides[int(members[start + row])] = (w[sub, None] * proj_s[members[sub]]).sum(
+                    axis=0
+                )
     return overrides

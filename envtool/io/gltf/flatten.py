@@ -113,6 +113,42 @@ def triangle_indices(document: GltfDocument, prim: dict, n_vertices: int) -> np.
     return flat.reshape(-1, 3)
 
 
+_WIDTH_OF = {"POSITION": 3, "NORMAL": 3, "TANGENT": 4}
+
+
+def check_attributes(
+    document: GltfDocument, prim: dict, where: str, *, replaced: tuple[str, ...] = ()
+) -> int:
+    """The vertex count of a primitive; one-line error for a wrong type or count.
+
+    ``POSITION`` and ``NORMAL`` must be VEC3, ``TANGENT`` VEC4, ``TEXCOORD_n`` VEC2,
+    and every attribute as long as ``POSITION`` (glTF 2.0, section 3.7.2.1).
+    Attributes named in ``replaced`` (about to be rewritten) are not checked.
+    """
+    accessors = document.json.get("accessors", [])
+    attributes = prim["attributes"]
+    if "POSITION" not in attributes:
+        raise document.fail(f"{where} has no POSITION")
+    count = accessors[attributes["POSITION"]].get("count")
+    for name, index in attributes.items():
+        if name in replaced:
+            continue
+        acc = accessors[index]
+        width = _WIDTH_OF.get(name, 2 if name.startswith("TEXCOORD_") else None)
+        kind = acc.get("type")
+        if width is not None and kind != {2: "VEC2", 3: "VEC3", 4: "VEC4"}[width]:
+            raise document.fail(
+                f"{where}.attributes.{name} is {kind}; glTF requires "
+                f"{ {2: 'VEC2', 3: 'VEC3', 4: 'VEC4'}[width] }"
+            )
+        if acc.get("count") != count:
+            raise document.fail(
+                f"{where}.attributes.{name} has {acc.get('count')} elements but POSITION has "
+                f"{count}; every attribute needs one value per vertex"
+            )
+    return count
+
+
 def _cofactor(linear: np.ndarray) -> np.ndarray:
     """The normal matrix without an inverse: the cofactor of the linear part (works for scale 0)."""
     a, b, c = linear[:, 0], linear[:, 1], linear[:, 2]
@@ -151,6 +187,7 @@ def read_triangles(path: str | os.PathLike) -> list[GltfPrimitive]:
         for p, prim in enumerate(doc["meshes"][node["mesh"]].get("primitives", [])):
             if prim.get("mode", 4) != 4 or "POSITION" not in prim["attributes"]:
                 continue
+            check_attributes(document, prim, f"meshes[{node['mesh']}].primitives[{p}]")
             attrs = {}
             for name, index in prim["attributes"].items():
                 if name in ("POSITION", "NORMAL", "TANGENT") or name.startswith("TEXCOORD_"):
