@@ -335,3 +335,29 @@ def test_glb_embeds_images_and_gltf_keeps_them_resolvable(tmp_path):
     data = json.loads(gltf.read_text())["buffers"][0]["uri"]
     assert data.startswith("data:application/octet-stream;base64,")
     base64.b64decode(data.split(",", 1)[1], validate=True)
+
+
+def test_zero_scale_node_and_nonfinite_json(tmp_path):
+    document = quad_document(tmp_path)
+    document.json["nodes"] = [{"children": [1], "scale": [1, 0, 1]}, {"mesh": 0}]
+    document.json["scenes"] = [{"nodes": [0]}]
+    src = write(document, tmp_path / "flat.gltf")
+    (prim,) = read_triangles(src)  # no LinAlgError: the normal matrix is the cofactor
+    assert np.isfinite(prim.attributes["NORMAL"]).all()
+    np.testing.assert_array_equal(prim.attributes["POSITION"][:, 1], 0)
+    text = src.read_text().replace(
+        '"scale": [\n        1,\n        0,', '"scale": [\n        NaN,\n        0,'
+    )
+    assert "NaN" in text
+    src.write_text(text)
+    with pytest.raises(MeshIOError, match="NaN"):
+        read_document(src)
+
+
+def test_indices_not_a_multiple_of_three(tmp_path):
+    document = quad_document(tmp_path)
+    prim = document.json["meshes"][0]["primitives"][0]
+    prim["indices"] = add_accessor(document, np.array([0, 1, 2, 3], np.uint16), target=34963)
+    src = write(document, tmp_path / "four.glb")
+    with pytest.raises(MeshIOError, match="not a multiple of 3"):
+        envtool.tangents(src, tmp_path / "o.glb")
