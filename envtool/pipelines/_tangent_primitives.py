@@ -190,10 +190,17 @@ def edit_primitive(
             outcome.notes.append("the old TANGENT was not VEC4 of one per vertex; replaced")
             outcome.changed_corners = len(corner_vertex)
 
-    first, new_faces = split_corners(corner_vertex[:, None], corner_tangents)
-    source = corner_vertex[first]
-    vertex_tangent = corner_tangents[first]
-    unchanged_layout = len(source) == n_vertices and np.array_equal(source, np.arange(n_vertices))
+    # where every corner of a vertex got the same tangent nothing is split and the
+    # primitive keeps its accessors (vertices no triangle uses get the +x default)
+    vertex_tangent = np.tile(np.array([1, 0, 0, 1], np.float32), (n_vertices, 1))
+    vertex_tangent[corner_vertex] = corner_tangents
+    unchanged_layout = np.array_equal(vertex_tangent[corner_vertex], corner_tangents)
+    if unchanged_layout:
+        source, new_corner_vertex = np.arange(n_vertices), corner_vertex
+    else:
+        first, new_faces = split_corners(corner_vertex[:, None], corner_tangents)
+        source, vertex_tangent = corner_vertex[first], corner_tangents[first]
+        new_corner_vertex = new_faces.reshape(-1)
     if unchanged_layout:
         for name, values in fixed.items():
             attributes[name] = _replace(document, attributes[name], values, name)
@@ -218,7 +225,7 @@ def edit_primitive(
             )
         index_type = np.uint16 if len(source) < 65535 else np.uint32
         prim["indices"] = add_accessor(
-            document, new_faces.reshape(-1).astype(index_type), target=_INDEX_TARGET
+            document, new_corner_vertex.astype(index_type), target=_INDEX_TARGET
         )
     attributes["TANGENT"] = add_accessor(document, vertex_tangent, target=_VERTEX_TARGET)
     outcome.vertices_out = len(source)
@@ -226,7 +233,7 @@ def edit_primitive(
         document,
         prim,
         source,
-        first,
+        new_corner_vertex,
         positions,
         normals,
         uv_up,
@@ -253,7 +260,7 @@ def _morph_targets(
     document,
     prim,
     source,
-    first,
+    corner_vertex,
     positions,
     normals,
     uv_up,
@@ -291,7 +298,9 @@ def _morph_targets(
                 )
         if "POSITION" in target or "NORMAL" in target:
             moved = vertex_tangents(moved_p, moved_n, uv_up, faces, method=method)
-            delta = _tangent32(moved.tangents)[first][:, :3] - tangents[:, :3]
+            morphed = tangents.copy()  # vertices no triangle uses: no change
+            morphed[corner_vertex] = _tangent32(moved.tangents)
+            delta = morphed[:, :3] - tangents[:, :3]
             target["TANGENT"] = add_accessor(
                 document, delta.astype(np.float32), target=_VERTEX_TARGET
             )
