@@ -31,6 +31,7 @@ to 2x with it. Compute timings are best of 3 in one process.
 | bake-normals | whole process peak <= 4 x the float32 output | 339-403 MiB = 1.8-2.1 x | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 1.3 s | PASS |
+| tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 4.29 s vs 6.14 s = 0.70 x (455 vs 346 MiB; 2026-12-16, load 8.4) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.054-0.063 s | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.47 s (0.71 s with frame lines) | PASS |
 
