@@ -27,17 +27,13 @@ byte for byte the same on every run.
 
 from __future__ import annotations
 
-import base64
-import json
 import os
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from envtool.errors import MeshIOError
-from envtool.io.atomic import atomic_path
 
 __all__ = [
     "MESH_EXTENSIONS",
@@ -243,18 +239,6 @@ def split_corners(*corner_arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return weld(*corner_arrays)
 
 
-def _local_origin(positions: np.ndarray) -> np.ndarray:
-    """A node translation that keeps float32 positions precise far from 0."""
-    if positions.size == 0:
-        return np.zeros(3)
-    lo, hi = positions.min(axis=0), positions.max(axis=0)
-    centre = 0.5 * (lo + hi)
-    extent = float(np.max(hi - lo))
-    if float(np.max(np.abs(centre))) <= 16.0 * max(extent, 1e-30):
-        return np.zeros(3)
-    return np.round(centre)  # whole units: exact in the JSON and in float64
-
-
 def write_gltf(
     path: str | os.PathLike,
     positions: np.ndarray,
@@ -296,111 +280,56 @@ def write_gltf(
     MeshIOError
         Unknown extension, folder missing or not writable.
     """
+    from envtool.core.tangents.mesh import tangent32, unit32
+    from envtool.io.gltf import GltfDocument, add_accessor, read_document, write_document
+    from envtool.io.gltf.from_mesh import local_origin
+
     path = Path(os.fspath(path))
-    ext = path.suffix.lower()
-    if ext not in GLTF_EXTENSIONS:
+    if path.suffix.lower() not in GLTF_EXTENSIONS:
+        ext = path.suffix.lower()
         raise MeshIOError(
             f"the output must be .glb or .gltf; got {ext or '(no extension)'!r}",
             path=str(path),
         )
     positions = np.asarray(positions, dtype=np.float64)
-    origin = _local_origin(positions)
-    pos32 = (positions - origin).astype(np.float32)
-    nrm32 = _unit32(normals)
-    tan = np.asarray(tangents, dtype=np.float64)
-    tan32 = np.concatenate(
-        [_unit32(tan[:, :3]), np.where(tan[:, 3:] < 0, -1.0, 1.0).astype(np.float32)], axis=1
-    )
+    origin = local_origin(positions)
     uv = np.asarray(uvs, dtype=np.float64)
-    uv32 = np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1).astype(np.float32)
-    idx = np.ascontiguousarray(np.asarray(faces, dtype=np.uint32).reshape(-1))
-
-    blobs = [
-        ("POSITION", pos32, "VEC3", 34962),
-        ("NORMAL", nrm32, "VEC3", 34962),
-        ("TANGENT", tan32, "VEC4", 34962),
-        ("TEXCOORD_0", uv32, "VEC2", 34962),
-    ]
-    binary = bytearray()
-    views, accessors, attributes = [], [], {}
-    for name, array, kind, target in blobs:
-        data = np.ascontiguousarray(array, dtype="<f4").tobytes()
-        views.append(
-            {
-                "buffer": 0,
-                "byteOffset": len(binary),
-                "byteLength": len(data),
-                "byteStride": array.shape[1] * 4,
-                "target": target,
-            }
-        )
-        acc = {
-            "bufferView": len(views) - 1,
-            "componentType": 5126,
-            "count": int(array.shape[0]),
-            "type": kind,
-        }
-        if name == "POSITION" and array.shape[0]:
-            acc["min"] = [float(x) for x in array.min(axis=0)]
-            acc["max"] = [float(x) for x in array.max(axis=0)]
-        accessors.append(acc)
-        attributes[name] = len(accessors) - 1
-        binary += data
-    data = idx.astype("<u4").tobytes()
-    views.append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(data), "target": 34963})
-    accessors.append(
-        {
-            "bufferView": len(views) - 1,
-            "componentType": 5125,
-            "count": int(idx.size),
-            "type": "SCALAR",
-        }
+    document = GltfDocument(
+        json={"asset": {"version": "2.0", "generator": generator}},
+        buffers=[],
+        path=path.with_name(path.name + ".source"),
     )
-    binary += data
+    attributes = {
+        "POSITION": add_accessor(
+            document, (positions - origin).astype(np.float32), target=34962, bounds=True
+        ),
+        "NORMAL": add_accessor(document, unit32(normals), target=34962),
+        "TANGENT": add_accessor(document, tangent32(tangents), target=34962),
+        "TEXCOORD_0": add_accessor(
+            document, np.stack([uv[:, 0], 1.0 - uv[:, 1]], axis=1).astype(np.float32), target=34962
+        ),
+    }
+    indices = np.asarray(faces, dtype=np.uint32).reshape(-1)
     node: dict = {"mesh": 0}
     if np.any(origin != 0):
         node["translation"] = [float(x) for x in origin]
-    doc = {
-        "asset": {"version": "2.0", "generator": generator},
-        "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [node],
-        "meshes": [
-            {"primitives": [{"attributes": attributes, "indices": len(accessors) - 1, "mode": 4}]}
-        ],
-        "accessors": accessors,
-        "bufferViews": views,
-        "buffers": [{"byteLength": len(binary)}],
-    }
-    if ext == ".gltf":
-        doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
-            bytes(binary)
-        ).decode("ascii")
-        content = (json.dumps(doc, indent=1) + "\n").encode("utf-8")
-    else:
-        text = json.dumps(doc, separators=(",", ":")).encode("utf-8")
-        text += b" " * (-len(text) % 4)
-        binary += b"\0" * (-len(binary) % 4)
-        total = 12 + 8 + len(text) + 8 + len(binary)
-        content = (
-            struct.pack("<III", 0x46546C67, 2, total)
-            + struct.pack("<II", len(text), 0x4E4F534A)
-            + text
-            + struct.pack("<II", len(binary), 0x004E4942)
-            + bytes(binary)
-        )
-    with atomic_path(path, error_class=MeshIOError) as tmp:
-        try:
-            with open(tmp, "wb") as handle:
-                handle.write(content)
-        except OSError as exc:
-            raise MeshIOError(f"could not write the file ({exc.strerror})", path=str(path)) from exc
-    return doc
-
-
-def _unit32(v) -> np.ndarray:
-    """Unit vectors in float32 whose float32 length is 1 to within 1e-6."""
-    v = np.asarray(v, dtype=np.float64)
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    unit = np.where(length > 0, v / np.where(length > 0, length, 1.0), [[1.0, 0.0, 0.0]])
-    return unit.astype(np.float32)
+    document.json.update(
+        {
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [node],
+            "meshes": [
+                {
+                    "primitives": [
+                        {
+                            "attributes": attributes,
+                            "indices": add_accessor(document, indices, target=34963),
+                            "mode": 4,
+                        }
+                    ]
+                }
+            ],
+        }
+    )
+    write_document(document, path)
+    return read_document(path).json

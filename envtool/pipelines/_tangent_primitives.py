@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from envtool.core._shared.arrays import fix_nonfinite
-from envtool.core.tangents.mesh import split_corners
+from envtool.core.tangents.mesh import split_corners, tangent32, unit32
 from envtool.core.tangents.mikktspace import vertex_tangents
 from envtool.errors import InvalidInputError
 from envtool.io.gltf.accessors import accessor_raw, accessor_values, add_accessor
@@ -106,18 +106,6 @@ def _finite(document, values, what, where, fix):
     return fix_nonfinite(values), bad
 
 
-def _unit32(v: np.ndarray) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    unit = np.where(length > 0, v / np.where(length > 0, length, 1.0), [[1.0, 0.0, 0.0]])
-    return unit.astype(np.float32)
-
-
-def _tangent32(t: np.ndarray) -> np.ndarray:
-    return np.concatenate(
-        [_unit32(t[:, :3]), np.where(t[:, 3:] < 0, -1.0, 1.0).astype(np.float32)], axis=1
-    )
-
-
 def edit_primitive(
     document: GltfDocument,
     mesh: int,
@@ -173,7 +161,7 @@ def edit_primitive(
     uv_up = np.stack([uv_up[:, 0], 1.0 - uv_up[:, 1]], axis=1)  # glTF v down -> v up
     result = vertex_tangents(positions, normals, uv_up, faces, method=method)
     outcome.notes.extend(result.report.problems())
-    corner_tangents = _tangent32(result.tangents)
+    corner_tangents = tangent32(result.tangents)
     corner_vertex = faces.reshape(-1)
 
     old = attributes.get("TANGENT")
@@ -182,7 +170,7 @@ def edit_primitive(
         before = accessor_values(document, old)
         if before.shape == (n_vertices, 4):
             before = before[corner_vertex]
-            cos = np.einsum("ij,ij->i", _unit32(before[:, :3]), corner_tangents[:, :3])
+            cos = np.einsum("ij,ij->i", unit32(before[:, :3]), corner_tangents[:, :3])
             turned = cos < np.cos(np.radians(1.0))
             flipped = np.sign(before[:, 3]) != corner_tangents[:, 3]
             outcome.changed_corners = int(np.count_nonzero(turned | flipped))
@@ -299,7 +287,7 @@ def _morph_targets(
         if "POSITION" in target or "NORMAL" in target:
             moved = vertex_tangents(moved_p, moved_n, uv_up, faces, method=method)
             morphed = tangents.copy()  # vertices no triangle uses: no change
-            morphed[corner_vertex] = _tangent32(moved.tangents)
+            morphed[corner_vertex] = tangent32(moved.tangents)
             delta = morphed[:, :3] - tangents[:, :3]
             target["TANGENT"] = add_accessor(
                 document, delta.astype(np.float32), target=_VERTEX_TARGET

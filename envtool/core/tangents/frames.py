@@ -21,6 +21,7 @@ __all__ = [
     "PreparedMesh",
     "prepare",
     "finish",
+    "finish_empty",
     "signed_uv_area",
 ]
 
@@ -251,3 +252,16 @@ def finish(tangents: np.ndarray, mesh: PreparedMesh, method: str, **counts) -> T
         **counts,
     )
     return TangentResult(tangents=tangents, normals=n, report=report)
+
+
+def finish_empty(mesh: PreparedMesh, method: str) -> TangentResult:
+    """The result for a mesh without triangles: no rows, every count 0."""
+    return finish(
+        np.zeros((0, 4)),
+        mesh,
+        method,
+        degenerate_triangles=0,
+        zero_uv_area_triangles=0,
+        mirrored_triangles=0,
+        default_tangent_corners=0,
+    )

@@ -61,49 +61,6 @@ def neighbours(weld: np.ndarray, good: np.ndarray) -> tuple[np.ndarray, np.ndarr
     nb_tri[edge_tri[e1], edge_num[e1]] = edge_tri[e0]
     nb_edge[edge_tri[e1], edge_num[e1]] = edge_num[e0]
     return nb_tri, nb_edge
-    a = weld[tri]  # (G, 3)
-    start = a.reshape(-1)
-    end = np.roll(a, -1, axis=1).reshape(-1)
-    lo = np.minimum(start, end)
-    hi = np.maximum(start, end)
-    base = np.int64(int(weld.max()) + 1)
-    key = lo * base + hi
-    order = np.argsort(key, kind="stable")  # by (key, triangle, edge)
-    ks = key[order]
-    run_start = np.ones(ks.size, dtype=bool)
-    run_start[1:] = ks[1:] != ks[:-1]
-    starts = np.flatnonzero(run_start)
-    lengths = np.diff(np.append(starts, ks.size))
-    edge_tri = np.repeat(tri, 3)
-    edge_num = np.tile(np.arange(3), tri.size)
-    forward = start < end  # direction of the edge along its key
-
-    pairs = starts[lengths == 2]
-    e0 = order[pairs]
-    e1 = order[pairs + 1]
-    opposite = forward[e0] != forward[e1]
-    e0, e1 = e0[opposite], e1[opposite]
-    nb_tri[edge_tri[e0], edge_num[e0]] = edge_tri[e1]
-    nb_edge[edge_tri[e0], edge_num[e0]] = edge_num[e1]
-    nb_tri[edge_tri[e1], edge_num[e1]] = edge_tri[e0]
-    nb_edge[edge_tri[e1], edge_num[e1]] = edge_num[e0]
-
-    for s, length in zip(starts[lengths > 2], lengths[lengths > 2], strict=True):
-        members = order[s : s + length]  # already in triangle order
-        free = [True] * len(members)
-        for i in range(len(members)):
-            if not free[i]:
-                continue
-            for j in range(i + 1, len(members)):
-                if free[j] and forward[members[i]] != forward[members[j]]:
-                    ea, eb = members[i], members[j]
-                    nb_tri[edge_tri[ea], edge_num[ea]] = edge_tri[eb]
-                    nb_edge[edge_tri[ea], edge_num[ea]] = edge_num[eb]
-                    nb_tri[edge_tri[eb], edge_num[eb]] = edge_tri[ea]
-                    nb_edge[edge_tri[eb], edge_num[eb]] = edge_num[ea]
-                    free[i] = free[j] = False
-                    break
-    return nb_tri, nb_edge
 
 
 def corner_groups(weld, healthy, good, orient, nb_tri, nb_edge):

@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from envtool.core.tangents.frames import DEFAULT_TANGENT, PreparedMesh, TangentResult, finish
+from envtool.core.tangents.frames import (
+    DEFAULT_TANGENT,
+    PreparedMesh,
+    TangentResult,
+    finish,
+    finish_empty,
+)
 from envtool.core.tangents.mesh import FLT_MIN, cross, normalize
 
 __all__ = ["lengyel"]
@@ -21,15 +27,7 @@ def lengyel(mesh: PreparedMesh) -> TangentResult:
     n_corner = 3 * n_tri
     tangents = np.tile(np.array(DEFAULT_TANGENT), (n_corner, 1))
     if n_tri == 0:
-        return finish(
-            tangents,
-            mesh,
-            "lengyel",
-            degenerate_triangles=0,
-            zero_uv_area_triangles=0,
-            mirrored_triangles=0,
-            default_tangent_corners=0,
-        )
+        return finish_empty(mesh, "lengyel")
     p, uv = mesh.p, mesh.uv
     e1 = p[:, 1] - p[:, 0]
     e2 = p[:, 2] - p[:, 0]

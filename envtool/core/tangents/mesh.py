@@ -197,3 +197,18 @@ def split_corners(*corner_arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     first = np.zeros(count, dtype=np.int64)
     first[ids[::-1]] = np.arange(len(ids) - 1, -1, -1)
     return first, ids.reshape(-1, 3)
+
+
+def unit32(v) -> np.ndarray:
+    """Unit vectors in float32 (zero vectors become ``(1, 0, 0)``), as glTF stores them."""
+    v = np.asarray(v, dtype=np.float64)
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    unit = np.where(length > 0, v / np.where(length > 0, length, 1.0), [[1.0, 0.0, 0.0]])
+    return unit.astype(np.float32)
+
+
+def tangent32(t) -> np.ndarray:
+    """``(n, 4)`` tangents as glTF stores them: float32 unit ``xyz`` and ``w = +-1``."""
+    t = np.asarray(t, dtype=np.float64)
+    w = np.where(t[:, 3:] < 0, -1.0, 1.0).astype(np.float32)
+    return np.concatenate([unit32(t[:, :3]), w], axis=1)

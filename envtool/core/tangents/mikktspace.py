@@ -49,6 +49,7 @@ from envtool.core.tangents.frames import (
     TangentReport,
     TangentResult,
     finish,
+    finish_empty,
     prepare,
     signed_uv_area,
 )
@@ -167,15 +168,7 @@ def _mikktspace(mesh: PreparedMesh) -> TangentResult:
     tangents = np.tile(np.array(DEFAULT_TANGENT), (n_corner, 1))
     defaulted = np.ones(n_corner, dtype=bool)
     if n_tri == 0:
-        return finish(
-            tangents,
-            mesh,
-            "mikktspace",
-            degenerate_triangles=0,
-            zero_uv_area_triangles=0,
-            mirrored_triangles=0,
-            default_tangent_corners=0,
-        )
+        return finish_empty(mesh, "mikktspace")
     p, weld = mesh.p, mesh.weld
     # 1. degenerate: two corners at exactly the same position (and non-finite input)
     eq01 = np.all(p[:, 0] == p[:, 1], axis=1)
