@@ -11,6 +11,11 @@ from envtool.cli import options
 METHODS = ("mikktspace", "lengyel")
 
 
+def _shown(path) -> str:
+    """A path for the terminal: bytes that are not UTF-8 shown as ``\\xNN``."""
+    return str(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
 @click.command("tangents")
 @click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False, path_type=Path))
 @click.option(
@@ -110,7 +115,7 @@ def tangents(
             click.echo(f"note: {note}")
     problems = summary["problems"]
     click.echo(
-        f"wrote {output_path}: tangents on {summary['primitives_with_tangents']} of "
+        f"wrote {_shown(output_path)}: tangents on {summary['primitives_with_tangents']} of "
         f"{len(summary['primitives'])} primitive(s), {summary['triangles']} triangles, "
         f"{method}"
         + (f" ({len(problems)} note(s): --report)" if problems and not show_report else "")

@@ -98,10 +98,10 @@ def _temporary_name(target: Path) -> str:
     suffix = "".join(target.suffixes[-1:])
     stem = target.name[: len(target.name) - len(suffix)] if suffix else target.name
     token = secrets.token_hex(4)
-    extra = len(f"..tmp-{token}{suffix}".encode())
+    extra = len(os.fsencode(f"..tmp-{token}{suffix}"))
     # a legal 250-byte output name must not give an illegal temporary one
     budget = _NAME_MAX - extra
-    while len(stem.encode()) > budget:
+    while len(os.fsencode(stem)) > budget:
         stem = stem[:-1]
     return f".{stem}.tmp-{token}{suffix}"
 

@@ -348,3 +348,20 @@ def test_api_returns_the_json_report(tmp_path):
     cli_out = json.loads(run(src, "-o", tmp_path / "api.glb", "--json").output)
     assert json.loads(to_json(report)) == cli_out
     shutil.rmtree(tmp_path / "out", ignore_errors=True)
+
+
+def test_file_names_that_are_not_utf8(tmp_path):
+    import os
+
+    src = tmp_path / os.fsdecode(b"bad\xff.obj")
+    try:
+        src.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
+    except (OSError, UnicodeEncodeError):
+        pytest.skip("the file system refuses non-UTF-8 names")
+    out = tmp_path / os.fsdecode(b"out\xfe.glb")
+    result = run(src, "-o", out)
+    assert result.exit_code == 0, result.output
+    assert "out\\xfe.glb" in result.output  # shown escaped, on one line
+    plain = tmp_path / "plain.glb"  # node's validator takes UTF-8 names only
+    shutil.copy(out, plain)
+    assert validator_errors(plain) == 0
