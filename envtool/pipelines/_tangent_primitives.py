@@ -62,13 +62,23 @@ class PrimitiveOutcome:
 
 
 def normal_texture_uv(doc: dict, prim: dict) -> tuple[int, dict | None] | None:
-    """``(texCoord, KHR_texture_transform or None)`` of the primitive's normal map, or None."""
+    """``(texCoord, KHR_texture_transform or None)`` of the map that needs tangents, or None.
+
+    The material's ``normalTexture``; else the ``clearcoatNormalTexture`` of
+    ``KHR_materials_clearcoat``; else ``(0, None)`` for ``KHR_materials_anisotropy``,
+    whose direction is given in the tangent space of the primitive.
+    """
     material = prim.get("material")
     if material is None:
         return None
-    info = doc.get("materials", [])[material].get("normalTexture")
+    entry = doc.get("materials", [])[material]
+    extensions = entry.get("extensions") if isinstance(entry.get("extensions"), dict) else {}
+    clearcoat = extensions.get("KHR_materials_clearcoat")
+    info = entry.get("normalTexture")
+    if not isinstance(info, dict) and isinstance(clearcoat, dict):
+        info = clearcoat.get("clearcoatNormalTexture")
     if not isinstance(info, dict):
-        return None
+        return (0, None) if isinstance(extensions.get("KHR_materials_anisotropy"), dict) else None
     transform = (info.get("extensions") or {}).get("KHR_texture_transform")
     texcoord = info.get("texCoord", 0)
     if isinstance(transform, dict) and "texCoord" in transform:

@@ -361,3 +361,21 @@ def test_indices_not_a_multiple_of_three(tmp_path):
     src = write(document, tmp_path / "four.glb")
     with pytest.raises(MeshIOError, match="not a multiple of 3"):
         envtool.tangents(src, tmp_path / "o.glb")
+
+
+@pytest.mark.parametrize(
+    ("extensions", "needs"),
+    [
+        ({"KHR_materials_clearcoat": {"clearcoatNormalTexture": {"index": 0}}}, True),
+        ({"KHR_materials_anisotropy": {"anisotropyStrength": 0.5}}, True),
+        ({"KHR_materials_clearcoat": {"clearcoatFactor": 1.0}}, False),
+    ],
+)
+def test_other_maps_that_need_tangents(tmp_path, extensions, needs):
+    document = quad_document(tmp_path, material={"extensions": extensions})
+    document.json["extensionsUsed"] = sorted(extensions)
+    src = write(document, tmp_path / "c.glb")
+    out = tmp_path / "c_out.glb"
+    report = envtool.tangents(src, out).as_dict()
+    assert report["primitives_with_tangents"] == int(needs)
+    assert validator_report(out)["issues"]["numErrors"] == 0
