@@ -106,77 +106,158 @@ def _image(document: GltfDocument, name: str, folder: Path, cache: dict) -> int 
     return cache[name]
 
 
-def _index(token: str, count: int, line: int, path: Path, what: str) -> int:
+def _rows(rows: list, lines: list, width: int, key: str, path: Path) -> np.ndarray:
+    """``(n, width)`` floats of the ``v``/``vt``/``vn`` rows; one line for a bad one."""
+    if not rows:
+        return np.zeros((0, width))
     try:
-        i = int(token)
-    except ValueError as exc:
-        raise MeshIOError(f"line {line}: {token!r} is not a {what} index", path=str(path)) from exc
-    if i == 0:
-        raise MeshIOError(f"line {line}: {what} index 0 (OBJ indices start at 1)", path=str(path))
-    resolved = i - 1 if i > 0 else count + i
-    if not 0 <= resolved < count:
+        return np.array(rows, dtype=np.float64).reshape(len(rows), width)
+    except ValueError:
+        for row, number in zip(rows, lines, strict=True):
+            if len(row) < width:
+                raise MeshIOError(
+                    f"line {number}: {key} needs more numbers", path=str(path)
+                ) from None
+            try:
+                [float(x) for x in row]
+            except ValueError as exc:
+                raise MeshIOError(
+                    f"line {number}: {key} {' '.join(row)[:40]!r} is not numbers", path=str(path)
+                ) from exc
+        raise
+
+
+_MISSING = -(2**62)  # stands for an empty field ("v//vn"): no real index is this
+
+
+def _corner_columns(tokens: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """``(n, 3)`` int64 (v, vt, vn) of every corner token, and where each is given.
+
+    When every token has the same shape (the usual file) the numbers are parsed in
+    one pass by numpy; otherwise token by token. Raises ValueError for a bad token.
+    """
+    n = len(tokens)
+    slashes = np.fromiter(map(_count_slashes, tokens), dtype=np.int64, count=n)
+    width = int(slashes[0]) + 1 if n else 1
+    values = None
+    if n and width <= 3 and (slashes == width - 1).all():
+        text = " ".join(tokens).replace("//", f"/{_MISSING}/").replace("/", " ")
+        try:
+            flat = np.fromstring(text, dtype=np.int64, sep=" ")
+        except ValueError:
+            flat = None
+        if flat is not None and flat.size == n * width:
+            values = flat.reshape(n, width)
+    if values is None:  # mixed shapes, or something to report
+        rows = []
+        for token in tokens:
+            parts = token.split("/")
+            if not 1 <= len(parts) <= 3 or not parts[0]:
+                raise ValueError(token)
+            rows.append([int(x) if x else _MISSING for x in parts] + [_MISSING] * (3 - len(parts)))
+        values = np.asarray(rows, dtype=np.int64).reshape(n, 3)
+    if values.shape[1] < 3:
+        pad = np.full((n, 3 - values.shape[1]), _MISSING, dtype=np.int64)
+        values = np.concatenate([values, pad], axis=1)
+    return values, values != _MISSING
+
+
+def _count_slashes(token: str) -> int:
+    return token.count("/")
+
+
+def _resolve(values, given, so_far, total, corner_line, what, path, required):
+    """0-based indices (-1 where not given): negatives count back from the rows so far."""
+    if required and not given.all():
         raise MeshIOError(
-            f"line {line}: {what} index {i} refers to one that does not exist ({count} so far)",
+            f"line {corner_line[np.flatnonzero(~given)[0]]}: a face corner has no {what} index",
             path=str(path),
         )
-    return resolved
+    zero = given & (values == 0)
+    if zero.any():
+        raise MeshIOError(
+            f"line {corner_line[np.flatnonzero(zero)[0]]}: {what} index 0 (OBJ indices start at 1)",
+            path=str(path),
+        )
+    resolved = np.where(values > 0, values - 1, so_far + values)
+    bad = given & ((resolved < 0) | (resolved >= total))
+    if bad.any():
+        i = np.flatnonzero(bad)[0]
+        raise MeshIOError(
+            f"line {corner_line[i]}: {what} index {values[i]} refers to one that does not exist "
+            f"({total} in the file)",
+            path=str(path),
+        )
+    return np.where(given, resolved, -1)
 
 
 def read_obj_document(path: str | os.PathLike) -> GltfDocument:
     """A glTF document of an OBJ file: one mesh, one primitive per material."""
     path = Path(os.fspath(path))
-    v, vt, vn = [], [], []
-    corners: list[tuple[int, int, int, int]] = []  # (material, v, vt, vn)
+    rows = {"v": [], "vt": [], "vn": []}
+    row_lines = {"v": [], "vt": [], "vn": []}
+    face_tokens: list[str] = []
+    face_size, face_line, face_material, face_counts = [], [], [], []
     material_names: list[str] = []
     current = -1
     libraries: list[str] = []
     for number, line in enumerate(_text(path).splitlines(), 1):
-        tokens = line.split("#", 1)[0].split()
+        tokens = line.split("#", 1)[0].split() if "#" in line else line.split()
         if not tokens:
             continue
-        key, rest = tokens[0], tokens[1:]
-        try:
-            if key == "v":
-                v.append([float(x) for x in rest[:3]])
-            elif key == "vt":
-                vt.append([float(x) for x in (rest + ["0"])[:2]])
-            elif key == "vn":
-                vn.append([float(x) for x in rest[:3]])
-        except ValueError as exc:
-            raise MeshIOError(
-                f"line {number}: {line.strip()[:40]!r} is not numbers", path=str(path)
-            ) from exc
-        if key in ("v", "vn") and len(rest) < 3 or key == "vt" and not rest:
-            raise MeshIOError(f"line {number}: {key} needs more numbers", path=str(path))
-        if key == "mtllib":
-            libraries.append(" ".join(rest))
+        key = tokens[0]
+        if key in rows:
+            rows[key].append((tokens[1:] + ["0"])[:2] if key == "vt" else tokens[1:4])
+            row_lines[key].append(number)
+            if len(tokens) < 2:
+                raise MeshIOError(f"line {number}: {key} needs more numbers", path=str(path))
+        elif key == "f":
+            if len(tokens) < 4:
+                raise MeshIOError(f"line {number}: a face needs 3 corners or more", path=str(path))
+            face_tokens.extend(tokens[1:])
+            face_size.append(len(tokens) - 1)
+            face_line.append(number)
+            face_material.append(current)
+            face_counts.append((len(rows["v"]), len(rows["vt"]), len(rows["vn"])))
+        elif key == "mtllib":
+            libraries.append(" ".join(tokens[1:]))
         elif key == "usemtl":
-            name = " ".join(rest)
+            name = " ".join(tokens[1:])
             if name not in material_names:
                 material_names.append(name)
             current = material_names.index(name)
-        elif key == "f":
-            if len(rest) < 3:
-                raise MeshIOError(f"line {number}: a face needs 3 corners or more", path=str(path))
-            face = []
-            for token in rest:
-                parts = token.split("/")
-                vi = _index(parts[0], len(v), number, path, "vertex")
-                ti = (
-                    _index(parts[1], len(vt), number, path, "texture")
-                    if len(parts) > 1 and parts[1]
-                    else -1
-                )
-                ni = (
-                    _index(parts[2], len(vn), number, path, "normal")
-                    if len(parts) > 2 and parts[2]
-                    else -1
-                )
-                face.append((current, vi, ti, ni))
-            for k in range(1, len(face) - 1):  # a fan, in the file's winding
-                corners.extend((face[0], face[k], face[k + 1]))
-    if not corners:
+    if not face_size:
         raise MeshIOError("the OBJ has no faces", path=str(path))
+    v = _rows(rows["v"], row_lines["v"], 3, "v", path)
+    vt = _rows(rows["vt"], row_lines["vt"], 2, "vt", path)
+    vn = _rows(rows["vn"], row_lines["vn"], 3, "vn", path)
+    size = np.asarray(face_size, np.int64)
+    face_of_corner = np.repeat(np.arange(size.size), size)
+    corner_line = np.asarray(face_line, np.int64)[face_of_corner]
+    counts = np.asarray(face_counts, np.int64)[face_of_corner]
+    try:
+        values, given = _corner_columns(face_tokens)
+    except ValueError as exc:
+        bad = next(i for i, t in enumerate(face_tokens) if not _is_corner(t))
+        raise MeshIOError(
+            f"line {corner_line[bad]}: {face_tokens[bad][:40]!r} is not a face corner "
+            "(v, v/vt, v//vn or v/vt/vn)",
+            path=str(path),
+        ) from exc
+    columns = [
+        _resolve(values[:, f], given[:, f], counts[:, f], total, corner_line, what, path, f == 0)
+        for f, (what, total) in enumerate(
+            (("vertex", len(v)), ("texture", len(vt)), ("normal", len(vn)))
+        )
+    ]
+    # fans (0, k, k + 1) in the file's winding: a triangle keeps its corners
+    start = np.cumsum(size) - size
+    tri_face = np.repeat(np.arange(size.size), size - 2)
+    k = np.arange(tri_face.size) - np.repeat(np.cumsum(size - 2) - (size - 2), size - 2) + 1
+    first = start[tri_face]
+    corner = np.stack([first, first + k, first + k + 1], axis=1).reshape(-1)
+    material = np.asarray(face_material, np.int64)[face_of_corner]
+    corners = np.stack([material[corner], *(c[corner] for c in columns)], axis=1)
     document = GltfDocument(
         json={"asset": {"version": "2.0", "generator": "envtool tangents"}}, buffers=[], path=path
     )
@@ -189,8 +270,16 @@ def read_obj_document(path: str | os.PathLike) -> GltfDocument:
         except MeshIOError:
             continue  # a missing .mtl leaves the mesh without materials, as Blender does
         materials.update(_read_mtl(found, path))
-    _build(document, np.asarray(corners, np.int64), v, vt, vn, material_names, materials)
+    _build(document, corners, v, vt, vn, material_names, materials)
     return document
+
+
+def _is_corner(token: str) -> bool:
+    try:
+        _corner_columns([token])
+    except ValueError:
+        return False
+    return True
 
 
 def local_origin(positions: np.ndarray) -> np.ndarray:
