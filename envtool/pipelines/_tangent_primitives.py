@@ -21,7 +21,7 @@ from envtool.core.tangents.mikktspace import vertex_tangents
 from envtool.errors import InvalidInputError
 from envtool.io.gltf.accessors import accessor_raw, accessor_values, add_accessor
 from envtool.io.gltf.document import GltfDocument
-from envtool.io.gltf.flatten import check_attributes, triangle_indices
+from envtool.io.gltf.flatten import check_attributes, normal_texture_uv, triangle_indices
 
 __all__ = ["PrimitiveOutcome", "normal_texture_uv", "edit_primitive"]
 
@@ -59,33 +59,6 @@ class PrimitiveOutcome:
             "morph_targets": self.morph_targets,
             "notes": list(self.notes),
         }
-
-
-def normal_texture_uv(doc: dict, prim: dict) -> tuple[int, dict | None] | None:
-    """``(texCoord, KHR_texture_transform or None)`` of the map that needs tangents, or None.
-
-    The material's ``normalTexture``; else the ``clearcoatNormalTexture`` of
-    ``KHR_materials_clearcoat``; else ``(0, None)`` for ``KHR_materials_anisotropy``,
-    whose direction is given in the tangent space of the primitive.
-    """
-    material = prim.get("material")
-    if material is None:
-        return None
-    entry = doc.get("materials", [])[material]
-    extensions = entry.get("extensions") if isinstance(entry.get("extensions"), dict) else {}
-    clearcoat = extensions.get("KHR_materials_clearcoat")
-    info = entry.get("normalTexture")
-    if not isinstance(info, dict) and isinstance(clearcoat, dict):
-        info = clearcoat.get("clearcoatNormalTexture")
-    if not isinstance(info, dict):
-        return (0, None) if isinstance(extensions.get("KHR_materials_anisotropy"), dict) else None
-    transform = (info.get("extensions") or {}).get("KHR_texture_transform")
-    texcoord = info.get("texCoord", 0)
-    if isinstance(transform, dict) and "texCoord" in transform:
-        texcoord = transform["texCoord"]
-    if isinstance(texcoord, bool) or not isinstance(texcoord, int) or texcoord < 0:
-        texcoord = 0
-    return texcoord, transform if isinstance(transform, dict) else None
 
 
 def apply_texture_transform(uv: np.ndarray, transform: dict | None) -> np.ndarray:

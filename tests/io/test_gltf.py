@@ -379,3 +379,11 @@ def test_other_maps_that_need_tangents(tmp_path, extensions, needs):
     report = envtool.tangents(src, out).as_dict()
     assert report["primitives_with_tangents"] == int(needs)
     assert validator_report(out)["issues"]["numErrors"] == 0
+
+
+def test_read_triangles_says_which_primitives_need_tangents(tmp_path):
+    from _gltf_scene import generated_scene
+
+    prims = read_triangles(generated_scene(tmp_path))
+    assert [p.needs_tangents for p in prims] == [True, False]
+    assert [p.mesh for p in prims] == [0, 1]

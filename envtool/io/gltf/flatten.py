@@ -10,7 +10,15 @@ import numpy as np
 from envtool.io.gltf.accessors import accessor_raw, accessor_values
 from envtool.io.gltf.document import GltfDocument, read_document
 
-__all__ = ["GltfPrimitive", "node_matrix", "scene_nodes", "read_triangles", "triangle_indices"]
+__all__ = [
+    "GltfPrimitive",
+    "check_attributes",
+    "node_matrix",
+    "normal_texture_uv",
+    "read_triangles",
+    "scene_nodes",
+    "triangle_indices",
+]
 
 _MAX_DEPTH = 256
 
@@ -30,6 +38,9 @@ class GltfPrimitive:
     has_material : bool
     mesh, primitive : int
         Where it comes from in the document.
+    needs_tangents : bool
+        Its material has a map read in tangent space (a normal texture, a clearcoat
+        normal texture, anisotropy): what ``envtool tangents`` gives TANGENT.
     """
 
     attributes: dict
@@ -37,6 +48,7 @@ class GltfPrimitive:
     has_material: bool
     mesh: int = 0
     primitive: int = 0
+    needs_tangents: bool = False
 
 
 def node_matrix(node: dict) -> np.ndarray:
@@ -149,6 +161,33 @@ def check_attributes(
     return count
 
 
+def normal_texture_uv(doc: dict, prim: dict) -> tuple[int, dict | None] | None:
+    """``(texCoord, KHR_texture_transform or None)`` of the map that needs tangents, or None.
+
+    The material's ``normalTexture``; else the ``clearcoatNormalTexture`` of
+    ``KHR_materials_clearcoat``; else ``(0, None)`` for ``KHR_materials_anisotropy``,
+    whose direction is given in the tangent space of the primitive.
+    """
+    material = prim.get("material")
+    if material is None:
+        return None
+    entry = doc.get("materials", [])[material]
+    extensions = entry.get("extensions") if isinstance(entry.get("extensions"), dict) else {}
+    clearcoat = extensions.get("KHR_materials_clearcoat")
+    info = entry.get("normalTexture")
+    if not isinstance(info, dict) and isinstance(clearcoat, dict):
+        info = clearcoat.get("clearcoatNormalTexture")
+    if not isinstance(info, dict):
+        return (0, None) if isinstance(extensions.get("KHR_materials_anisotropy"), dict) else None
+    transform = (info.get("extensions") or {}).get("KHR_texture_transform")
+    texcoord = info.get("texCoord", 0)
+    if isinstance(transform, dict) and "texCoord" in transform:
+        texcoord = transform["texCoord"]
+    if isinstance(texcoord, bool) or not isinstance(texcoord, int) or texcoord < 0:
+        texcoord = 0
+    return texcoord, transform if isinstance(transform, dict) else None
+
+
 def _cofactor(linear: np.ndarray) -> np.ndarray:
     """The normal matrix without an inverse: the cofactor of the linear part (works for scale 0)."""
     a, b, c = linear[:, 0], linear[:, 1], linear[:, 2]
@@ -203,5 +242,6 @@ def read_triangles(path: str | os.PathLike) -> list[GltfPrimitive]:
                     attrs["TANGENT"] = np.concatenate([t, attrs["TANGENT"][:, 3:]], axis=1)
                 if np.linalg.det(linear) < 0:
                     faces = faces[:, ::-1].copy()
-            out.append(GltfPrimitive(attrs, faces, "material" in prim, node["mesh"], p))
+            mapped = normal_texture_uv(doc, prim) is not None
+            out.append(GltfPrimitive(attrs, faces, "material" in prim, node["mesh"], p, mapped))
     return out
