@@ -62,7 +62,7 @@ def _pair(text: str, option: str) -> tuple[float, float]:
 
 
 def _strengths(strength, height_range, texel_size, surface_size, shape) -> tuple[float, float]:
-    from envtool.core.normals.height import strength_from_physical
+    from envtool.core.normals.strength import strength_from_physical
 
     physical = height_range is not None or texel_size is not None or surface_size is not None
     if physical:
@@ -243,6 +243,7 @@ def bake_normals(
     """
 
     from envtool.core.normals import height as core
+    from envtool.core.normals.strength import quantisation_step_tilt
 
     # ---- options that need no file
     if kernel not in core.KERNELS:
@@ -380,6 +381,7 @@ def bake_file(height: str, output: str, settings: BakeSettings, on_warning=None)
     summary); bad input raises ``EnvtoolError`` and writes nothing.
     """
     from envtool.core.normals import height as core
+    from envtool.core.normals.strength import quantisation_step_tilt
     from envtool.io.images import read_image, write_image
 
     started = time.perf_counter()
@@ -424,7 +426,7 @@ def bake_file(height: str, output: str, settings: BakeSettings, on_warning=None)
         warnings.append(f"replaced {bad} NaN or infinite heights (--fix-nonfinite)")
 
     if not in_float and in_bits in (8, 16) and sigma is None:
-        tilt = math.degrees(core.quantisation_step_tilt(in_bits, (kx, ky), kernel))
+        tilt = math.degrees(quantisation_step_tilt(in_bits, (kx, ky), kernel))
         if tilt > TERRACE_WARNING_DEG:
             warnings.append(
                 f"{in_bits}-bit heights at strength {max(abs(kx), abs(ky)):g}: one height step "

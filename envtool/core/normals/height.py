@@ -2,8 +2,11 @@
 
 Everything here is pure numpy: an ndarray of heights in, an ndarray of unit
 normals out. Reading and writing files is the business of ``envtool.io``; the
-command ``envtool bake-normals`` (``envtool.cli.bake_normals``) is a thin layer
-over :func:`height_to_normals`.
+command ``envtool bake-normals`` (``envtool.pipelines.bake_normals``) reads,
+calls :func:`height_to_normals` and writes. Beside it: ``edges`` (wrap modes),
+``prefilter`` (the Gaussian against terracing), ``encoding`` (colours, the
+green sign, two-channel maps) and ``strength`` (physical units, terraces,
+fitting a strength to a reference map).
 
 Convention
 ----------
@@ -21,12 +24,26 @@ from __future__ import annotations
 import math
 import mmap
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 
 from envtool.core import conventions
 from envtool.core._shared.arrays import count_nonfinite, fix_nonfinite
+from envtool.core.normals.edges import (
+    CHUNK_ELEMENTS,
+    DEFAULT_WRAP,
+    WRAP_MODES,
+    WrapMode,
+    as_height,
+    check_wrap,
+    padded_rows,
+)
+
+# the encoding and the prefilter are used with the baking so often that they
+# are importable from here too
+from envtool.core.normals.encoding import angular_error, decode_normals, encode_normals
+from envtool.core.normals.prefilter import gaussian_prefilter
 from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
@@ -41,16 +58,12 @@ __all__ = [
     "encode_normals",
     "decode_normals",
     "gaussian_prefilter",
-    "strength_from_physical",
     "count_nonfinite",
     "fix_nonfinite",
-    "quantisation_step_tilt",
-    "kernel_frequency_response",
     "angular_error",
 ]
 
 KernelName = Literal["central", "sobel", "scharr", "prewitt"]
-WrapMode = Literal["repeat", "clamp", "mirror"]
 NormalMapConvention = Literal["opengl", "directx"]
 
 
@@ -89,15 +102,11 @@ KERNELS: dict[str, Kernel] = {
     "scharr": Kernel("scharr", 3.0, 10.0),  # / 32
     "prewitt": Kernel("prewitt", 1.0, 1.0),  # / 6
 }
-WRAP_MODES: tuple[str, ...] = ("repeat", "clamp", "mirror")
 #: Sign of the stored y component relative to the "y up" normal.
 NORMAL_MAP_CONVENTIONS = conventions.NORMAL_MAP_CONVENTIONS  # written once, in conventions
 DEFAULT_KERNEL: KernelName = "central"
-DEFAULT_WRAP: WrapMode = "repeat"
 DEFAULT_CONVENTION: NormalMapConvention = conventions.DEFAULT_NORMAL_MAP_CONVENTION
 
-#: Rows per chunk: temporaries stay ~a few MB whatever the image size.
-_CHUNK_ELEMENTS = 1 << 19
 _HUGE_PAGE_MIN_BYTES = 1 << 24
 # Beyond these the plain formula could overflow or underflow in float32.
 _FAST_MAX_STRENGTH = 2.0**50
@@ -115,12 +124,6 @@ def _kernel(kernel: str) -> Kernel:
         raise ParameterError(
             f"unknown kernel {kernel!r}; use one of {', '.join(KERNELS)}"
         ) from None
-
-
-def _wrap(wrap: str) -> WrapMode:
-    if wrap not in WRAP_MODES:
-        raise ParameterError(f"unknown wrap mode {wrap!r}; use one of {', '.join(WRAP_MODES)}")
-    return cast(WrapMode, wrap)
 
 
 def _convention_sign(convention: str) -> float:
@@ -144,170 +147,6 @@ def _strengths(strength) -> tuple[float, float]:
     if math.isnan(kx) or math.isnan(ky):
         raise ParameterError(f"strength must not be NaN, got {strength!r}")
     return kx, ky
-
-
-def _as_height(height) -> np.ndarray:
-    h = np.asarray(height)
-    if h.ndim == 3 and h.shape[2] == 1:
-        h = h[:, :, 0]
-    if h.ndim != 2:
-        raise InvalidInputError(
-            f"a height map must be a 2-D array (H, W) or (H, W, 1), got shape {h.shape}"
-        )
-    if h.shape[0] < 1 or h.shape[1] < 1:
-        raise InvalidInputError(f"the height map is empty (shape {h.shape})")
-    if h.dtype != np.float64:
-        if not (np.issubdtype(h.dtype, np.number) or h.dtype == np.bool_):
-            raise InvalidInputError(f"heights must be numbers, got dtype {h.dtype}")
-        if h.dtype != np.float32:
-            h = h.astype(np.float32)
-    return h
-
-
-def strength_from_physical(
-    height_range: float,
-    *,
-    shape: tuple[int, int],
-    texel_size=None,
-    surface_size=None,
-) -> tuple[float, float]:
-    """Strengths ``(kx, ky)`` of a map with physical dimensions.
-
-    Parameters
-    ----------
-    height_range : float
-        World units spanned by the heights 0 -> 1.
-    shape : (int, int)
-        ``(H, W)`` of the height map in texels.
-    texel_size : float or (float, float), optional
-        World units per texel, one for both axes or ``(sx, sy)``.
-    surface_size : (float, float), optional
-        ``(width, height)`` of the whole map in world units; then
-        ``sx = width / W`` and ``sy = height / H``.
-
-    Returns
-    -------
-    (kx, ky) : (float, float)
-        ``kx = height_range / sx``, ``ky = height_range / sy``.
-
-    Notes
-    -----
-    A height map whose heights ``h`` in ``[0, 1]`` mean ``z = H h`` world units,
-    sampled every ``sx`` by ``sy`` world units, has the slope
-    ``dz/dX = (H / sx) dh/dx`` along world ``X`` (``x`` in texels): the strength
-    is ``H / sx``, so non-square texels get different ``kx`` and ``ky``.
-    """
-    if (texel_size is None) == (surface_size is None):
-        raise ParameterError("give exactly one of texel_size and surface_size with height_range")
-    hr = float(height_range)
-    if not math.isfinite(hr) or hr < 0:
-        raise ParameterError(f"height range must be a finite number >= 0, got {height_range!r}")
-    if texel_size is not None:
-        ts = np.broadcast_to(np.asarray(texel_size, dtype=np.float64), (2,))
-        sx, sy = float(ts[0]), float(ts[1])
-        what = f"texel size {texel_size!r}"
-    else:
-        ss = np.asarray(surface_size, dtype=np.float64)
-        if ss.shape != (2,):
-            raise ParameterError(f"surface size must be (width, height), got {surface_size!r}")
-        sx, sy = float(ss[0]) / shape[1], float(ss[1]) / shape[0]
-        what = f"surface size {surface_size!r}"
-    if not (math.isfinite(sx) and math.isfinite(sy) and sx > 0 and sy > 0):
-        raise ParameterError(f"{what} must be finite and > 0")
-    return hr / sx, hr / sy
-
-
-def quantisation_step_tilt(bits: int, strength, kernel: str = DEFAULT_KERNEL) -> float:
-    """Tilt of the normal caused by one quantisation step of the height, in radians.
-
-    Parameters
-    ----------
-    bits : int
-        Bits per height sample (8, 16); heights are integers over ``2^bits - 1``.
-    strength : float or (float, float)
-    kernel : str
-
-    Returns
-    -------
-    float
-        ``atan(k w q)`` with ``q = 1 / (2^bits - 1)``, ``k = max(|kx|, |ky|)``
-        and ``w`` the kernel's largest tap (``1/2`` central, ``1/4`` Sobel,
-        ``10/32`` Scharr, ``1/6`` Prewitt): the terrace a smooth slope of less than
-        one step per texel shows.
-    """
-    kx, ky = _strengths(strength)
-    kern = _kernel(kernel)
-    q = 1.0 / (2.0**bits - 1.0)
-    w = kern.centre / kern.divisor
-    k = max(abs(kx), abs(ky))
-    return math.atan(k * w * q) if math.isfinite(k) else math.pi / 2
-
-
-def kernel_frequency_response(kernel: str, wx, wy) -> tuple[np.ndarray, np.ndarray]:
-    """Response of the kernel's ``d/dx`` and ``d/dy`` to a plane wave.
-
-    Parameters
-    ----------
-    kernel : str
-    wx, wy : array_like
-        Angular frequencies in radians per texel (``2 pi / period``), ``y`` up.
-
-    Returns
-    -------
-    gx, gy : ndarray, float64
-        The kernel turns ``exp(i (wx x + wy y))`` into
-        ``i gx exp(i (wx x + wy y))`` for ``d/dx`` (the ideal is ``gx = wx``),
-        likewise ``gy`` for ``d/dy``.
-
-    Notes
-    -----
-    ``gx = sin(wx) S(wy)`` and ``gy = sin(wy) S(wx)`` with the cross smoothing
-    ``S(w) = (w1 + 2 w0 cos w) / (w1 + 2 w0)``: ``1`` (central),
-    ``cos^2(w / 2)`` (Sobel), ``(5 + 3 cos w) / 8`` (Scharr),
-    ``(1 + 2 cos w) / 3`` (Prewitt).
-    """
-    kern = _kernel(kernel)
-    wx = np.asarray(wx, dtype=np.float64)
-    wy = np.asarray(wy, dtype=np.float64)
-
-    def smooth(w):
-        return (kern.centre + 2 * kern.side * np.cos(w)) / (kern.centre + 2 * kern.side)
-
-    return np.sin(wx) * smooth(wy), np.sin(wy) * smooth(wx)
-
-
-# --------------------------------------------------------------------- indices
-
-
-def _wrap_indices(idx: np.ndarray, n: int, wrap: str) -> np.ndarray:
-    """Map integer indices (possibly outside ``[0, n)``) into ``[0, n)``."""
-    if wrap == "repeat":
-        return np.mod(idx, n)
-    if wrap == "clamp":
-        return np.clip(idx, 0, n - 1)
-    # mirror: whole-sample symmetric (-1 -> 1), period 2 (n - 1)
-    if n == 1:
-        return np.zeros_like(idx)
-    period = 2 * (n - 1)
-    m = np.mod(idx, period)
-    return np.where(m >= n, period - m, m)
-
-
-def _padded_rows(h: np.ndarray, r0: int, r1: int, wrap: str, pad: int, out: np.ndarray):
-    """Rows ``r0 - pad .. r1 + pad`` of ``h`` with ``pad`` columns each side."""
-    H, W = h.shape
-    rows = _wrap_indices(np.arange(r0 - pad, r1 + pad), H, wrap)
-    cols = _wrap_indices(np.concatenate([np.arange(-pad, 0), np.arange(W, W + pad)]), W, wrap)
-    inner = r0 - pad >= 0 and r1 + pad <= H
-    if inner:
-        out[:, pad : pad + W] = h[r0 - pad : r1 + pad]
-    else:
-        np.take(h, rows, axis=0, out=out[:, pad : pad + W])
-    if pad:
-        sub = h[np.ix_(rows, cols)]
-        out[:, :pad] = sub[:, :pad]
-        out[:, pad + W :] = sub[:, pad:]
-    return out
 
 
 # --------------------------------------------------------------------- normals
@@ -386,10 +225,10 @@ def height_to_normals(
        Heidelberg, 2000.
     """
     kern = _kernel(kernel)
-    wrap = _wrap(wrap)
+    wrap = check_wrap(wrap)
     ysign = _convention_sign(convention)
     kx, ky = _strengths(strength)
-    h = _as_height(height)
+    h = as_height(height)
     bad = count_nonfinite(h)
     if bad:
         raise InvalidInputError(
@@ -468,7 +307,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
     """Fill ``out`` chunk of rows by chunk; every texel gets the same arithmetic."""
     H, W = h.shape
     dtype = h.dtype
-    rows = max(1, min(H, _CHUNK_ELEMENTS // max(W, 1)))
+    rows = max(1, min(H, CHUNK_ELEMENTS // max(W, 1)))
     starts = range(0, H, rows)
     pad = np.empty((rows + 2, W + 2), dtype=dtype)
     gx = np.empty((rows, W), dtype=dtype)
@@ -480,7 +319,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
     for r0 in starts:
         r1 = min(H, r0 + rows)
         n = r1 - r0
-        P = _padded_rows(h, r0, r1, wrap, 1, pad[: n + 2])
+        P = padded_rows(h, r0, r1, wrap, 1, pad[: n + 2])
         X, Y, T = gx[:n], gy[:n], tmp[:n]
         # x: difference along columns, smoothed across rows
         if kern.side:
@@ -544,136 +383,3 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
                 o[..., 2] = T
             else:
                 np.multiply(T, dtype.type(cz), out=o[..., 2])
-
-
-def encode_normals(normals, *, out=None) -> np.ndarray:
-    """Encode unit normals as colours: ``(n + 1) / 2``.
-
-    Parameters
-    ----------
-    normals : ndarray, shape ``(..., 3)``, float
-        Unit normals in ``[-1, 1]``.
-    out : ndarray, optional
-        Where to write (may be ``normals`` itself, to encode in place).
-
-    Returns
-    -------
-    ndarray, same shape and dtype, in ``[0, 1]``
-        Linear data values, not colours: never sRGB-encode them.
-    """
-    n = np.asarray(normals)
-    res = np.add(n, 1, out=out)
-    res *= res.dtype.type(0.5)
-    return res
-
-
-def decode_normals(encoded) -> np.ndarray:
-    """Decode ``[0, 1]`` colours into unit normals: ``normalize(2 c - 1)``.
-
-    Parameters
-    ----------
-    encoded : array_like, shape ``(..., >=3)``, float in ``[0, 1]``
-        Only the first three channels are used.
-
-    Returns
-    -------
-    ndarray, shape ``(..., 3)``, float64
-        Unit vectors; a zero vector (impossible from :func:`encode_normals`)
-        decodes to ``(0, 0, 1)``.
-    """
-    c = np.asarray(encoded, dtype=np.float64)[..., :3]
-    n = 2.0 * c - 1.0
-    length = np.sqrt(np.sum(n * n, axis=-1, keepdims=True))
-    zero = length[..., 0] == 0
-    n = n / np.where(length == 0, 1.0, length)
-    n[zero] = (0.0, 0.0, 1.0)
-    return n
-
-
-def angular_error(a, b) -> np.ndarray:
-    """Angle between two fields of unit vectors, in radians.
-
-    Parameters
-    ----------
-    a, b : array_like, shape ``(..., 3)``
-        Unit vectors (float32 or float64).
-
-    Returns
-    -------
-    ndarray, shape ``(...)``, float64, in ``[0, pi]``
-
-    Notes
-    -----
-    ``atan2(|a x b|, a . b)``: accurate for tiny angles, unlike ``acos(a . b)``.
-    """
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    cross = np.cross(a, b)
-    return np.arctan2(np.sqrt(np.sum(cross * cross, axis=-1)), np.sum(a * b, axis=-1))
-
-
-# ------------------------------------------------------------------ prefilter
-
-
-def gaussian_prefilter(height, sigma: float, *, wrap: WrapMode = DEFAULT_WRAP) -> np.ndarray:
-    """Blur heights with a Gaussian, in float, before differentiation.
-
-    The cure for terracing: an 8-bit height map whose slope is under one step
-    per texel is a staircase; its derivative is zero on the treads and a spike
-    on the risers. A Gaussian of ``sigma`` of one or two texels spreads each
-    riser over the tread before :func:`height_to_normals` differentiates.
-
-    Parameters
-    ----------
-    height : array_like, shape ``(H, W)`` or ``(H, W, 1)``
-        float64 stays float64, anything else is computed in float32.
-    sigma : float
-        Standard deviation in texels, ``>= 0`` (0 returns a float copy).
-    wrap : {"repeat", "clamp", "mirror"}
-        Edge handling, as in :func:`height_to_normals`.
-
-    Returns
-    -------
-    ndarray, shape ``(H, W)``, float32 or float64
-
-    Notes
-    -----
-    Separable: the taps ``exp(-d^2 / (2 sigma^2))`` for ``|d| <= ceil(4 sigma)``,
-    normalised to sum 1 (so a constant stays exactly constant up to rounding
-    and a ramp keeps its slope), applied along rows then along columns.
-    """
-    sigma = float(sigma)
-    if not math.isfinite(sigma) or sigma < 0:
-        raise ParameterError(f"prefilter sigma must be a finite number >= 0, got {sigma!r}")
-    h = _as_height(height)
-    wrap = _wrap(wrap)
-    if sigma == 0:
-        return np.array(h, copy=True)
-    radius = max(1, int(math.ceil(4 * sigma)))
-    d = np.arange(-radius, radius + 1, dtype=np.float64)
-    taps = np.exp(-0.5 * (d / sigma) ** 2)
-    taps /= taps.sum()
-    taps = taps.astype(h.dtype)
-    H, W = h.shape
-    # along x (columns)
-    cols = _wrap_indices(np.arange(-radius, W + radius), W, wrap)
-    tmp = np.empty((H, W), dtype=h.dtype)
-    rows_per = max(1, _CHUNK_ELEMENTS // (W + 2 * radius))
-    for r0 in range(0, H, rows_per):
-        r1 = min(H, r0 + rows_per)
-        P = h[r0:r1][:, cols]
-        acc = tmp[r0:r1]
-        np.multiply(P[:, 0:W], taps[0], out=acc)
-        for t in range(1, 2 * radius + 1):
-            acc += taps[t] * P[:, t : t + W]
-    # along y (rows)
-    out = np.empty((H, W), dtype=h.dtype)
-    rows_idx = _wrap_indices(np.arange(-radius, H + radius), H, wrap)
-    rows_per = max(1, _CHUNK_ELEMENTS // W)
-    for r0 in range(0, H, rows_per):
-        r1 = min(H, r0 + rows_per)
-        acc = out[r0:r1]
-        np.multiply(tmp[rows_idx[r0:r1]], taps[0], out=acc)
-        for t in range(1, 2 * radius + 1):
-            acc += taps[t] * tmp[rows_idx[r0 + t : r1 + t]]
-    return out

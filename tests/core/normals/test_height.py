@@ -22,6 +22,8 @@ from envtool.core.normals.height import (
     fix_nonfinite,
     gaussian_prefilter,
     height_to_normals,
+)
+from envtool.core.normals.strength import (
     kernel_frequency_response,
     quantisation_step_tilt,
     strength_from_physical,
@@ -167,7 +169,7 @@ def test_chunk_boundaries_are_invisible(monkeypatch):
     rng = np.random.default_rng(4)
     h = rng.random((50, 40)).astype(np.float32)
     whole = height_to_normals(h, strength=4.0, kernel="sobel")
-    monkeypatch.setattr(core, "_CHUNK_ELEMENTS", 40 * 3)  # 3 rows per chunk
+    monkeypatch.setattr(core, "CHUNK_ELEMENTS", 40 * 3)  # 3 rows per chunk
     chunked = height_to_normals(h, strength=4.0, kernel="sobel")
     assert np.array_equal(whole, chunked)
 
