@@ -400,6 +400,10 @@ def write_image(
         EXR only: one of ``none, rle, zip, zips, piz, pxr24, b44, b44a, dwaa,
         dwab`` (default ``zip``, lossless). ``pxr24``, ``b44(a)`` and
         ``dwaa``/``dwab`` are lossy.
+        PNG: a zlib level ``"0"``-``"9"``; then the file is written by
+        :func:`envtool.io.png.write_png` (the Up filter and ISA-L's deflate,
+        several times faster than libpng); unset, by OpenImageIO (libpng's
+        default).
     colorspace : {"auto", "srgb", "linear", "data"}, keyword-only
         For 8/16-bit output: ``"auto"`` and ``"srgb"`` unpremultiply (if there
         is alpha) and sRGB-encode the colour channels; ``"linear"`` stores the
@@ -540,9 +544,18 @@ def check_write_options(
         )
     if kind == "exr":
         compression = compression or "zip"
+    elif kind == "png" and compression is not None:
+        from envtool.io.png import PNG_LEVELS
+
+        if str(compression) not in {str(level) for level in PNG_LEVELS}:
+            raise ParameterError(
+                f"compression={compression!r} is not a PNG zlib level; use 0 to 9",
+                path=str(target),
+            )
+        compression = str(compression)
     elif compression is not None:
         raise ParameterError(
-            f"compression={compression!r} applies to .exr output only; leave it unset "
+            f"compression={compression!r} applies to .exr and .png output only; leave it unset "
             f"for {extension}",
             path=str(target),
         )
@@ -692,6 +705,14 @@ def _write_with_oiio(
         # ExtraSamples = unassociated)
         spec.attribute("oiio:UnassociatedAlpha", 1)
 
+    if kind == "png" and compression is not None:
+        from envtool.io.png import write_png
+
+        with atomic_path(target) as temporary:
+            write_png(
+                temporary, storage, level=int(compression), colorspace=colorspace, name=str(target)
+            )
+        return
     with atomic_path(target) as temporary:
         output = oiio.ImageOutput.create(temporary)
         if output is None:
