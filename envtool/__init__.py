@@ -7,7 +7,10 @@ The Python API works on arrays (channels last, float32 images):
   (``envtool.core.cube.projections``)
 - ``check_cube_seams`` (``envtool.core.cube.seams``)
 - ``pack_layout``, ``unpack_layout`` (``envtool.core.cube.layouts``)
-- ``height_to_normals`` (``envtool.core.normals.height``)
+- ``height_to_normals`` (``envtool.core.normals.height``), ``encode_normals``,
+  ``decode_normals`` (``envtool.core.normals.encoding``)
+- ``bake_normals(inputs, output, **options)``: what ``envtool bake-normals`` does
+  (``envtool.pipelines.bake_normals``)
 - ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
 - ``over`` (``envtool.core.render.blend``)
 - ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
@@ -34,6 +37,9 @@ _API = {
     "pack_layout": "envtool.core.cube.layouts",
     "unpack_layout": "envtool.core.cube.layouts",
     "height_to_normals": "envtool.core.normals.height",
+    "encode_normals": "envtool.core.normals.encoding",
+    "decode_normals": "envtool.core.normals.encoding",
+    "bake_normals": "envtool.pipelines.bake_normals",
     "vertex_tangents": "envtool.core.tangents.mikktspace",
     "over": "envtool.core.render.blend",
     "tangents": "envtool.pipelines.tangents",

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from _paths import ROOT as _ROOT
+from _paths import ASSETS as _ASSETS
 from click.testing import CliRunner
 
 from envtool.cli.main import cli
@@ -130,7 +130,7 @@ def test_json_report(png_height, tmp_path):
         "--json",
         "--kernel",
         "prewitt",
-        "--convention",
+        "--normal-convention",
         "directx",
         "--wrap",
         "clamp",
@@ -138,20 +138,25 @@ def test_json_report(png_height, tmp_path):
         "2.5",
     )
     report = json.loads(result.stdout)
-    assert report["input"] == str(png_height) and report["output"] == str(out)
-    assert report["size"] == [64, 48]
-    assert report["kernel"] == "prewitt" and report["convention"] == "directx"
-    assert report["wrap"] == "clamp" and report["strength"] == {"kx": 2.5, "ky": 2.5}
-    assert report["warnings"] == [] and report["seconds"] >= 0
+    assert report["failed"] == 0 and report["errors"] == [] and len(report["results"]) == 1
+    (item,) = report["results"]
+    assert item["input"] == str(png_height) and item["output"] == str(out)
+    assert (item["width"], item["height"]) == (64, 48)
+    assert item["kernel"] == "prewitt" and item["normal_convention"] == "directx"
+    assert item["wrap"] == "clamp" and item["strength"] == {"kx": 2.5, "ky": 2.5}
+    assert item["warnings"] == [] and item["seconds"] >= 0 and item["match"] is None
+    assert item["compression"] == "1"  # the fast PNG default
     inf = json.loads(ok(png_height, "-o", out, "--json", "--strength", "inf").stdout)
-    assert inf["strength"] == {"kx": "inf", "ky": "inf"}
+    assert inf["results"][0]["strength"] == {"kx": None, "ky": None}  # JSON has no inf
+    text = ok(png_height, "-o", out, "--strength", "2.5").stdout
+    assert text.startswith(f"wrote {out}: 64 x 48 opengl normal map (central, kx=2.5, ky=2.5")
 
 
 def test_cli_matches_core_options(png_height, tmp_path):
     h = read_image(png_height, colorspace="data").pixels[..., 0]
     for options, core in [
         (["--invert", "--strength", "2"], dict(strength=-2.0)),
-        (["--convention", "directx"], dict(convention="directx")),
+        (["--normal-convention", "directx"], dict(convention="directx")),
         (["--wrap", "clamp", "--kernel", "sobel"], dict(wrap="clamp", kernel="sobel")),
     ]:
         out = tmp_path / "n.exr"
@@ -190,8 +195,8 @@ def test_physical_units_equal_the_strength_they_imply(png_height, tmp_path):
             "0.05x0.2",
         ).stdout
     )
-    assert report["strength"]["kx"] == pytest.approx(2.0)
-    assert report["strength"]["ky"] == pytest.approx(0.5)
+    assert report["results"][0]["strength"]["kx"] == pytest.approx(2.0)
+    assert report["results"][0]["strength"]["ky"] == pytest.approx(0.5)
 
 
 def test_channels(tmp_path):
@@ -228,8 +233,8 @@ def test_terracing_warning_and_prefilter(png_height, tmp_path):
     assert quiet.stderr == ""
     loud = ok(png_height, "-o", out, "--strength", "20", "--json")
     assert loud.stderr.count("\n") == 1 and "terraces" in loud.stderr
-    assert "--prefilter" in loud.stderr
-    assert json.loads(loud.stdout)["warnings"]
+    assert "16-bit or float" in loud.stderr  # the advice measured to help (docs/bake-normals.md)
+    assert json.loads(loud.stdout)["results"][0]["warnings"]
     cured = ok(png_height, "-o", out, "--strength", "20", "--prefilter", "1.5")
     assert cured.stderr == ""
 
@@ -323,7 +328,6 @@ def test_nan_heights_are_counted(tmp_path):
     [
         (["--kernel", "laplace"], "--kernel"),
         (["--wrap", "tile"], "--wrap"),
-        (["--convention", "vulkan"], "--convention"),
         (["--channel", "x"], "--channel"),
         (["--strength", "abc"], "--strength"),
         (["--strength", "nan"], "--strength"),
@@ -348,6 +352,17 @@ def test_nan_heights_are_counted(tmp_path):
 def test_bad_options(png_height, tmp_path, options, match):
     line = assert_fails(tmp_path, png_height, "-o", tmp_path / "n.png", *options, code=2)
     assert match in line
+
+
+def test_normal_convention_is_a_choice_and_convention_a_deprecated_alias(png_height, tmp_path):
+    bad = run(png_height, "-o", tmp_path / "n.png", "--normal-convention", "vulkan")
+    assert bad.exit_code == 2 and "'opengl', 'directx'" in bad.stderr
+    assert not (tmp_path / "n.png").exists()
+    old, new = tmp_path / "old.png", tmp_path / "new.png"
+    legacy = ok(png_height, "-o", old, "--convention", "directx", "--strength", "3")
+    assert "deprecated" in legacy.stderr and "--normal-convention" in legacy.stderr
+    ok(png_height, "-o", new, "--normal-convention", "directx", "--strength", "3")
+    assert old.read_bytes() == new.read_bytes()
 
 
 def test_bad_output_extension(png_height, tmp_path):
@@ -407,7 +422,7 @@ def test_tiff_and_16_bit_inputs(tmp_path, ext, bits):
 
 def test_real_jpeg_height_end_to_end(tmp_path):
 
-    base = _ROOT / ".." / "shared" / "assets" / "height_normal" / "ambientcg_Chip005"
+    base = _ASSETS / "height_normal" / "ambientcg_Chip005"
     if not base.exists():
         pytest.skip(f"shared assets missing: {base}")
     out = tmp_path / "chip_gl.png"

@@ -1,0 +1,33 @@
+"""An image's size from its header, without decoding pixels: for memory estimates."""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["image_shape"]
+
+
+def image_shape(path: str | os.PathLike) -> tuple[int, int, int] | None:
+    """``(height, width, channels)`` from the file's header, or None if it cannot be opened.
+
+    Only the header is read (OpenImageIO's ``ImageInput.open``), so a huge
+    declared size costs nothing; a file that cannot be opened is left for
+    :func:`envtool.io.images.read_image` to report.
+    """
+    import OpenImageIO as oiio
+
+    from envtool.io.images import _QuietStderr
+
+    name = os.fspath(path)
+    if not os.path.isfile(name):
+        return None
+    with _QuietStderr():
+        image_input = oiio.ImageInput.open(name)
+        if image_input is None:
+            oiio.geterror()
+            return None
+        try:
+            spec = image_input.spec()
+            return int(spec.height), int(spec.width), int(spec.nchannels)
+        finally:
+            image_input.close()
