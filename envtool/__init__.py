@@ -10,7 +10,8 @@ The Python API works on arrays (channels last, float32 images):
 - ``height_to_normals`` (``envtool.core.normals.height``), ``encode_normals``,
   ``decode_normals`` (``envtool.core.normals.encoding``)
 - ``bake_normals(inputs, output, **options)``: what ``envtool bake-normals`` does
-  (``envtool.pipelines.bake_normals``)
+  (``envtool.pipelines.bake_normals``); ``convert_normals(inputs, output, **options)``:
+  what ``envtool normals`` does (``envtool.pipelines.normals``)
 - ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
 - ``over`` (``envtool.core.render.blend``)
 - ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
@@ -40,6 +41,7 @@ _API = {
     "encode_normals": "envtool.core.normals.encoding",
     "decode_normals": "envtool.core.normals.encoding",
     "bake_normals": "envtool.pipelines.bake_normals",
+    "convert_normals": "envtool.pipelines.normals",
     "vertex_tangents": "envtool.core.tangents.mikktspace",
     "over": "envtool.core.render.blend",
     "tangents": "envtool.pipelines.tangents",

@@ -22,6 +22,7 @@ COMMANDS = {
     "convert": "envtool.cli.convert:convert",
     "check": "envtool.cli.check:check",
     "bake-normals": "envtool.cli.bake_normals:bake_normals",
+    "normals": "envtool.cli.normals:normals",
     "tangents": "envtool.cli.tangents:tangents",
     "preview": "envtool.cli.preview:preview",
 }

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from envtool.errors import EnvtoolError, InvalidInputError, ParameterError
+from envtool.errors import InvalidInputError, ParameterError
 from envtool.pipelines import bake_settings
 from envtool.pipelines.bake_settings import BakeSettings
 from envtool.pipelines.report import json_number
@@ -213,7 +213,7 @@ def bake_normals(
     .. [1] J. F. Blinn, "Simulation of wrinkled surfaces", SIGGRAPH 1978.
     .. [2] M. Mikkelsen, "Simulation of wrinkled surfaces revisited", 2008.
     """
-    from envtool.batch import Progress, batch_outputs, expand_inputs, run_tasks
+    from envtool.batch import batch_outputs, expand_inputs
 
     settings = bake_settings.validate(
         output,
@@ -243,20 +243,19 @@ def bake_normals(
         return BakeReport([result], [])
     pairs = batch_outputs(paths, output)
     from envtool.io.atomic import refuse_overwriting_inputs
+    from envtool.pipelines.files import run_file_batch
 
     refuse_overwriting_inputs([o for _, o in pairs], paths + ([match] if match else []))
-    bar = Progress(len(pairs), label="bake-normals", enabled=None if progress else False)
-    try:
-        outcomes = run_tasks(
-            _bake_task,
-            [(h, o, settings) for h, o in pairs],
-            jobs=jobs,
-            executor=executor,
-            scheduler=scheduler,
-            progress=bar,
-        )
-    finally:
-        bar.close()
+    outcomes = run_file_batch(
+        _bake_one,
+        pairs,
+        settings,
+        jobs=jobs,
+        executor=executor,
+        scheduler=scheduler,
+        progress=progress,
+        label="bake-normals",
+    )
     results, errors = [], []
     for (height, out), (result, message) in zip(pairs, outcomes, strict=True):
         if message is not None:
@@ -268,13 +267,9 @@ def bake_normals(
     return BakeReport(results, errors)
 
 
-def _bake_task(args):
-    """One batch item, in a worker: ``(BakeResult, None)`` or ``(None, error text)``."""
-    height, output, settings = args
-    try:
-        return bake_file(height, output, settings), None
-    except EnvtoolError as exc:
-        return None, str(exc)
+def _bake_one(height: str, output: str, settings: BakeSettings) -> BakeResult:
+    """One batch item (module level, so that workers can unpickle it)."""
+    return bake_file(height, output, settings)
 
 
 def bake_file(
