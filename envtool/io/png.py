@@ -17,14 +17,17 @@ decodes; the same pixels and level give the same bytes.
 from __future__ import annotations
 
 import os
+import queue
 import struct
+import threading
 import zlib
+from collections.abc import Iterable
 
 import numpy as np
 
 from envtool.errors import ImageIOError
 
-__all__ = ["write_png", "PNG_LEVELS"]
+__all__ = ["write_png", "write_png_rows", "PNG_LEVELS"]
 
 PNG_LEVELS = tuple(range(10))
 _SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -38,6 +41,8 @@ _SRGB_CHUNKS = (
 _LINEAR_CHUNKS = ((b"gAMA", struct.pack(">I", 100000)),)
 #: bytes of filtered rows handed to deflate at a time
 _BLOCK_BYTES = 1 << 22
+#: bytes of filtered rows per call of deflate
+_FEED_BYTES = 1 << 20
 #: bytes of compressed data per IDAT chunk
 _IDAT_BYTES = 1 << 20
 
@@ -88,37 +93,124 @@ def write_png(
     if samples.dtype not in (np.uint8, np.uint16) or samples.ndim != 3:
         raise ValueError(f"PNG samples must be (H, W, C) uint8 or uint16, got {samples.dtype}")
     height, width, channels = samples.shape
-    depth = 8 if samples.dtype == np.uint8 else 16
+    row_bytes = width * channels * samples.dtype.itemsize
+    rows_per = max(1, _BLOCK_BYTES // (row_bytes + 1))
+    blocks = (samples[r0 : r0 + rows_per] for r0 in range(0, height, rows_per))
+    _write_blocks(path, blocks, (height, width, channels), samples.dtype, level, colorspace, name)
+
+
+def write_png_rows(
+    path: str | os.PathLike,
+    blocks: Iterable[np.ndarray],
+    *,
+    shape: tuple[int, int, int],
+    bits: int,
+    level: int,
+    colorspace: str = "data",
+) -> None:
+    """Write a PNG from blocks of float rows as they are computed, atomically.
+
+    Parameters
+    ----------
+    path : path
+        The PNG to write (its folder must exist).
+    blocks : iterable of ndarray, each ``(rows, W, C)`` float
+        The image top to bottom, in the units of :func:`envtool.io.images.write_image`
+        (``[0, 1]``; with ``colorspace="data"`` stored as they are), quantised as
+        it does (``rint(clip(v, 0, 1) * (2^bits - 1))``): the same pixels give the
+        same bytes as ``write_image(..., compression=str(level))``. A block may be
+        a buffer the producer reuses.
+    shape : (H, W, C)
+    bits : {8, 16}
+    level : int
+        0-9.
+    colorspace : str
+        As in ``write_image``; alpha is not supported here (C is 1 or 3).
+
+    Notes
+    -----
+    Deflate and the file writes run on a second thread (ISA-L and zlib release
+    the GIL), overlapping the producer's work, so a whole normal map never has to
+    exist at full size, in float or in integers.
+    """
+    from envtool.io.atomic import atomic_path
+    from envtool.io.images import _quantise
+
+    height, width, channels = shape
+    if channels not in (1, 3) or bits not in (8, 16) or level not in PNG_LEVELS:
+        raise ValueError(f"unsupported PNG rows: {channels} channels, {bits} bits, level {level}")
+    quantised = (_quantise(block, bits, colorspace, None) for block in blocks)
+    dtype = np.dtype(np.uint8 if bits == 8 else np.uint16)
+    with atomic_path(path) as temporary:
+        _write_blocks(temporary, quantised, shape, dtype, level, colorspace, os.fspath(path))
+
+
+def _write_blocks(path, blocks, shape, dtype, level, colorspace, name) -> None:
+    """Filter each block of integer rows here, deflate and write on a second thread."""
+    height, width, channels = shape
+    depth = 8 * dtype.itemsize
     header = struct.pack(">IIBBBBB", width, height, depth, _COLOUR_TYPES[channels], 0, 0, 0)
     colour = {"data": (), "linear": _LINEAR_CHUNKS}.get(colorspace, _SRGB_CHUNKS)
-    row_bytes = width * channels * (depth // 8)
-    rows_per = max(1, _BLOCK_BYTES // (row_bytes + 1))
-    big_endian = samples.dtype.newbyteorder(">")
-    deflate = _compressor(level)
+    row_bytes = width * channels * dtype.itemsize
+    big_endian = dtype.newbyteorder(">")
+    work: queue.Queue = queue.Queue(maxsize=3)
+    failure: list[BaseException] = []
+
+    def deflate_and_write(file) -> None:
+        deflate = _compressor(level)
+        pending = bytearray()
+        ended = False
+        try:
+            stream = bytearray()  # fed to deflate in fixed slices: the bytes do not
+            # depend on how the producer cut its blocks
+            while (data := work.get()) is not None:
+                stream += data
+                for start in range(0, len(stream) - _FEED_BYTES + 1, _FEED_BYTES):
+                    pending += deflate.compress(stream[start : start + _FEED_BYTES])
+                del stream[: len(stream) // _FEED_BYTES * _FEED_BYTES]
+                while len(pending) >= _IDAT_BYTES:
+                    file.write(_chunk(b"IDAT", bytes(pending[:_IDAT_BYTES])))
+                    del pending[:_IDAT_BYTES]
+            ended = True
+            pending += deflate.compress(stream) + deflate.flush()
+            for start in range(0, len(pending), _IDAT_BYTES):
+                file.write(_chunk(b"IDAT", bytes(pending[start : start + _IDAT_BYTES])))
+            file.write(_chunk(b"IEND", b""))
+        except BaseException as exc:  # reported by the producer thread
+            failure.append(exc)
+            while not ended and work.get() is not None:  # let the producer finish putting
+                pass
+
     try:
         with open(path, "wb") as file:
             file.write(_SIGNATURE + _chunk(b"IHDR", header))
             for kind, data in colour:
                 file.write(_chunk(kind, data))
-            pending = bytearray()
+            writer = threading.Thread(target=deflate_and_write, args=(file,), daemon=True)
+            writer.start()
+            rows_done = 0
             previous = np.zeros(row_bytes, dtype=np.uint8)
-            for r0 in range(0, height, rows_per):
-                r1 = min(height, r0 + rows_per)
-                raw = np.ascontiguousarray(samples[r0:r1], dtype=big_endian)
-                raw = raw.view(np.uint8).reshape(r1 - r0, row_bytes)
-                filtered = np.empty((r1 - r0, row_bytes + 1), dtype=np.uint8)
-                filtered[:, 0] = 2  # Up
-                np.subtract(raw[0], previous, out=filtered[0, 1:])
-                np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
-                previous = raw[-1].copy()
-                pending += deflate.compress(filtered.data)
-                while len(pending) >= _IDAT_BYTES:
-                    file.write(_chunk(b"IDAT", bytes(pending[:_IDAT_BYTES])))
-                    del pending[:_IDAT_BYTES]
-            pending += deflate.flush()
-            for start in range(0, len(pending), _IDAT_BYTES):
-                file.write(_chunk(b"IDAT", bytes(pending[start : start + _IDAT_BYTES])))
-            file.write(_chunk(b"IEND", b""))
+            try:
+                for block in blocks:
+                    if failure:
+                        break
+                    n = block.shape[0]
+                    raw = np.ascontiguousarray(block, dtype=big_endian).view(np.uint8)
+                    raw = raw.reshape(n, row_bytes)
+                    filtered = np.empty((n, row_bytes + 1), dtype=np.uint8)
+                    filtered[:, 0] = 2  # Up
+                    np.subtract(raw[0], previous, out=filtered[0, 1:])
+                    np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
+                    previous = raw[-1].copy()
+                    rows_done += n
+                    work.put(filtered.data)
+            finally:
+                work.put(None)
+                writer.join()
+            if failure:
+                raise failure[0]
+            if rows_done != height:
+                raise ValueError(f"PNG rows: got {rows_done} rows for a {height}-row image")
     except OSError as exc:
         raise ImageIOError(
             f"writing failed: {exc.strerror or exc}; nothing was written", path=name

@@ -18,7 +18,7 @@ from typing import Any
 
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.pipelines import bake_settings
-from envtool.pipelines.bake_settings import BakeSettings
+from envtool.pipelines.bake_settings import DEFAULT_PNG_LEVEL, BakeSettings
 from envtool.pipelines.report import json_number
 
 __all__ = ["bake_normals", "BakeReport", "BakeResult", "BakeFailure", "BakeSettings"]
@@ -27,6 +27,27 @@ __all__ = ["bake_normals", "BakeReport", "BakeResult", "BakeFailure", "BakeSetti
 FLAT_WARNING_DEG = 2.0
 #: texels from which a single bake shows a progress bar (on a terminal)
 _PROGRESS_TEXELS = 1 << 22
+
+
+class _TiltSample:
+    """Mean tilt of a normal map from a regular subsample of about a million texels."""
+
+    def __init__(self, height: int, width: int):
+        self.step = max(1, int(math.sqrt(height * width / (1 << 20))))
+        self.total = 0.0
+        self.count = 0
+
+    def add(self, row: int, normals) -> None:
+        """Take the sampled texels of ``normals``, whose first row is ``row`` of the map."""
+        from envtool.core.normals.encoding import tilt_degrees
+
+        first = (-row) % self.step
+        sample = tilt_degrees(normals[first :: self.step, :: self.step])
+        self.total += float(sample.sum())
+        self.count += sample.size
+
+    def mean(self) -> float:
+        return self.total / self.count if self.count else 0.0
 
 
 @dataclass(frozen=True)
@@ -288,11 +309,12 @@ def bake_file(
     from envtool.batch import Progress
     from envtool.core._shared.arrays import count_nonfinite, fix_nonfinite
     from envtool.core.normals import height as core
-    from envtool.core.normals.encoding import decode_normals, tilt_degrees
+    from envtool.core.normals.encoding import decode_normals
     from envtool.core.normals.prefilter import gaussian_prefilter
     from envtool.core.normals.strength import fit_strength
     from envtool.io.atomic import check_writable, refuse_overwriting_inputs
     from envtool.io.images import read_image, write_image
+    from envtool.io.png import write_png_rows
     from envtool.io.probe import image_shape
     from envtool.pipelines.limits import refuse_if_too_big
 
@@ -390,15 +412,53 @@ def bake_file(
             warnings.append(message)
     bar.advance()
 
-    t0 = time.perf_counter()
-    n = core.height_to_normals(
-        h, strength=(kx, ky), kernel=s.kernel, wrap=s.wrap, convention=s.convention
-    )
-    compute_seconds = time.perf_counter() - t0
     constant = float(h.max()) == float(h.min())
+    options = dict(strength=(kx, ky), kernel=s.kernel, wrap=s.wrap, convention=s.convention)
+    for message in warnings if on_warning is not None else ():
+        on_warning(message)
+    reported = len(warnings)
+    tilt = _TiltSample(H, W)
+    if output.lower().endswith(".png"):
+        # streamed: rows are baked, encoded, quantised, filtered and deflated block
+        # by block (deflate on a second thread); no full-size normal map exists
+        compute = [0.0]
+
+        def encoded_rows(heights):
+            rows = core.height_to_normal_rows(heights, **options)
+            while True:
+                t0 = time.perf_counter()
+                item = next(rows, None)
+                if item is None:
+                    return
+                r0, block = item
+                tilt.add(r0, block)
+                core.encode_normals(block, out=block)
+                compute[0] += time.perf_counter() - t0
+                yield block
+
+        write_png_rows(
+            output,
+            encoded_rows(h),
+            shape=(H, W, 3),
+            bits=s.bits,
+            level=int(s.compression or DEFAULT_PNG_LEVEL),
+        )
+        compute_seconds = compute[0]
+        bar.advance()
+    else:
+        t0 = time.perf_counter()
+        n = core.height_to_normals(h, **options)
+        compute_seconds = time.perf_counter() - t0
+        tilt.add(0, n)
+        bar.advance()
+        if not s.raw:
+            # (n + 1) / 2 in place; the writer rounds integer outputs to nearest
+            # (numpy.rint), so a flat normal is exactly (128, 128, 255) in 8 bits.
+            core.encode_normals(n, out=n)
+        write_image(output, n, bits=s.bits, colorspace="data", compression=s.compression)
+        del n
     del h
-    step = max(1, int(math.sqrt(n.shape[0] * n.shape[1] / (1 << 20))))
-    mean_tilt = float(tilt_degrees(n[::step, ::step]).mean())
+    mean_tilt = tilt.mean()
     if mean_tilt < FLAT_WARNING_DEG and not constant and s.match is None:
         warnings.append(
             f"the normal map is nearly flat (mean tilt {mean_tilt:.2g} degrees at strength "
@@ -406,16 +466,8 @@ def bake_file(
             "a texel; give the real scale with --height-range and --surface-size, or fit it to "
             "a reference with --match NORMALMAP"
         )
-    bar.advance()
-
-    if not s.raw:
-        # (n + 1) / 2 in place; the writer rounds integer outputs to nearest
-        # (numpy.rint), so a flat normal is exactly (128, 128, 255) in 8 bits.
-        core.encode_normals(n, out=n)
-    for message in warnings if on_warning is not None else ():
+    for message in warnings[reported:] if on_warning is not None else ():
         on_warning(message)
-    write_image(output, n, bits=s.bits, colorspace="data", compression=s.compression)
-    del n
     bar.advance()
     bar.close()
     return BakeResult(

@@ -88,3 +88,50 @@ def test_a_failed_write_keeps_the_previous_file(tmp_path, monkeypatch):
     assert str(out) in str(info.value) and ".tmp" not in str(info.value)
     assert out.read_bytes() == b"previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["n.png"]
+
+
+def test_rows_written_as_they_come_equal_the_whole_image(tmp_path):
+    from envtool.io.png import write_png_rows
+
+    values = np.random.default_rng(7).random((300, 40, 3)).astype(np.float32)
+    whole, rows = tmp_path / "whole.png", tmp_path / "rows.png"
+    write_image(whole, values, bits=16, colorspace="data", compression="1")
+    buffer = np.empty((64, 40, 3), np.float32)
+
+    def blocks():  # one reused buffer, as height_to_normal_rows yields
+        for r0 in range(0, 300, 64):
+            n = min(64, 300 - r0)
+            buffer[:n] = values[r0 : r0 + n]
+            yield buffer[:n]
+
+    write_png_rows(rows, blocks(), shape=(300, 40, 3), bits=16, level=1)
+    assert rows.read_bytes() == whole.read_bytes()
+
+
+@pytest.mark.parametrize("where", ["producer", "writer"])
+def test_a_failure_on_either_thread_leaves_nothing(tmp_path, monkeypatch, where):
+    import envtool.io.png as png
+    from envtool.io.png import write_png_rows
+
+    out = tmp_path / "n.png"
+    out.write_bytes(b"previous")
+
+    def blocks():
+        yield np.zeros((4, 8, 3), np.float32)
+        if where == "producer":
+            raise OSError(5, "Input/output error")
+        yield np.zeros((4, 8, 3), np.float32)
+
+    if where == "writer":
+        real = png._chunk
+
+        def failing(kind, data):
+            if kind == b"IEND":
+                raise OSError(28, "No space left on device")
+            return real(kind, data)
+
+        monkeypatch.setattr(png, "_chunk", failing)
+    with pytest.raises(ImageIOError):
+        write_png_rows(out, blocks(), shape=(8, 8, 3), bits=8, level=1)
+    assert out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["n.png"]

@@ -250,3 +250,20 @@ def test_baked_png_decodes_to_the_core_normals(height_file, tmp_path):
     h = read_image(height_file, colorspace="data").pixels[..., 0]
     got = decode_normals(read_image(out, colorspace="data").pixels)
     assert np.degrees(angular_error(got, height_to_normals(h, strength=5.0))).max() < 0.005
+
+
+def test_streamed_png_is_the_whole_image_written_at_once(tmp_path):
+    # 700 rows of 800: more than one block of rows (2^19 texels) on the way
+    h = field(800, seed=4)[:700].astype(np.float32)
+    src = tmp_path / "h.exr"
+    write_image(src, h, bits=32, colorspace="data")
+    for bits in (8, 16):
+        streamed, whole = tmp_path / f"s{bits}.png", tmp_path / f"w{bits}.png"
+        envtool.bake_normals(src, streamed, strength=30.0, bits=bits)
+        n = encode_normals(height_to_normals(h, strength=30.0))
+        write_image(whole, n, bits=bits, colorspace="data", compression="1")
+        assert streamed.read_bytes() == whole.read_bytes()
+    report = envtool.bake_normals(src, tmp_path / "n.exr", strength=30.0)
+    tilt_exr = report.results[0].mean_tilt_deg
+    tilt_png = envtool.bake_normals(src, tmp_path / "n.png", strength=30.0).results[0].mean_tilt_deg
+    assert tilt_png == pytest.approx(tilt_exr, abs=1e-9)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import mmap
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -55,6 +56,7 @@ __all__ = [
     "DEFAULT_CONVENTION",
     "Kernel",
     "height_to_normals",
+    "height_to_normal_rows",
     "encode_normals",
     "decode_normals",
     "gaussian_prefilter",
@@ -224,6 +226,67 @@ def height_to_normals(
     .. [2] H. Scharr, "Optimal operators in digital image processing", PhD thesis,
        Heidelberg, 2000.
     """
+    plan = _plan(height, strength, kernel, wrap, convention)
+    H, W = plan.h.shape
+    out = _empty_output((H, W, 3), plan.h.dtype)
+    if plan.flat:
+        out[..., :2] = 0
+        out[..., 2] = 1
+        return out
+    for _ in _normal_blocks(plan, out=out):
+        pass
+    return out
+
+
+def height_to_normal_rows(
+    height,
+    *,
+    strength=1.0,
+    kernel: KernelName = DEFAULT_KERNEL,
+    wrap: WrapMode = DEFAULT_WRAP,
+    convention: NormalMapConvention = DEFAULT_CONVENTION,
+) -> Iterator[tuple[int, np.ndarray]]:
+    """:func:`height_to_normals` block of rows by block of rows, for streaming writers.
+
+    Parameters
+    ----------
+    height, strength, kernel, wrap, convention
+        As in :func:`height_to_normals` (checked before the first block).
+
+    Yields
+    ------
+    (row, block) : (int, ndarray of shape ``(rows, W, 3)``)
+        The normals of rows ``row .. row + rows`` (about half a million texels a
+        block), bit for bit those of :func:`height_to_normals`. The block is a
+        buffer reused for the next one: copy it to keep it.
+    """
+    plan = _plan(height, strength, kernel, wrap, convention)
+    H, W = plan.h.shape
+    if plan.flat:
+        rows = max(1, min(H, CHUNK_ELEMENTS // max(W, 1)))
+        block = np.zeros((rows, W, 3), dtype=plan.h.dtype)
+        block[..., 2] = 1
+        for r0 in range(0, H, rows):
+            yield r0, block[: min(H, r0 + rows) - r0]
+        return
+    yield from _normal_blocks(plan)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Everything :func:`_normal_blocks` needs, checked and scaled once."""
+
+    h: np.ndarray
+    flat: bool
+    kern: Kernel | None = None
+    wrap: str = DEFAULT_WRAP
+    cx: float = 0.0
+    cy: float = 0.0
+    cz: float = 1.0
+    robust: bool = False
+
+
+def _plan(height, strength, kernel, wrap, convention) -> _Plan:
     kern = _kernel(kernel)
     wrap = check_wrap(wrap)
     ysign = _convention_sign(convention)
@@ -236,19 +299,12 @@ def height_to_normals(
             f"(of {h.size}); fix them first (envtool bake-normals --fix-nonfinite)"
         )
     dtype = h.dtype
-    H, W = h.shape
-    out = _empty_output((H, W, 3), dtype)
-
     big = max(abs(kx), abs(ky))
     if big == 0:
-        out[..., :2] = 0
-        out[..., 2] = 1
-        return out
+        return _Plan(h, True)
     hmax = max(float(h.max()), -float(h.min()))  # no full-size |h| temporary
     if hmax == 0:
-        out[..., :2] = 0
-        out[..., 2] = 1
-        return out
+        return _Plan(h, True)
 
     fast = (
         big <= _FAST_MAX_STRENGTH and big * hmax <= _FAST_MAX_PRODUCT and hmax <= _FAST_MAX_HEIGHT
@@ -276,8 +332,7 @@ def height_to_normals(
         cz = 0.0 if math.isinf(big) else math.ldexp(1.0 / big, -e)
         if cz < np.finfo(dtype).tiny:
             cz = 0.0
-    _normals_chunked(hs, out, kern, wrap, dtype.type(cx), dtype.type(cy), cz, robust=not fast)
-    return out
+    return _Plan(hs, False, kern, wrap, dtype.type(cx), dtype.type(cy), cz, not fast)
 
 
 def _empty_output(shape, dtype) -> np.ndarray:
@@ -303,8 +358,21 @@ def _empty_output(shape, dtype) -> np.ndarray:
     return np.frombuffer(memory, dtype=dtype).reshape(shape)
 
 
-def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robust: bool):
-    """Fill ``out`` chunk of rows by chunk; every texel gets the same arithmetic."""
+def _normal_blocks(plan: _Plan, *, out: np.ndarray | None = None):
+    """Normals chunk of rows by chunk (every texel gets the same arithmetic).
+
+    With ``out`` the blocks are written into it; without, into one reused buffer.
+    """
+    h, kern, wrap, cx, cy, cz, robust = (
+        plan.h,
+        plan.kern,
+        plan.wrap,
+        plan.cx,
+        plan.cy,
+        plan.cz,
+        plan.robust,
+    )
+    assert kern is not None  # a flat plan has no blocks to compute
     H, W = h.shape
     dtype = h.dtype
     rows = max(1, min(H, CHUNK_ELEMENTS // max(W, 1)))
@@ -314,6 +382,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
     gy = np.empty((rows, W), dtype=dtype)
     tmp = np.empty((rows, W), dtype=dtype)
     tmp2 = np.empty((rows, W), dtype=dtype) if kern.side else None
+    buffer = np.empty((rows, W, 3), dtype=dtype) if out is None else None
     w0 = dtype.type(kern.side)
     w1 = dtype.type(kern.centre)
     for r0 in starts:
@@ -349,7 +418,7 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
             np.subtract(P[2:, 1:-1], P[:-2, 1:-1], out=Y)
         X *= cx
         Y *= cy
-        o = out[r0:r1]
+        o = out[r0:r1] if buffer is None else buffer[:n]
         if robust:
             # scale by the largest magnitude first so nothing under/overflows
             M = np.abs(X, out=T)
@@ -383,3 +452,4 @@ def _normals_chunked(h, out, kern: Kernel, wrap: str, cx, cy, cz: float, *, robu
                 o[..., 2] = T
             else:
                 np.multiply(T, dtype.type(cz), out=o[..., 2])
+        yield r0, o

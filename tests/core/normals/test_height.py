@@ -545,3 +545,20 @@ def test_real_pairs_agree_and_tell_gl_from_dx(height_file, normal_file, conventi
     err_wrong = float(np.degrees(angular_error(wrong[sub], reference[sub])).mean())
     assert err_right < bound, err_right
     assert err_wrong > 1.3 * err_right, (err_right, err_wrong)
+
+
+@pytest.mark.parametrize("strength", [0.0, 3.0, 1e30, float("inf")])
+@pytest.mark.parametrize("kernel", ["central", "scharr"])
+def test_rows_are_the_whole_map_bit_for_bit(monkeypatch, strength, kernel):
+    import envtool.core.normals.height as core
+
+    monkeypatch.setattr(core, "CHUNK_ELEMENTS", 33 * 5)  # 5 rows a block, a short last one
+    h = np.random.default_rng(8).random((23, 33)).astype(np.float32)
+    whole = height_to_normals(h, strength=strength, kernel=kernel)
+    parts = np.empty_like(whole)
+    starts = []
+    for r0, block in core.height_to_normal_rows(h, strength=strength, kernel=kernel):
+        parts[r0 : r0 + block.shape[0]] = block
+        starts.append(r0)
+    assert starts == list(range(0, 23, 5))
+    assert np.array_equal(parts, whole)
