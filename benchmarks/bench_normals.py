@@ -11,13 +11,18 @@ Measured:
   8-bit PNG output) under ``/usr/bin/time -v``: wall seconds, the command's own
   compute figure and the peak resident memory of the process, compared with the
   float32 output size ``4096 * 4096 * 3 * 4`` bytes (target: at most 4x);
+* issue 14's workload: a 16-bit PNG height map to a 16-bit PNG normal map,
+  whole process, medians of ``--repeat`` runs per ``--compression`` level;
+* ``--match`` on a generated pair (analytic normals, known strength) and on the
+  real pairs in ``../shared/assets/height_normal`` (where present), with the
+  refits after ``--prefilter`` that decide the terracing advice;
 * accuracy against analytic normals, each kernel, on 1024 x 1024 fields (the
   errors depend on the periods in texels, not on the map size): sines of
   periods 4, 8, 16 and 64 texels with 45 degree peak slopes, a paraboloid, and
   the same fields quantised to 8 bits, without and with ``--prefilter``.
 
 The figures are lit with a Lambert shading written here, from normal maps that
-envtool bakes.
+envtool bakes from height maps generated here.
 """
 
 from __future__ import annotations
@@ -39,7 +44,9 @@ import numpy as np
 from _machine import cpu_model  # benchmarks/ is on sys.path when run as a script
 
 ROOT = Path(__file__).resolve().parents[1]
-ASSETS = ROOT / ".." / "shared" / "assets" / "height_normal"
+#: third-party height/normal pairs (read only; ENVTOOL_SHARED_ASSETS as in tests/_paths.py)
+ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS") or ROOT.parent / "shared" / "assets")
+ASSETS = ASSETS / "height_normal"
 OUTPUT = ROOT / "docs" / "_perf_normals.md"
 IMG = ROOT / "docs" / "img"
 KERNELS = ("central", "sobel", "scharr", "prewitt")
@@ -156,7 +163,7 @@ def process_run(height, output, kernel):
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr)
-    report = json.loads(proc.stdout)
+    (report,) = json.loads(proc.stdout)["results"]
     rss_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
     return {
         "wall": wall,
@@ -164,6 +171,114 @@ def process_run(height, output, kernel):
         "compute": report["compute_seconds"],
         "rss": rss_kb * 1024,
     }
+
+
+def timed_process(args):
+    """Wall seconds and peak RSS bytes of one ``envtool`` process under ``/usr/bin/time -v``."""
+    envtool = Path(sys.executable).with_name("envtool")
+    start = time.perf_counter()
+    proc = subprocess.run(
+        ["/usr/bin/time", "-v", str(envtool), *map(str, args)], capture_output=True, text=True
+    )
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr)
+    rss_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
+    return wall, rss_kb * 1024
+
+
+def png16_table(workdir, size=4096, repeat=3):
+    """Issue 14's workload: a 16-bit PNG height map to a 16-bit PNG normal map, whole process.
+
+    Medians of ``repeat`` alternating runs per compression level (1 is the default).
+    """
+    from envtool.io.images import write_image
+
+    h, _, _ = sine_field(size, 64)
+    h = (h - h.min()) / (h.max() - h.min())
+    h = (0.5 * h + 0.25 + 0.002 * np.random.default_rng(0).random(h.shape)).astype(np.float32)
+    height = Path(workdir) / "height16.png"
+    write_image(height, h, bits=16, colorspace="data")  # libpng's default level, as tools write
+    del h
+    levels = ("1", "0", "6", "9")
+    runs = {level: [] for level in levels}
+    for _ in range(repeat):
+        for level in levels:
+            out = Path(workdir) / f"n16_{level}.png"
+            args = ["bake-normals", height, "-o", out, "--bits", "16", "--strength", "20"]
+            wall, rss = timed_process([*args, "--compression", level, "--quiet"])
+            runs[level].append((wall, rss, out.stat().st_size))
+            print(f"png16 level {level}: {wall:.2f} s {rss / 2**20:.0f} MiB", flush=True)
+    rows = []
+    for level in levels:
+        walls, rsss, sizes = zip(*runs[level], strict=True)
+        rows.append((level, float(np.median(walls)), float(np.median(rsss)), sizes[0]))
+    return rows, height.stat().st_size
+
+
+def match_table():
+    """--match on a generated pair (analytic normals) and on the real pairs, with prefilters."""
+    from envtool.core.normals.encoding import decode_normals
+    from envtool.core.normals.prefilter import gaussian_prefilter
+    from envtool.core.normals.strength import fit_strength
+    from envtool.io.images import read_image
+
+    rows = []
+    h, truth, span = generated_pair()
+    fit = fit_strength(h, truth)
+    rows.append(("generated: sines, 16-bit heights, analytic normals", span, fit, []))
+    real = [
+        (
+            "ambientCG Chip005 (GL)",
+            "ambientcg_Chip005/Chip005_1K_Displacement.jpg",
+            "ambientcg_Chip005/Chip005_1K_NormalGL.jpg",
+            "opengl",
+        ),
+        (
+            "ambientCG Moss002 (GL)",
+            "ambientcg_Moss002/Moss002_1K_Displacement.jpg",
+            "ambientcg_Moss002/Moss002_1K_NormalGL.jpg",
+            "opengl",
+        ),
+        (
+            "ambientCG Ice002 (GL)",
+            "ambientcg_Ice002/Ice002_1K-JPG_Displacement.jpg",
+            "ambientcg_Ice002/Ice002_1K-JPG_NormalGL.jpg",
+            "opengl",
+        ),
+        (
+            "cc0textures Metal08 (DX)",
+            "cc0textures_Metal08_2K/Metal08_disp.jpg",
+            "cc0textures_Metal08_2K/Metal08_nrm.jpg",
+            "directx",
+        ),
+    ]
+    for name, height_file, normal_file, convention in real:
+        if not (ASSETS / height_file).exists():
+            print("missing", ASSETS / height_file)
+            continue
+        hr = read_image(ASSETS / height_file, colorspace="data").pixels[..., 0]
+        ref = decode_normals(read_image(ASSETS / normal_file, colorspace="data").pixels)
+        fit = fit_strength(hr, ref, convention=convention)
+        blurred = []
+        for sigma in (0.5, 1.0, 2.0):
+            again = fit_strength(gaussian_prefilter(hr, sigma), ref, convention=convention)
+            blurred.append((sigma, again.strength, again.mean_error_deg))
+        rows.append((name, None, fit, blurred))
+        print(name, fit, blurred, flush=True)
+    return rows
+
+
+def generated_pair(n=512):
+    """Heights (16-bit codes) of a sum of sines and the analytic normals of the surface."""
+    x, y = grid(n)
+    w1, w2 = 2 * math.pi / 64, 2 * math.pi / 24
+    z = 6.0 * np.sin(w1 * x) * np.cos(w1 * y) + 1.5 * np.sin(w2 * (x + y))  # texel units
+    dzdx = 6.0 * w1 * np.cos(w1 * x) * np.cos(w1 * y) + 1.5 * w2 * np.cos(w2 * (x + y))
+    dzdy = -6.0 * w1 * np.sin(w1 * x) * np.sin(w1 * y) + 1.5 * w2 * np.cos(w2 * (x + y))
+    lo, span = float(z.min()), float(z.max() - z.min())
+    h = (np.rint((z - lo) / span * 65535) / 65535).astype(np.float32)
+    return h, analytic_normals(-dzdx, -dzdy), span
 
 
 def speed_table(size, repeat, workdir):
@@ -195,9 +310,11 @@ def io_seconds(height, workdir):
     h = read_image(height, colorspace="data").pixels[..., 0]
     io = {"read": time.perf_counter() - start}
     n = encode_normals(height_to_normals(h, strength=20.0))
-    for ext, bits in ((".exr", 32), (".png", 8)):
+    for ext, bits, compression in ((".exr", 32, "zips"), (".png", 8, "1")):
         start = time.perf_counter()
-        write_image(Path(workdir) / f"io{ext}", n, bits=bits, colorspace="data")
+        write_image(
+            Path(workdir) / f"io{ext}", n, bits=bits, colorspace="data", compression=compression
+        )
         io[ext] = time.perf_counter() - start
     print("io", io, flush=True)
     return io
@@ -213,21 +330,26 @@ def lambert(normals, light=(-1.0, 1.0, 0.7), albedo=0.8, ambient=0.08):
 
 
 def figures():
-    from envtool.core.normals.height import decode_normals, gaussian_prefilter, height_to_normals
-    from envtool.io.images import read_image, write_image
+    from envtool.core.normals.height import gaussian_prefilter, height_to_normals
+    from envtool.io.images import write_image
 
     IMG.mkdir(parents=True, exist_ok=True)
-    # 1. a real height map: ours vs the author's OpenGL map vs their DirectX map read as OpenGL
-    base = ASSETS / "ambientcg_Chip005"
-    h = read_image(base / "Chip005_1K_Displacement.jpg", colorspace="data").pixels[..., 0]
-    gl = decode_normals(read_image(base / "Chip005_1K_NormalGL.jpg", colorspace="data").pixels)
-    dx = decode_normals(read_image(base / "Chip005_1K_NormalDX.jpg", colorspace="data").pixels)
-    crop = (slice(256, 768), slice(256, 768))
-    ours = height_to_normals(h, strength=4.2)
-    panels = [lambert(ours[crop]), lambert(gl[crop]), lambert(dx[crop])]
-    gap = np.ones((512, 8))
+    # 1. a generated height map (rivets on a wavy plate) baked at two strengths and
+    # the other convention, lit the same way
+    n = 384
+    x, y = grid(n)
+    cx, cy = np.mod(x, 64) - 32, np.mod(-y, 64) - 32
+    rivets = np.clip(1 - (cx**2 + cy**2) / 14.0**2, 0, None) ** 0.5
+    plate = 0.15 * np.sin(2 * math.pi * x / 192) * np.cos(2 * math.pi * y / 128)
+    h = ((rivets + plate - plate.min()) / (1 + np.ptp(plate))).astype(np.float32)
+    panels = [
+        lambert(height_to_normals(h, strength=8.0)),
+        lambert(height_to_normals(h, strength=24.0)),
+        lambert(height_to_normals(h, strength=8.0, convention="directx")),
+    ]
+    gap = np.ones((n, 8))
     strip = np.concatenate([panels[0], gap, panels[1], gap, panels[2]], axis=1)
-    write_image(IMG / "normals_chip005_lit.png", np.clip(strip, 0, 1), bits=8, colorspace="srgb")
+    write_image(IMG / "normals_rivets_lit.png", np.clip(strip, 0, 1), bits=8, colorspace="srgb")
 
     # 2. terracing: an 8-bit paraboloid at strength 60, without and with --prefilter
     n = 256
@@ -248,8 +370,9 @@ def figures():
 # ------------------------------------------------------------------ report
 
 
-def write_report(path, speed, accuracy, size, repeat):
+def write_report(path, speed, accuracy, size, repeat, png16, matches):
     speed, io = speed
+    png16_rows, png16_input = png16
     out_bytes = size * size * 3 * 4
     lines = [
         "### `envtool bake-normals`",
@@ -280,9 +403,45 @@ def write_report(path, speed, accuracy, size, repeat):
     lines += [
         "",
         f"The rest of a process's wall time is start-up, reading ({io['read']:.2f} s for the "
-        f"64 MiB float EXR, measured alone) and writing ({io['.exr']:.2f} s for the zip float "
-        f"EXR, {io['.png']:.2f} s for the 8-bit PNG): OpenImageIO's compression of 200 MB of "
-        "pixels, not the normals.",
+        f"64 MiB float EXR, measured alone) and writing ({io['.exr']:.2f} s for the zips float "
+        f"EXR, {io['.png']:.2f} s for the 8-bit PNG at the default level 1).",
+        "",
+        f"**16-bit PNG to 16-bit PNG**, whole process (target: at most 3 s): a {size} x {size} "
+        f"16-bit PNG height map ({png16_input / 2**20:.0f} MiB, written at libpng's default "
+        "level) to a 16-bit PNG normal map, `--strength 20 --quiet`, by `--compression` level; "
+        f"medians of {repeat} alternating runs (load average "
+        f"{os.getloadavg()[0]:.1f} at the end of the runs). Level 1 is the default; levels "
+        "1-3 use ISA-L's deflate, 4-9 zlib's, always with the PNG *Up* filter "
+        "(`envtool/io/png.py`).",
+        "",
+        "| `--compression` | process wall (s) | peak RSS (MiB) | file (MiB) |",
+        "|---|---:|---:|---:|",
+    ]
+    for level, wall, rss, nbytes in png16_rows:
+        default = " (default)" if level == "1" else ""
+        lines.append(
+            f"| {level}{default} | {wall:.2f} | {rss / 2**20:.0f} | {nbytes / 2**20:.1f} |"
+        )
+    lines += [
+        "",
+        "**`--match`**: the strength fitted to a reference normal map (least squares on the "
+        "slopes, then a golden-section search of the mean angular error), and the mean error at "
+        "the fit. The generated pair is a 512 x 512 sum of sines whose heights are stored as "
+        "16-bit codes of 0..1 and whose reference is the analytic normal of the surface: the "
+        "true strength is the heights' span in texels. The real pairs are the authors' "
+        "8-bit JPEG displacement and normal maps; the last columns refit after a "
+        "`--prefilter` of 0.5, 1 and 2 texels (the evidence behind the terracing advice).",
+        "",
+        "| pair | true k | fitted k | mean error (deg) | prefilter 0.5 / 1 / 2: error (deg) |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for name, truth, fit, blurred in matches:
+        true_k = f"{truth:.3f}" if truth is not None else "-"
+        blur = " / ".join(f"{e:.2f}" for _, _, e in blurred) if blurred else "-"
+        lines.append(
+            f"| {name} | {true_k} | {fit.strength:.3f} | {fit.mean_error_deg:.3f} | {blur} |"
+        )
+    lines += [
         "",
         "**Accuracy** against analytic normals, 1024 x 1024, mean / max angular error in "
         "degrees (the map's heights normalised to [0, 1] and the strength set to their range, "
@@ -325,9 +484,11 @@ def main() -> None:
     if args.figures_only:
         return
     with tempfile.TemporaryDirectory() as workdir:
+        png16 = png16_table(workdir, args.size, args.repeat)
         speed = speed_table(args.size, args.repeat, workdir)
+    matches = match_table()
     accuracy = accuracy_table()
-    write_report(args.output, speed, accuracy, args.size, args.repeat)
+    write_report(args.output, speed, accuracy, args.size, args.repeat, png16, matches)
 
 
 if __name__ == "__main__":

@@ -339,7 +339,7 @@ def bake_file(
         if s.prefilter is not None and s.prefilter > max(rows, cols):
             raise ParameterError(
                 f"--prefilter {s.prefilter:g} is wider than the {cols} x {rows} map; use at "
-                f"most {max(rows, cols)} texels (1 to 2 cure terracing)",
+                f"most {max(rows, cols)} texels (1 to 2 smooth 8-bit terraces)",
                 path=height,
             )
     bar = Progress(4, label="bake-normals", enabled=None if progress else False)
@@ -461,10 +461,10 @@ def bake_file(
     mean_tilt = tilt.mean()
     if mean_tilt < FLAT_WARNING_DEG and not constant and s.match is None:
         warnings.append(
-            f"the normal map is nearly flat (mean tilt {mean_tilt:.2g} degrees at strength "
-            f"{max(abs(kx), abs(ky)):g}): heights 0..1 rise by 1/{max(abs(kx), abs(ky)):g} of "
-            "a texel; give the real scale with --height-range and --surface-size, or fit it to "
-            "a reference with --match NORMALMAP"
+            f"the normal map is nearly flat (mean tilt {mean_tilt:.2g} degrees: at strength "
+            f"{max(abs(kx), abs(ky)):g} the whole height range rises by "
+            f"{max(abs(kx), abs(ky)):g} texel widths); give the real scale with --height-range "
+            "and --surface-size, or fit it to a reference with --match NORMALMAP"
         )
     for message in warnings[reported:] if on_warning is not None else ():
         on_warning(message)

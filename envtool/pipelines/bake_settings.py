@@ -175,7 +175,7 @@ def validate(
         if sigma > 65536:
             raise ParameterError(
                 f"--prefilter {prefilter} is wider than any map envtool reads; 1 to 2 texels "
-                "cure terracing"
+                "smooth 8-bit terraces"
             )
     ext = Path(os.fspath(output)).suffix.lower()
     if ext not in OUTPUT_BITS:

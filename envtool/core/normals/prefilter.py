@@ -87,7 +87,7 @@ def gaussian_prefilter(height, sigma: float, *, wrap: WrapMode = DEFAULT_WRAP) -
     if sigma > limit:
         raise ParameterError(
             f"prefilter sigma {sigma:g} is wider than the {h.shape[1]}x{h.shape[0]} map; "
-            f"use at most {limit:g} texels (1 to 2 cures terracing)"
+            f"use at most {limit:g} texels (1 to 2 smooth 8-bit terraces)"
         )
     if sigma == 0:
         return np.array(h, copy=True)
