@@ -184,7 +184,9 @@ def timed_process(args):
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr)
     rss_kb = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
-    return wall, rss_kb * 1024
+    user = float(re.search(r"User time \(seconds\): ([\d.]+)", proc.stderr).group(1))
+    system = float(re.search(r"System time \(seconds\): ([\d.]+)", proc.stderr).group(1))
+    return wall, rss_kb * 1024, user + system
 
 
 def png16_table(workdir, size=4096, repeat=3):
@@ -206,14 +208,22 @@ def png16_table(workdir, size=4096, repeat=3):
         for level in levels:
             out = Path(workdir) / f"n16_{level}.png"
             args = ["bake-normals", height, "-o", out, "--bits", "16", "--strength", "20"]
-            wall, rss = timed_process([*args, "--compression", level, "--quiet"])
-            runs[level].append((wall, rss, out.stat().st_size))
-            print(f"png16 level {level}: {wall:.2f} s {rss / 2**20:.0f} MiB", flush=True)
+            wall, rss, cpu = timed_process([*args, "--compression", level, "--quiet"])
+            runs[level].append((wall, rss, cpu, out.stat().st_size))
+            print(f"png16 level {level}: {wall:.2f} s (CPU {cpu:.2f} s) {rss / 2**20:.0f} MiB")
     rows = []
     for level in levels:
-        walls, rsss, sizes = zip(*runs[level], strict=True)
-        rows.append((level, float(np.median(walls)), float(np.median(rsss)), sizes[0]))
-    return rows, height.stat().st_size
+        walls, rsss, cpus, sizes = zip(*runs[level], strict=True)
+        rows.append(
+            (
+                level,
+                float(np.median(walls)),
+                float(np.median(rsss)),
+                float(np.median(cpus)),
+                sizes[0],
+            )
+        )
+    return rows, height.stat().st_size, os.getloadavg()[0]
 
 
 def match_table():
@@ -372,7 +382,7 @@ def figures():
 
 def write_report(path, speed, accuracy, size, repeat, png16, matches):
     speed, io = speed
-    png16_rows, png16_input = png16
+    png16_rows, png16_input, png16_load = png16
     out_bytes = size * size * 3 * 4
     lines = [
         "### `envtool bake-normals`",
@@ -409,18 +419,20 @@ def write_report(path, speed, accuracy, size, repeat, png16, matches):
         f"**16-bit PNG to 16-bit PNG**, whole process (target: at most 3 s): a {size} x {size} "
         f"16-bit PNG height map ({png16_input / 2**20:.0f} MiB, written at libpng's default "
         "level) to a 16-bit PNG normal map, `--strength 20 --quiet`, by `--compression` level; "
-        f"medians of {repeat} alternating runs (load average "
-        f"{os.getloadavg()[0]:.1f} at the end of the runs). Level 1 is the default; levels "
-        "1-3 use ISA-L's deflate, 4-9 zlib's, always with the PNG *Up* filter "
-        "(`envtool/io/png.py`).",
+        f"medians of {repeat} alternating runs (load average {png16_load:.1f} at the end "
+        "of the runs). *CPU* is the process's user + system time, which the load does not "
+        "inflate: on an idle 2-core machine the wall time is at most about that (the deflate "
+        "thread overlaps the baking). Level 1 is the default; levels 1-3 use ISA-L's "
+        "deflate, 4-9 zlib's, always with the PNG *Up* filter (`envtool/io/png.py`).",
         "",
-        "| `--compression` | process wall (s) | peak RSS (MiB) | file (MiB) |",
-        "|---|---:|---:|---:|",
+        "| `--compression` | process wall (s) | process CPU (s) | peak RSS (MiB) | file (MiB) |",
+        "|---|---:|---:|---:|---:|",
     ]
-    for level, wall, rss, nbytes in png16_rows:
+    for level, wall, rss, cpu, nbytes in png16_rows:
         default = " (default)" if level == "1" else ""
         lines.append(
-            f"| {level}{default} | {wall:.2f} | {rss / 2**20:.0f} | {nbytes / 2**20:.1f} |"
+            f"| {level}{default} | {wall:.2f} | {cpu:.2f} | {rss / 2**20:.0f} | "
+            f"{nbytes / 2**20:.1f} |"
         )
     lines += [
         "",
