@@ -270,7 +270,8 @@ def test_usage_errors(tmp_path, args, word):
         ("out.xyz", ["--to", "hcross"], ".xyz"),
         ("out.hdr", ["--to", "hcross", "--bits", "8"], "bits=8"),
         ("out.exr", ["--to", "hcross", "--compression", "lzw"], "lzw"),
-        ("out.png", ["--to", "hcross", "--compression", "zip"], ".exr output only"),
+        ("out.png", ["--to", "hcross", "--compression", "zip"], "PNG zlib level"),
+        ("out.jpg", ["--to", "hcross", "--compression", "zip"], ".exr and .png output only"),
     ],
 )
 def test_output_options_refused_before_any_work(tmp_path, name, args, word):
