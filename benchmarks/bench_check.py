@@ -62,8 +62,9 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--count", type=int, default=300)
     args = parser.parse_args()
-    from envtool.batch import run_tasks
     from envtool.io.assets import check_asset, find_assets
+
+    from envtool.batch import run_tasks
 
     root = HERE / "_work" / "check_assets"
     make_assets(root, 2 * args.count)

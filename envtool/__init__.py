@@ -15,6 +15,8 @@ The Python API works on arrays (channels last, float32 images):
 - ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
 - ``over`` (``envtool.core.render.blend``)
 - ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
+- ``check`` (``envtool.pipelines.check``): the ``envtool check`` command; its
+  report's ``as_dict()`` is what ``--json`` prints
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -45,6 +47,7 @@ _API = {
     "vertex_tangents": "envtool.core.tangents.mikktspace",
     "over": "envtool.core.render.blend",
     "tangents": "envtool.pipelines.tangents",
+    "check": "envtool.pipelines.check",
 }
 
 __all__ = sorted(_API)

@@ -1,7 +1,7 @@
 """Running per-asset tasks: serially, in local processes, or on a Dask cluster.
 
 A task is small and self-contained (for ``check``: a
-:class:`envtool.io.assets.CheckTask`, i.e. a path and a few settings); the
+:class:`envtool.io.discovery.CheckTask`, i.e. a path and a few settings); the
 function that runs it reads the file itself, wherever it runs, and returns a
 small result. So what crosses a process or network boundary is a path out and
 a report back, never pixels: on a cluster the files must be on storage every

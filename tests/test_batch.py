@@ -9,8 +9,9 @@ import pytest
 
 from envtool import batch
 from envtool.errors import ParameterError
-from envtool.io import assets
+from envtool.io import discovery
 from envtool.io.images import write_image
+from envtool.pipelines.check_assets import check_asset
 
 
 def slow_square(x):
@@ -43,9 +44,9 @@ def test_serial_and_processes_keep_task_order():
 
 
 def test_reports_identical_serial_and_processes(folder):
-    tasks = assets.find_assets([folder])
-    serial = batch.run_tasks(assets.check_asset, tasks)
-    parallel = batch.run_tasks(assets.check_asset, tasks, jobs=2)
+    tasks = discovery.find_assets([folder])
+    serial = batch.run_tasks(check_asset, tasks)
+    parallel = batch.run_tasks(check_asset, tasks, jobs=2)
     assert serial == parallel
     assert [r.status for r in serial].count("failed") == 2  # the DirectX maps
     assert [r.status for r in serial if r.path.endswith("notes.txt")] == ["skipped"]
@@ -87,9 +88,9 @@ def cluster():
 
 
 def test_dask_cluster_gives_the_same_reports(folder, cluster):
-    tasks = assets.find_assets([folder])
-    local = batch.run_tasks(assets.check_asset, tasks)
-    remote = batch.run_tasks(assets.check_asset, tasks, scheduler=cluster.scheduler_address)
+    tasks = discovery.find_assets([folder])
+    local = batch.run_tasks(check_asset, tasks)
+    remote = batch.run_tasks(check_asset, tasks, scheduler=cluster.scheduler_address)
     assert remote == local
     assert batch.run_tasks(slow_square, list(range(6)), scheduler=cluster.scheduler_address) == [
         x * x for x in range(6)
@@ -105,9 +106,9 @@ def test_unreachable_scheduler_is_a_usage_error():
 def test_tasks_are_small(folder):
     import pickle
 
-    tasks = assets.find_assets([folder])
+    tasks = discovery.find_assets([folder])
     assert max(len(pickle.dumps(t)) for t in tasks) < 2000  # paths and settings, no pixels
-    report = assets.check_asset(tasks[0])
+    report = check_asset(tasks[0])
     assert len(pickle.dumps(report)) < 4000
     assert not any(isinstance(v, np.ndarray) for v in vars(report).values())
 

@@ -62,6 +62,7 @@ __all__ = [
     "FACE_TOKENS",
     "FACE_NAMES",
     "FACE_TOKEN_ALIASES",
+    "FACE_NAMINGS",
     "FACE_AXES",
     "texel_centres",
     "face_directions",
@@ -89,11 +90,21 @@ __all__ = [
 
 FACE_TOKENS: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
 FACE_NAMES: tuple[str, ...] = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
-#: Other spellings of the face tokens found in the wild, mapped to the face index.
+#: Every face naming envtool reads, each six tokens in face order (docs/check.md has the
+#: table). ``words`` is the order of OpenGL's cube-map targets as tutorials name the
+#: files (right = +X ... front = +Z, back = -Z, Y up); ``short`` abbreviates the same
+#: words (rt lf up dn ft bk) with the same orientation.
+FACE_NAMINGS: dict[str, tuple[str, ...]] = {
+    "px": FACE_TOKENS,
+    "posx": ("posx", "negx", "posy", "negy", "posz", "negz"),
+    "pos_x": ("pos_x", "neg_x", "pos_y", "neg_y", "pos_z", "neg_z"),
+    "+x": ("+x", "-x", "+y", "-y", "+z", "-z"),
+    "words": ("right", "left", "top", "bottom", "front", "back"),
+    "short": ("rt", "lf", "up", "dn", "ft", "bk"),
+}
+#: Every spelling of a face token (lower case), mapped to the face index.
 FACE_TOKEN_ALIASES: dict[str, int] = {
-    **{t: i for i, t in enumerate(FACE_TOKENS)},
-    **{t: i for i, t in enumerate(("posx", "negx", "posy", "negy", "posz", "negz"))},
-    **{t: i for i, t in enumerate(("right", "left", "top", "bottom", "front", "back"))},
+    t: i for tokens in FACE_NAMINGS.values() for i, t in enumerate(tokens)
 }
 
 

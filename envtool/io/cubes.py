@@ -2,12 +2,13 @@
 
 A cube on disk is one of
 
-- a folder holding six face files named by a face token (``px nx py ny pz nz``,
-  ``posx negx ...`` or ``right left top bottom front back``, see
-  :data:`envtool.core.conventions.FACE_TOKEN_ALIASES`) with any extension the
-  image I/O reads;
+- six face files in one folder named ``{prefix}{sep}{face}`` or ``{face}`` with
+  any naming of :data:`envtool.core.conventions.FACE_NAMINGS` (``px``, ``posx``,
+  ``pos_x``, ``+x``, ``right ... back``, ``rt ... bk``) and any extension the image
+  I/O reads; :func:`envtool.io.cube_faces.find_face_sets` is the one place that
+  finds them (``check``'s discovery and :func:`read_cube` of a folder both use it);
 - a path template containing ``{face}`` (``sky/{face}.exr``), filled with each
-  face's tokens in turn;
+  naming's tokens in turn;
 - one image in a layout of :mod:`envtool.core.cube.layouts` (``hcross``, ``vcross``,
   ``hstrip``, ``vstrip``), named explicitly or recognised by its aspect ratio.
 
@@ -23,16 +24,29 @@ from pathlib import Path
 
 import numpy as np
 
-from envtool.core.conventions import FACE_TOKEN_ALIASES, FACE_TOKENS
+from envtool.core.conventions import FACE_TOKENS
 from envtool.core.cube import layouts as _layouts
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.io import images
 from envtool.io.atomic import atomic_path
+from envtool.io.cube_faces import (
+    IMAGE_EXTENSIONS,
+    FaceSet,
+    cube_face_paths,
+    face_spec_paths,
+    find_face_sets,
+)
 
-__all__ = ["CubeImage", "IMAGE_EXTENSIONS", "face_spec_paths", "read_cube", "write_cube"]
-
-#: File extensions recognised as face files in a folder (lower case).
-IMAGE_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".jpg", ".jpeg")
+__all__ = [
+    "CubeImage",
+    "FaceSet",
+    "IMAGE_EXTENSIONS",
+    "cube_face_paths",
+    "face_spec_paths",
+    "find_face_sets",
+    "read_cube",
+    "write_cube",
+]
 
 #: ``"faces"`` (six files) or one of the single-image layouts.
 CUBE_LAYOUTS = ("faces", *_layouts.LAYOUTS)
@@ -82,73 +96,6 @@ def _check_layout(layout: str | None) -> None:
         )
 
 
-def _aliases(face: int) -> list[str]:
-    return [t for t, f in FACE_TOKEN_ALIASES.items() if f == face]
-
-
-def _alias_text(face: int) -> str:
-    return "/".join(_aliases(face))
-
-
-def _folder_faces(folder: Path) -> list[str]:
-    found: dict[int, list[Path]] = {f: [] for f in range(6)}
-    for entry in sorted(folder.iterdir()):
-        if not entry.is_file() or entry.name.startswith("."):
-            continue
-        stem, ext = os.path.splitext(entry.name)
-        if ext.lower() in IMAGE_EXTENSIONS and stem.lower() in FACE_TOKEN_ALIASES:
-            found[FACE_TOKEN_ALIASES[stem.lower()]].append(entry)
-    missing = [FACE_TOKENS[f] for f in range(6) if not found[f]]
-    if missing:
-        names = ", ".join(f"{t} ({_alias_text(FACE_TOKENS.index(t))})" for t in missing)
-        raise InvalidInputError(
-            f"the folder lacks cube faces {names}; a cube folder holds six image files named "
-            "px nx py ny pz nz (or posx ... negz) with an image extension",
-            path=str(folder),
-        )
-    for f in range(6):
-        if len(found[f]) > 1:
-            raise InvalidInputError(
-                f"the folder holds more than one {FACE_TOKENS[f]} face: "
-                f"{', '.join(p.name for p in found[f])}; keep one, or give a {{face}} template",
-                path=str(folder),
-            )
-    return [str(found[f][0]) for f in range(6)]
-
-
-def _template_faces(template: str) -> list[str]:
-    paths, missing = [], []
-    for f in range(6):
-        for alias in _aliases(f):
-            candidate = template.replace("{face}", alias)
-            if os.path.isfile(candidate):
-                paths.append(candidate)
-                break
-        else:
-            missing.append(f)
-    if missing:
-        names = ", ".join(template.replace("{face}", FACE_TOKENS[f]) for f in missing)
-        raise InvalidInputError(
-            f"missing cube faces: {names} (also tried the posx/negx and right/left names); "
-            "check the path template",
-            path=template,
-        )
-    return paths
-
-
-def face_spec_paths(spec: str | os.PathLike) -> list[str]:
-    """The six output file names a face spec stands for, in face order.
-
-    ``{face}`` in ``spec`` is replaced by ``px nx py ny pz nz``; without it,
-    ``_{face}`` is put before the extension (``sky.exr`` -> ``sky_px.exr`` ...).
-    """
-    spec = os.fspath(spec)
-    if "{face}" not in spec:
-        root, ext = os.path.splitext(spec)
-        spec = f"{root}_{{face}}{ext}"
-    return [spec.replace("{face}", t) for t in FACE_TOKENS]
-
-
 def read_cube(
     spec: str | os.PathLike,
     *,
@@ -191,8 +138,7 @@ def read_cube(
                 f"{text}: --layout {layout} names a single image, but this is a "
                 + ("{face} template" if "{face}" in text else "folder")
             )
-        paths = _template_faces(text) if "{face}" in text else _folder_faces(Path(text))
-        return _read_faces(paths, colorspace)
+        return _read_faces(cube_face_paths(text), colorspace)
     if layout == "faces":
         raise InvalidInputError(
             "six face files were asked for (layout 'faces'), but this is one file; give a "

@@ -59,15 +59,23 @@ def one_error_line(result) -> str:
     return lines[0]
 
 
+def row(result, path) -> list[str]:
+    """kind and result of ``path`` in the table."""
+    for line in result.stdout.splitlines():
+        if line.split()[:1] == [str(path)]:
+            return line.split()[1:3]
+    raise AssertionError(f"{path} not in {result.stdout}")
+
+
 def test_passing_folder(good):
     result = run(good)
     assert result.exit_code == 0, result.output
-    lines = result.stdout.splitlines()
-    assert lines[0].startswith(f"cube: {good} (faces, 64x64 faces")
-    table = [line for line in lines if "|" in line and not line.startswith("seam check")]
-    assert len(table) == 12 and all(line.endswith("ok") for line in table)
-    assert lines[-1].startswith("seam check: passed")
+    assert row(result, good) == ["cube", "passed"]
+    assert "(faces, 64x64 faces" in result.stdout
     assert result.stderr == ""
+    verbose = run(good, "--verbose").stdout.splitlines()
+    edges = [line for line in verbose if "|" in line and "score" in line]
+    assert len(edges) == 12 and all(line.endswith("ok") for line in edges)
 
 
 def test_passing_template_and_layout_images(good, tmp_path):
@@ -77,37 +85,55 @@ def test_passing_template_and_layout_images(good, tmp_path):
         write_cube(path, smooth_cube(), layout=layout)
         result = run(path)
         assert result.exit_code == 0, result.output
-        assert f"({layout}," in result.stdout
+        assert f"({layout}," in result.stdout and row(result, path) == ["cube", "passed"]
         assert run(path, "--layout", layout).exit_code == 0
 
 
 def test_rotated_face_fails_with_exit_1(rotated):
     result = run(rotated)
     assert result.exit_code == 1
-    assert "seam check: FAILED" in result.stdout
-    failing = [line for line in result.stdout.splitlines() if line.endswith("FAIL")]
-    assert failing and all("+Z" in line for line in failing)
+    assert row(result, rotated) == ["cube", "FAILED"]
     line = one_error_line(result)
-    assert line.startswith(f"envtool: check failed: {rotated}:") and "+Z" in line
+    assert line.startswith(f"envtool: check failed: {rotated}: cube.seams:")
+    # the diagnosis names the one face and the fault, not the four neighbours
+    assert "likely +Z rotated 90° counter-clockwise" in line
 
 
 def test_json_report(good, rotated):
     result = run(good, "--json")
     assert result.exit_code == 0
-    report = json.loads(result.stdout)
-    assert report["passed"] is True and report["kind"] == "cube" and report["size"] == 64
-    assert len(report["edges"]) == 12 and len(report["corners"]) == 8
-    assert len(report["files"]) == 6
-    assert {"name", "faces", "score", "passed", "cross", "inner"} <= set(report["edges"][0])
+    doc = json.loads(result.stdout)
+    assert set(doc) == {"passed", "summary", "assets"} and doc["passed"] is True
+    assert doc["summary"] == {
+        "passed": 1,
+        "failed": 0,
+        "error": 0,
+        "skipped": 0,
+        "warnings": 0,
+        "assets": 1,
+    }
+    (asset,) = doc["assets"]
+    assert asset["kind"] == "cube" and asset["status"] == "passed"
+    seams = {r["rule"]: r for r in asset["rules"]}["cube.seams"]["details"]
+    assert seams["size"] == 64 and len(seams["edges"]) == 12 and len(seams["corners"]) == 8
+    assert {"name", "faces", "score", "passed", "cross", "inner"} <= set(seams["edges"][0])
     result = run(rotated, "--json")
     assert result.exit_code == 1
-    report = json.loads(result.stdout)  # stdout stays pure JSON when the check fails
-    assert report["passed"] is False
-    assert any(not e["passed"] and "+Z" in e["faces"] for e in report["edges"])
+    doc = json.loads(result.stdout)  # stdout stays pure JSON when the check fails
+    assert doc["passed"] is False and doc["assets"][0]["status"] == "failed"
+    seams = {r["rule"]: r for r in doc["assets"][0]["rules"]}["cube.seams"]["details"]
+    assert any(not e["passed"] and "+Z" in e["faces"] for e in seams["edges"])
+    assert seams["suspect_faces"] == ["+Z"]
+    assert seams["diagnosis"]["fault"] == "rotated 90° counter-clockwise"
+
+
+def seam_details(path) -> dict:
+    doc = json.loads(run(path, "--json").stdout)
+    return {r["rule"]: r for r in doc["assets"][0]["rules"]}["cube.seams"]["details"]
 
 
 def test_threshold_option(rotated, good):
-    report = json.loads(run(rotated, "--json").stdout)
+    report = seam_details(rotated)
     edge, corner = report["max_edge_score"] * 1.01, report["max_corner_score"] * 1.01
     assert run(rotated, "--threshold", edge, "--corner-threshold", corner).exit_code == 0
     assert run(rotated, "--threshold", edge).exit_code == (0 if corner <= 4.0 else 1)
@@ -131,7 +157,8 @@ def test_missing_face(good):
     result = run(good)
     assert result.exit_code == 1
     line = one_error_line(result)
-    assert str(good) in line and "ny" in line and "lacks cube faces" in line
+    assert str(good) in line and "lacks face(s) -Y (ny.exr)" in line
+    assert row(result, good) == ["cube", "FAILED"]
 
 
 def test_wrong_aspect(tmp_path):

@@ -204,21 +204,28 @@ def test_real_assets():
     assert "mesh.tangent_orthogonal" in failed
 
 
-def test_single_cube_keeps_its_table_and_runs_the_other_rules(tmp_path, monkeypatch):
+def test_single_cube_has_the_one_schema_and_runs_the_other_rules(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     cube = smooth_cube(12)
     cube[1, 0, 0, 0] = -0.5
     (tmp_path / "sky").mkdir()
     write_cube(tmp_path / "sky" / "{face}.exr", cube)
-    result = run("sky")
+    result = run("sky", "--verbose")
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
-    assert lines[-1].startswith("seam check: not judged (faces under 64 texels")
-    assert "cube.non_negative: warn (1 negative sample(s), lowest -0.5)" in lines
+    assert lines[1].split()[:3] == ["sky", "cube", "passed"]
+    seams = next(line for line in lines if "cube.seams" in line)
+    assert seams.split()[0] == "ok" and "too small for a conclusive seam check" in seams
+    assert any("cube.non_negative" in x and "1 negative sample(s), lowest -0.5" in x for x in lines)
+    assert sum(1 for line in lines if "score" in line) == 12  # the per-edge table
     Path("envtool.toml").write_text("[check]\npower_of_two = true\n")
     result = run("sky", "--json")
     assert result.exit_code == 1
     doc = json.loads(result.stdout)
-    rules = {r["rule"]: r for r in doc["rules"]}
+    assert set(doc) == {"passed", "summary", "assets"} and len(doc["assets"]) == 1
+    asset = doc["assets"][0]
+    assert set(asset) == {"path", "kind", "status", "message", "rules"}
+    rules = {r["rule"]: r for r in asset["rules"]}
     assert doc["passed"] is False and rules["cube.power_of_two"]["figure"] == 12
+    assert len(rules["cube.seams"]["details"]["edges"]) == 12
     assert "cube.power_of_two" in result.stderr

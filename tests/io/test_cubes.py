@@ -91,17 +91,22 @@ def test_real_cube_folder():
 def test_missing_faces_are_named(tmp_path):
     for t in ("px", "nx", "py", "pz"):
         write_image(tmp_path / f"{t}.exr", np.ones((4, 4, 3), np.float32))
-    with pytest.raises(InvalidInputError, match=r"lacks cube faces ny .*nz ") as info:
+    with pytest.raises(
+        InvalidInputError, match=r"lacks face\(s\) -Y \(ny.exr\), -Z \(nz.exr\)"
+    ) as info:
         read_cube(tmp_path)
     assert info.value.path == str(tmp_path)
     with pytest.raises(InvalidInputError, match=r"ny\.exr.*nz\.exr"):
         read_cube(str(tmp_path / "{face}.exr"))
 
 
-def test_duplicate_face_in_folder(tmp_path):
+def test_two_cubes_in_one_folder(tmp_path):
     write_cube(tmp_path / "{face}.exr", random_cube(4))
     write_image(tmp_path / "posx.exr", np.ones((4, 4, 3), np.float32))
-    with pytest.raises(InvalidInputError, match="more than one px face: posx.exr, px.exr"):
+    assert read_cube(tmp_path).paths[0].endswith("px.exr")  # one stray posx is no second cube
+    for t in ("negx", "posy", "negy", "posz", "negz"):
+        write_image(tmp_path / f"{t}.exr", np.ones((4, 4, 3), np.float32))
+    with pytest.raises(InvalidInputError, match=r"holds 2 cubes \(px.exr ..., posx.exr ...\)"):
         read_cube(tmp_path)
 
 

@@ -9,7 +9,7 @@ import pytest
 from _make import grid, per_vertex_tangents, smooth_cube, smooth_latlong
 from _paths import ASSETS as _ASSETS_ROOT
 
-from envtool.core.check import rules
+from envtool.core.check import cube, latlong, meshes, normals, registry
 from envtool.core.colour import srgb_to_linear
 from envtool.core.normals.height import encode_normals, gaussian_prefilter, height_to_normals
 
@@ -40,12 +40,12 @@ def encoded(height, convention, strength=8.0, bits=8):
 @pytest.mark.parametrize("convention", ["opengl", "directx"])
 def test_convention_detected_on_envtool_maps(convention):
     enc = encoded(bumpy_height(), convention)
-    est = rules.detect_normal_convention(enc)
+    est = normals.detect_normal_convention(enc)
     assert est.convention == convention
     assert est.ratio > 10  # exact central differences commute: the right sign has ~no curl
-    good = rules.rule_normal_convention(enc, expected=convention)
+    good = normals.rule_normal_convention(enc, expected=convention)
     other = "directx" if convention == "opengl" else "opengl"
-    bad = rules.rule_normal_convention(enc, expected=other)
+    bad = normals.rule_normal_convention(enc, expected=other)
     assert good.passed and good.figure < 0.1
     assert not bad.passed and bad.severity == "error" and bad.figure > 10
     assert "flip the green" in bad.message
@@ -53,8 +53,8 @@ def test_convention_detected_on_envtool_maps(convention):
 
 def test_curl_is_independent_of_strength():
     h = bumpy_height(seed=3)
-    a = rules.curl_energy(encoded(h, "opengl", strength=2.0, bits=16), y_sign=-1)
-    b = rules.curl_energy(encoded(h, "opengl", strength=6.0, bits=16), y_sign=-1)
+    a = normals.curl_energy(encoded(h, "opengl", strength=2.0, bits=16), y_sign=-1)
+    b = normals.curl_energy(encoded(h, "opengl", strength=6.0, bits=16), y_sign=-1)
     assert a == pytest.approx(b, rel=0.15)
 
 
@@ -73,54 +73,54 @@ def test_convention_detected_on_real_maps(name, convention):
     from envtool.io.images import read_image
 
     enc = read_image(need(PAIRS / name), colorspace="data").pixels
-    est = rules.detect_normal_convention(enc)
+    est = normals.detect_normal_convention(enc)
     assert est.convention == convention, est
     assert est.ratio > 1.6  # measured 1.72 (Metal08) to 2.6 (Moss002)
 
 
 def test_flat_and_separable_maps_are_undetermined():
     flat = np.full((16, 16, 3), (0.5, 0.5, 1.0), np.float32)
-    r = rules.rule_normal_convention(flat)
+    r = normals.rule_normal_convention(flat)
     assert r.passed and r.severity == "warning" and np.isnan(r.figure)
     # h = f(x) + g(y) has no mixed derivative: both signs are integrable
     x = np.arange(64)
     h = np.sin(x / 5.0)[None, :] + np.cos(x / 7.0)[:, None]
     enc = encoded(h, "directx", strength=3.0, bits=16)
-    assert rules.detect_normal_convention(enc).convention is None
-    r = rules.rule_normal_convention(enc)
+    assert normals.detect_normal_convention(enc).convention is None
+    r = normals.rule_normal_convention(enc)
     assert r.severity == "warning" and not r.passed
 
 
 def test_length_rule_catches_srgb_decoded_map():
     enc = encoded(bumpy_height(), "opengl")
-    ok = rules.rule_normal_length(enc, bits=8)
+    ok = normals.rule_normal_length(enc, bits=8)
     assert ok.passed and ok.figure == 0.0
     decoded_as_colour = srgb_to_linear(enc).astype(np.float32)
-    bad = rules.rule_normal_length(decoded_as_colour, bits=8)
-    assert not bad.passed and bad.figure > 0.9
+    bad = normals.rule_normal_length(decoded_as_colour, bits=8)
+    assert not bad.passed and bad.figure > 0.5  # (0.5, 0.5, 1) decodes to |n| = 1.32
 
 
 def test_z_rule():
     enc = encoded(bumpy_height(), "opengl")
-    assert rules.rule_normal_z(enc).passed
+    assert normals.rule_normal_z(enc).passed
     flipped = enc.copy()
     flipped[:8, :, 2] = 1.0 - flipped[:8, :, 2]  # an eighth of the texels point inward
-    r = rules.rule_normal_z(flipped)
+    r = normals.rule_normal_z(flipped)
     assert not r.passed and r.figure == pytest.approx(1 / 8, abs=1e-9)
 
 
 def test_normal_rules_on_extremes():
     one = np.array([[[0.5, 0.5, 1.0]]], np.float32)
-    results = rules.normal_map_rules(one)
+    results = normals.normal_map_rules(one)
     assert all(r.passed for r in results)
     nan = np.full((8, 8, 3), np.nan, np.float32)
-    length = rules.rule_normal_length(nan)
+    length = normals.rule_normal_length(nan)
     assert not length.passed and length.figure == 1.0
 
 
 def test_colour_tag_rule():
-    assert rules.rule_normal_no_colour_tag([]).passed
-    r = rules.rule_normal_no_colour_tag(["sRGB", "gAMA"])
+    assert normals.rule_normal_colour_tag([]).passed
+    r = normals.rule_normal_colour_tag(["sRGB", "gAMA"])
     assert not r.passed and r.figure == 2 and "sRGB" in r.message
 
 
@@ -129,7 +129,7 @@ def test_colour_tag_rule():
 
 def test_latlong_rules_pass_on_a_function_of_direction():
     img = smooth_latlong()
-    results = {r.rule: r for r in rules.latlong_rules(img)}
+    results = {r.rule: r for r in latlong.latlong_rules(img)}
     assert all(r.passed for r in results.values()), results
     assert results["latlong.seam"].figure < 1.5
     assert results["latlong.poles"].figure < 0.2
@@ -137,35 +137,35 @@ def test_latlong_rules_pass_on_a_function_of_direction():
 
 def test_latlong_seam_fails_on_a_cropped_panorama():
     img = smooth_latlong(64)[:, :96]  # 270 degrees
-    r = rules.rule_latlong_seam(img)
+    r = latlong.rule_latlong_seam(img)
     assert not r.passed and r.figure > 5
 
 
 def test_latlong_poles_warn_on_a_photograph():
     rng = np.random.default_rng(1)
     img = rng.random((16, 32, 3)).astype(np.float32)
-    r = rules.rule_latlong_poles(img)
+    r = latlong.rule_latlong_poles(img)
     assert not r.passed and r.severity == "warning" and r.figure > 0.5
 
 
 def test_latlong_aspect_and_nan():
-    assert rules.rule_latlong_aspect(512, 1024).passed
-    r = rules.rule_latlong_aspect(500, 1024)
+    assert latlong.rule_latlong_aspect(512, 1024).passed
+    r = latlong.rule_latlong_aspect(500, 1024)
     assert not r.passed and r.figure == pytest.approx(1024 / 500 - 2)
     img = smooth_latlong(8)
     img[2, 3, 1] = np.nan
     img[4, 4, 0] = np.inf
-    results = {r.rule: r for r in rules.latlong_rules(img)}
+    results = {r.rule: r for r in latlong.latlong_rules(img)}
     assert results["latlong.finite"].figure == 2 and not results["latlong.finite"].passed
     assert np.isfinite(results["latlong.seam"].figure)
-    tiny = rules.latlong_rules(np.ones((1, 2, 3), np.float32))
+    tiny = latlong.latlong_rules(np.ones((1, 2, 3), np.float32))
     assert {r.rule for r in tiny} >= {"latlong.aspect", "latlong.seam"}
 
 
 def test_negative_values_warn():
     img = smooth_latlong(8)
     img[0, 0, 0] = -0.01
-    r = rules.rule_non_negative("latlong", img)
+    r = latlong.rule_latlong_non_negative(img)
     assert not r.passed and r.severity == "warning" and r.figure == 1
 
 
@@ -173,7 +173,7 @@ def test_negative_values_warn():
 
 
 def test_cube_rules():
-    good = {r.rule: r for r in rules.cube_rules(smooth_cube(), power_of_two=True)}
+    good = {r.rule: r for r in cube.cube_rules(smooth_cube(), power_of_two=True)}
     assert all(r.passed for r in good.values())
     assert set(good) == {
         "cube.faces_square",
@@ -184,27 +184,27 @@ def test_cube_rules():
     }
     bad = smooth_cube(64)
     bad[2] = np.rot90(bad[2])
-    seams = rules.rule_cube_seams(bad)
+    seams = cube.rule_cube_seams(bad)
     assert not seams.passed and "+Y" in seams.message and seams.figure > 1.9
     small = smooth_cube(16)
     small[2] = np.rot90(small[2])
-    seams = rules.rule_cube_seams(small)  # measured, but too small to fail
+    seams = cube.rule_cube_seams(small)  # measured, but too small to fail
     assert seams.passed and seams.severity == "warning" and "conclusive" in seams.message
-    assert not rules.rule_power_of_two("cube", 24).passed
-    assert rules.rule_power_of_two("cube", 1).passed
+    assert not cube.rule_cube_power_of_two(24).passed
+    assert cube.rule_cube_power_of_two(1).passed
 
 
 def test_faces_square():
-    r = rules.rule_cube_faces_square([(16, 16)] * 5 + [(16, 8)])
+    r = cube.rule_cube_faces_square([(16, 16)] * 5 + [(16, 8)])
     assert not r.passed and r.figure == 1 and "-Z" in r.message
-    r = rules.rule_cube_faces_square([(16, 16)] * 5)
+    r = cube.rule_cube_faces_square([(16, 16)] * 5)
     assert not r.passed and "5 faces" in r.message
 
 
 def test_cube_seams_with_nan_still_measured():
     c = smooth_cube(8)
     c[0, 0, 0, 0] = np.nan
-    results = {r.rule: r for r in rules.cube_rules(c)}
+    results = {r.rule: r for r in cube.cube_rules(c)}
     assert results["cube.finite"].figure == 1
     assert results["cube.seams"].passed
 
@@ -215,7 +215,7 @@ def test_cube_seams_with_nan_still_measured():
 def test_mesh_rules_pass_on_mikktspace_tangents():
     p, n, uv, f = grid()
     t = per_vertex_tangents(p, n, uv, f)
-    results = rules.mesh_rules(p, n, uv, f, t)
+    results = meshes.mesh_rules(p, n, uv, f, t)
     assert [r.rule for r in results] == [
         "mesh.tangent_present",
         "mesh.tangent_unit",
@@ -230,7 +230,7 @@ def test_mesh_rules_pass_on_mikktspace_tangents():
 def test_mesh_rules_fail_one_by_one():
     p, n, uv, f = grid()
     t = per_vertex_tangents(p, n, uv, f)
-    by = lambda tt: {r.rule: r for r in rules.mesh_rules(p, n, uv, f, tt)}  # noqa: E731
+    by = lambda tt: {r.rule: r for r in meshes.mesh_rules(p, n, uv, f, tt)}  # noqa: E731
     long = t.copy()
     long[0, :3] *= 1.01
     assert not by(long)["mesh.tangent_unit"].passed
@@ -254,7 +254,7 @@ def test_mesh_rules_fail_one_by_one():
 
 def test_mesh_without_tangents():
     p, n, uv, f = grid()
-    results = rules.mesh_rules(p, n, uv, f, None)
+    results = meshes.mesh_rules(p, n, uv, f, None)
     assert len(results) == 1 and not results[0].passed
     assert results[0].rule == "mesh.tangent_present"
 
@@ -265,7 +265,7 @@ def _gltf(name):
     prim = read_gltf(need(ASSETS / "meshes" / name))[0]
     a = prim.attributes
     uv = np.stack([a["TEXCOORD_0"][:, 0], 1 - a["TEXCOORD_0"][:, 1]], 1)
-    return rules.mesh_rules(a["POSITION"], a["NORMAL"], uv, prim.faces, a["TANGENT"])
+    return meshes.mesh_rules(a["POSITION"], a["NORMAL"], uv, prim.faces, a["TANGENT"])
 
 
 def test_khronos_mirror_test_passes():
@@ -281,10 +281,10 @@ def test_suzanne_fails_orthogonality():
 
 
 def test_rule_table_is_complete_and_json_safe():
-    for name, info in rules.RULES.items():
+    for name, info in registry.RULES.items():
         assert name.split(".")[0] in ("cube", "latlong", "normal", "mesh")
         assert info.severity in ("error", "warning")
-    r = rules.rule_normal_convention(np.full((4, 4, 3), 0.5, np.float32))
+    r = normals.rule_normal_convention(np.full((4, 4, 3), 0.5, np.float32))
     assert r.as_dict()["figure"] is None
 
 
@@ -293,7 +293,7 @@ def test_core_imports_no_click_or_oiio():
     import sys
 
     code = (
-        "import sys, envtool.core.check.rules; "
+        "import sys, envtool.core.check; "
         "print('click' in sys.modules, 'OpenImageIO' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -302,9 +302,9 @@ def test_core_imports_no_click_or_oiio():
 
 def test_normal_power_of_two_checks_both_edges():
     enc = np.full((16, 24, 3), (0.5, 0.5, 1.0), np.float32)
-    r = {x.rule: x for x in rules.normal_map_rules(enc, power_of_two=True)}["normal.power_of_two"]
+    r = {x.rule: x for x in normals.normal_map_rules(enc, power_of_two=True)}["normal.power_of_two"]
     assert not r.passed and r.figure == 24
-    sq = rules.normal_map_rules(enc[:, :16], power_of_two=True, sizes=[16], max_size=16)
+    sq = normals.normal_map_rules(enc[:, :16], power_of_two=True, sizes=[16], max_size=16)
     assert all(x.passed for x in sq if x.rule in ("normal.power_of_two", "normal.size"))
-    big = rules.rule_allowed_size("normal", 32, sizes=[16, 64], max_size=16)
+    big = normals.rule_normal_size(32, sizes=[16, 64], max_size=16)
     assert not big.passed and "not one of [16, 64]" in big.message and "above" in big.message

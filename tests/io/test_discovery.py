@@ -1,4 +1,5 @@
-"""Finding assets, their kinds, the configuration, and checking one asset."""
+"""Finding assets (envtool.io.discovery), their kinds, the configuration (envtool.io.check_config),
+and checking one asset (envtool.pipelines.check_assets)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,12 @@ import numpy as np
 import pytest
 from _make import normal_map, smooth_cube, smooth_latlong
 
+from envtool.core.check.kinds import detect_image_kind
 from envtool.errors import ParameterError
-from envtool.io import assets
+from envtool.io import check_config, discovery, headers
 from envtool.io.cubes import write_cube
 from envtool.io.images import write_image
+from envtool.pipelines.check_assets import check_asset
 
 
 @pytest.fixture
@@ -33,7 +36,7 @@ def tree(tmp_path):
 
 
 def test_find_assets_walks_skips_and_orders(tree):
-    tasks = assets.find_assets([str(tree)])
+    tasks = discovery.find_assets([str(tree)])
     shown = [
         (Path(t.display).relative_to(tree).as_posix(), t.kind, bool(t.skip_reason)) for t in tasks
     ]
@@ -54,7 +57,7 @@ def test_find_assets_walks_skips_and_orders(tree):
 
 def test_globs_files_and_duplicates(tree, monkeypatch):
     monkeypatch.chdir(tree)
-    tasks = assets.find_assets(["tex/*.png", "tex/rock_n.png", "**/*.exr"])
+    tasks = discovery.find_assets(["tex/*.png", "tex/rock_n.png", "**/*.exr"])
     assert [t.display for t in tasks] == [
         "sky/nx.exr",
         "sky/ny.exr",
@@ -67,13 +70,13 @@ def test_globs_files_and_duplicates(tree, monkeypatch):
         "tex/rock_n.png",
     ]
     with pytest.raises(ParameterError, match="matches no file"):
-        assets.find_assets(["*.tga"])
+        discovery.find_assets(["*.tga"])
     with pytest.raises(ParameterError, match="no such file"):
-        assets.find_assets(["missing.png"])
+        discovery.find_assets(["missing.png"])
 
 
 def test_kinds_from_content(tree):
-    reports = {Path(r.path).name: r for r in map(assets.check_asset, assets.find_assets([tree]))}
+    reports = {Path(r.path).name: r for r in map(check_asset, discovery.find_assets([tree]))}
     assert reports["sky"].kind == "cube" and reports["sky"].status == "passed"
     assert reports["pano.exr"].kind == "latlong" and reports["pano.exr"].status == "passed"
     assert reports["rock_n.png"].kind == "normal" and reports["rock_n.png"].status == "passed"
@@ -86,21 +89,21 @@ def test_kinds_from_content(tree):
 
 def test_detect_kind_extremes():
     one = np.zeros((1, 1, 3), np.float32)
-    assert assets.detect_image_kind(one, is_float=False)[0] is None
+    assert detect_image_kind(one, is_float=False)[0] is None
     cross = np.zeros((6, 8, 3), np.float32)
-    assert assets.detect_image_kind(cross, is_float=True) == ("cube", "hcross")
+    assert detect_image_kind(cross, is_float=True) == ("cube", "hcross")
     nm = normal_map().astype(np.float32)
-    assert assets.detect_image_kind(nm, is_float=False)[0] == "normal"
-    assert assets.detect_image_kind(nm, is_float=True)[0] is None  # float: no normal map
+    assert detect_image_kind(nm, is_float=False)[0] == "normal"
+    assert detect_image_kind(nm, is_float=True)[0] is None  # float: no normal map
 
 
 def test_colour_tags(tmp_path):
     data = tmp_path / "data.png"
     write_image(data, normal_map(), colorspace="data")
-    assert assets.colour_tags(data) == []
+    assert headers.colour_tags(data) == []
     colour = tmp_path / "colour.png"
     write_image(colour, normal_map(), colorspace="srgb")
-    tags = assets.colour_tags(colour)
+    tags = headers.colour_tags(colour)
     assert tags and set(tags) <= {"sRGB", "gAMA", "iCCP", "cHRM"}
     # a PNG with an sRGB chunk inserted by hand before IDAT
     import struct
@@ -112,8 +115,8 @@ def test_colour_tags(tmp_path):
     ihdr_end = 8 + 8 + 13 + 4
     tagged = tmp_path / "tagged.png"
     tagged.write_bytes(raw[:ihdr_end] + srgb + raw[ihdr_end:])
-    assert assets.colour_tags(tagged) == ["sRGB"]
-    report = assets.check_asset(assets.find_assets([tagged])[0])
+    assert headers.colour_tags(tagged) == ["sRGB"]
+    report = check_asset(discovery.find_assets([tagged])[0])
     rule = {r.rule: r for r in report.results}["normal.colour_tag"]
     assert not rule.passed and report.status == "failed"
 
@@ -145,18 +148,18 @@ normal_convention = "opengl"
 """,
     )
     monkeypatch.chdir(tree / "tex")
-    found = assets.find_config()
+    found = check_config.find_config()
     assert found == tree / "pyproject.toml"
-    config = assets.load_config(found)
-    tasks = {Path(t.path).name: t for t in assets.find_assets([str(tree)], config)}
+    config = check_config.load_config(found)
+    tasks = {Path(t.path).name: t for t in discovery.find_assets([str(tree)], config)}
     assert "LICENSE.txt" not in tasks
     assert tasks["albedo.png"].kind == "latlong"
     assert tasks["rock_n.png"].settings["normal_convention"] == "opengl"
     assert tasks["pano.exr"].settings["normal_convention"] == "directx"
     assert tasks["sky"].settings["thresholds"] == {"cube.seams": 2.5}
-    pano = assets.check_asset(tasks["pano.exr"])
+    pano = check_asset(tasks["pano.exr"])
     assert "latlong.poles" not in {r.rule for r in pano.results}
-    albedo = assets.check_asset(tasks["albedo.png"])
+    albedo = check_asset(tasks["albedo.png"])
     assert albedo.kind == "latlong" and albedo.status == "failed"  # 8x8 is not 2:1
 
 
@@ -164,16 +167,18 @@ def test_envtool_toml_wins_and_directx_expected(tree, monkeypatch):
     write_config(tree, "[tool.envtool.check]\nnormal_convention = 'opengl'\n")
     write_config(tree, "[check]\nnormal_convention = 'directx'\n", "envtool.toml")
     monkeypatch.chdir(tree)
-    config = assets.load_config(assets.find_config())
-    task = [t for t in assets.find_assets(["tex/rock_n.png"], config)][0]
-    report = assets.check_asset(task)
+    config = check_config.load_config(check_config.find_config())
+    task = [t for t in discovery.find_assets(["tex/rock_n.png"], config)][0]
+    report = check_asset(task)
     conv = {r.rule: r for r in report.results}["normal.convention"]
     assert not conv.passed and "looks opengl" in conv.message
 
 
 def test_no_config_is_defaults(tmp_path):
-    assert assets.find_config(tmp_path) is None or assets.find_config(tmp_path).is_file()
-    config = assets.load_config(None)
+    assert (
+        check_config.find_config(tmp_path) is None or check_config.find_config(tmp_path).is_file()
+    )
+    config = check_config.load_config(None)
     assert config.settings_for(str(tmp_path / "a.png"))[1]["normal_convention"] == "opengl"
 
 
@@ -192,20 +197,20 @@ def test_no_config_is_defaults(tmp_path):
 def test_bad_config_is_a_usage_error(tmp_path, text, needle):
     path = write_config(tmp_path, text)
     with pytest.raises(ParameterError, match=needle.replace(".", r"\.")) as err:
-        assets.load_config(path)
+        check_config.load_config(path)
     assert str(path) in str(err.value)
 
 
 def test_glob_to_regex():
-    rx = assets.glob_to_regex("tex/**/*.png")
+    rx = check_config.glob_to_regex("tex/**/*.png")
     assert rx.match("tex/a.png") and rx.match("tex/x/y/a.png") and not rx.match("tex/a.exr")
-    assert not assets.glob_to_regex("*.png").match("a/b.png")
+    assert not check_config.glob_to_regex("*.png").match("a/b.png")
 
 
 def test_unreadable_file_is_an_error_report(tmp_path):
     bad = tmp_path / "broken.png"
     bad.write_bytes(b"\x89PNG\r\n\x1a\nnot really")
-    report = assets.check_asset(assets.find_assets([bad])[0])
+    report = check_asset(discovery.find_assets([bad])[0])
     assert report.status == "error" and not report.ok and report.message
 
 
@@ -221,9 +226,7 @@ def test_meshes(tmp_path):
     obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n")
     noattr = tmp_path / "bare.obj"
     noattr.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    reports = {
-        Path(r.path).name: r for r in map(assets.check_asset, assets.find_assets([tmp_path]))
-    }
+    reports = {Path(r.path).name: r for r in map(check_asset, discovery.find_assets([tmp_path]))}
     assert reports["good.gltf"].status == "passed"
     assert len(reports["good.gltf"].results) == 6
     plain = reports["plain.obj"]
@@ -238,7 +241,7 @@ def test_symlink_loop_and_nested_cube_folder(tmp_path):
     write_image(tmp_path / "a" / "sky" / "extra" / "pano.exr", np.ones((4, 8, 3), np.float32))
     os.symlink(tmp_path / "a", tmp_path / "a" / "sky" / "extra" / "loop")
     shown = [
-        Path(t.display).relative_to(tmp_path).as_posix() for t in assets.find_assets([tmp_path])
+        Path(t.display).relative_to(tmp_path).as_posix() for t in discovery.find_assets([tmp_path])
     ]
     assert shown == ["a/sky", "a/sky/extra/pano.exr"]
 
@@ -246,4 +249,4 @@ def test_symlink_loop_and_nested_cube_folder(tmp_path):
 def test_literal_path_with_glob_characters(tmp_path):
     odd = tmp_path / "sky[1].exr"
     write_image(odd, np.ones((4, 8, 3), np.float32))
-    assert [t.path for t in assets.find_assets([str(odd)])] == [str(odd)]
+    assert [t.path for t in discovery.find_assets([str(odd)])] == [str(odd)]
