@@ -1,7 +1,7 @@
 """Names of cube face files: the one place face sets are found and face paths made.
 
-A cube stored as six files names each by a face token, with a prefix or
-without: ``{prefix}{sep}{face}`` or ``{face}``, in any naming of
+A cube stored as six files names each by a face token, with text around it
+or without: ``{prefix}{sep}{face}``, ``{face}{sep}{suffix}`` or ``{face}``, in any naming of
 :data:`envtool.core.conventions.FACE_NAMINGS` (``px``, ``posx``, ``pos_x``,
 ``+x``, ``right ... back``, ``rt ... bk``; docs/check.md has the table with the
 orientation each implies). :func:`find_face_sets` finds every set in a folder
@@ -31,8 +31,11 @@ __all__ = [
 #: File extensions recognised as face files in a folder (lower case).
 IMAGE_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".jpg", ".jpeg")
 
-#: Separators between a prefix and a face token: ``sky_px``, ``sky-px``, ``sky.px``, ``skypx``.
-FACE_SEPARATORS = ("_", "-", ".", " ", "")
+#: Characters that may stand between a face token and the rest of a name:
+#: ``sky_px``, ``sky-px``, ``sky.px``, ``sky px``, ``px_sky_1024``. Tokens of four
+#: or more characters (``posx``, ``right``) and the signed ones (``+x``) need none
+#: on their left (``skyposx``, ``sky+x``).
+FACE_SEPARATORS = ("_", "-", ".", " ")
 
 #: Faces of one naming found in a folder before an incomplete set is reported as a
 #: broken cube (fewer are taken as unrelated files: a lone ``top.png``).
@@ -41,15 +44,15 @@ MIN_FACES_OF_A_SET = 4
 
 @dataclass(frozen=True)
 class FaceSet:
-    """Face files in one folder sharing a prefix, a separator, a naming and an extension.
+    """Face files in one folder sharing the text around the token, a naming and an extension.
 
     Attributes
     ----------
     folder : str
-    prefix : str
-        The name before the separator (``"sky"`` of ``sky_posx.png``; ``""`` for
-        bare ``px.png``).
-    separator : str
+    prefix, suffix : str
+        The name before and after the face token (``"sky_"`` and ``""`` for
+        ``sky_posx.png``, ``""`` and ``"_1024"`` for ``px_1024.exr``, both
+        ``""`` for a bare ``px.png``).
     naming : str
         A key of :data:`envtool.core.conventions.FACE_NAMINGS`.
     extension : str
@@ -57,12 +60,13 @@ class FaceSet:
     files : tuple
         ``(face index, path)`` of every file found, in face order.
     token_case : str
-        The spelling of the tokens found: ``"lower"``, ``"upper"`` or ``"title"``.
+        ``"upper"`` when the tokens are spelled in capitals (``PX``), else ``"lower"``
+        (the files themselves are matched whatever their case).
     """
 
     folder: str
     prefix: str
-    separator: str
+    suffix: str
     naming: str
     extension: str
     files: tuple
@@ -73,24 +77,27 @@ class FaceSet:
         return {f for f, _ in self.files} == set(range(6))
 
     @property
+    def bare(self) -> bool:
+        """Named by the token alone (``px.png``): the folder is the cube."""
+        return not self.prefix and not self.suffix
+
+    @property
     def missing(self) -> tuple[int, ...]:
         have = {f for f, _ in self.files}
         return tuple(f for f in range(6) if f not in have)
 
     def token(self, face: int) -> str:
         t = FACE_NAMINGS[self.naming][face]
-        return {"upper": t.upper(), "title": t.title()}.get(self.token_case, t)
+        return t.upper() if self.token_case == "upper" else t
 
     @property
     def template(self) -> str:
         """The ``{face}`` template that names these files (what ``check`` shows)."""
-        name = f"{self.prefix}{self.separator}{{face}}{self.extension}"
-        return os.path.join(self.folder, name)
+        return os.path.join(self.folder, f"{self.prefix}{{face}}{self.suffix}{self.extension}")
 
     def path(self, face: int) -> str:
-        return os.path.join(
-            self.folder, f"{self.prefix}{self.separator}{self.token(face)}{self.extension}"
-        )
+        name = f"{self.prefix}{self.token(face)}{self.suffix}{self.extension}"
+        return os.path.join(self.folder, name)
 
     def paths(self) -> list[str]:
         """The six face files in face order (only for a complete set)."""
@@ -99,27 +106,27 @@ class FaceSet:
 
 
 def _split_face_name(stem: str):
-    # Every (prefix, separator, naming, face, case) reading of a file stem.
+    # Every (prefix, suffix, naming, face, case) reading of a file stem: a token
+    # with a separator (or the start) on its left and one (or the end) on its right.
     lower = stem.lower()
     out = []
     for naming, tokens in FACE_NAMINGS.items():
         for face, token in enumerate(tokens):
-            if not lower.endswith(token):
-                continue
-            head = stem[: len(stem) - len(token)]
-            spelled = stem[len(head) :]
-            case = "upper" if spelled.isupper() else "title" if spelled[:1].isupper() else "lower"
-            if not head:
-                out.append(("", "", naming, face, case))
-                continue
-            for sep in FACE_SEPARATORS:
-                if sep and head.endswith(sep) and len(head) > len(sep):
-                    out.append((head[: -len(sep)], sep, naming, face, case))
-                    break
-            else:
-                # no separator: only the long tokens, whose start cannot be a word's end
-                if len(token) >= 4 and head[-1:].isalnum():
-                    out.append((head, "", naming, face, case))
+            start = lower.find(token)
+            while start >= 0:
+                end = start + len(token)
+                left_ok = (
+                    start == 0
+                    or lower[start - 1] in FACE_SEPARATORS
+                    or len(token) >= 4
+                    or token[0] in "+-"
+                )
+                right_ok = end == len(lower) or lower[end] in FACE_SEPARATORS
+                if left_ok and right_ok:
+                    spelled = stem[start:end]
+                    case = "upper" if spelled.isupper() else "lower"
+                    out.append((stem[:start], stem[end:], naming, face, case))
+                start = lower.find(token, start + 1)
     return out
 
 
@@ -142,8 +149,8 @@ def find_face_sets(folder: str | os.PathLike, names=None) -> tuple[list[FaceSet]
     Notes
     -----
     Each file joins at most one set: the reading with the most faces wins
-    (``sky_px.png`` reads as prefix ``sky`` with naming ``px``; a bare ``+x.png``
-    as prefix ``""``). See docs/check.md for every naming and the orientation
+    (``sky_px.png`` reads as prefix ``sky_`` with naming ``px``, ``+x_1024.exr``
+    as suffix ``_1024``). See docs/check.md for every naming and the orientation
     it implies.
     """
     folder = os.fspath(folder)
@@ -161,8 +168,8 @@ def find_face_sets(folder: str | os.PathLike, names=None) -> tuple[list[FaceSet]
         stem, ext = os.path.splitext(name)
         if ext.lower() not in IMAGE_EXTENSIONS:
             continue
-        for prefix, sep, naming, face, case in _split_face_name(stem):
-            key = (prefix, sep, naming, ext)
+        for prefix, suffix, naming, face, case in _split_face_name(stem):
+            key = (prefix, suffix, naming, ext)
             groups.setdefault(key, {}).setdefault(face, []).append(name)
             cases.setdefault(key, case)
             readings.setdefault(name, []).append(key)
@@ -175,9 +182,9 @@ def find_face_sets(folder: str | os.PathLike, names=None) -> tuple[list[FaceSet]
         faces = {f: n for f, n in faces.items() if n}
         if len(faces) < MIN_FACES_OF_A_SET:
             continue
-        prefix, sep, naming, ext = key
+        prefix, suffix, naming, ext = key
         files = tuple((f, os.path.join(folder, faces[f][0])) for f in sorted(faces))
-        sets.append(FaceSet(folder, prefix, sep, naming, ext, files, cases[key]))
+        sets.append(FaceSet(folder, prefix, suffix, naming, ext, files, cases[key]))
         used.update(n for f in faces for n in faces[f])
     namings = list(FACE_NAMINGS)
     return sorted(sets, key=lambda s: (s.template, namings.index(s.naming))), used
@@ -192,7 +199,7 @@ def _missing_message(face_set: FaceSet) -> str:
 
 def _folder_faces(folder: Path) -> list[str]:
     sets, _ = find_face_sets(folder)
-    bare = [s for s in sets if s.prefix == ""] or sets
+    bare = [s for s in sets if s.bare] or sets
     if not bare:
         raise InvalidInputError(
             "the folder holds no cube faces; a cube folder holds six image files named "
@@ -215,19 +222,31 @@ def _folder_faces(folder: Path) -> list[str]:
 
 def _template_faces(template: str) -> list[str]:
     folder, name = os.path.split(template)
-    head, _, tail = name.partition("{face}")
+    if "{face}" in folder:
+        # {face} names a folder (out/{face}/sky.exr): exact spellings only
+        def lookup(candidate: str) -> str | None:
+            return candidate if os.path.isfile(candidate) else None
+
+        def spell(token: str) -> str:
+            return template.replace("{face}", token)
+    else:
+        head, _, tail = name.partition("{face}")
+        try:
+            listing = {n.lower(): n for n in sorted(os.listdir(folder or "."), reverse=True)}
+        except OSError:
+            listing = {}
+
+        def lookup(candidate: str) -> str | None:
+            real = listing.get(os.path.basename(candidate).lower())
+            return os.path.join(folder, real) if real else None
+
+        def spell(token: str) -> str:
+            return os.path.join(folder, f"{head}{token}{tail}")
+
     paths, missing = [], []
     for f in range(6):
         for tokens in FACE_NAMINGS.values():
-            candidates = {tokens[f], tokens[f].upper(), tokens[f].title()}
-            hit = next(
-                (
-                    os.path.join(folder, f"{head}{t}{tail}")
-                    for t in sorted(candidates)
-                    if os.path.isfile(os.path.join(folder, f"{head}{t}{tail}"))
-                ),
-                None,
-            )
+            hit = lookup(spell(tokens[f]))
             if hit:
                 paths.append(hit)
                 break

@@ -128,7 +128,7 @@ def _walk(folder: str, seen: set):
     sets, used = find_face_sets(folder, files)
     for face_set in sets:
         problem = "" if face_set.complete else _missing(face_set)
-        path = folder if face_set.prefix == "" and len(sets) == 1 else face_set.template
+        path = folder if face_set.bare and len(sets) == 1 else face_set.template
         yield path, True, problem
     for name in files:
         if name not in used:

@@ -1,13 +1,13 @@
 """What kind of asset an image is, from its name, shape and content.
 
-Names count as evidence: a file named like a normal map (:data:`NORMAL_NAME`:
-``normal``, ``nrm``, ``_n.``, ``NormalGL``, ``NormalDX``, as Substance,
-ambientCG, Poly Haven and Unreal name them) is judged as one, so that a broken
-map (channels swapped, a height map saved under the normal map's name) fails
-with the reason instead of being skipped. Otherwise an 8/16-bit image whose
-content is a normal map (:func:`envtool.core.check.normals.normal_content`) is
-one; then the cube layouts by aspect ratio (4:3, 3:4, 6:1, 1:6), then
-lat-long (2:1).
+Names count as evidence: a file named like a normal map (its texture-type
+word one of :data:`NORMAL_WORDS`: ``normal``, ``nrm``, ``_n``, ``NormalGL``,
+``NormalDX``, as Substance, ambientCG, Poly Haven and Unreal name them) is
+judged as one, so that a broken map (channels swapped, a height map saved
+under the normal map's name) fails with the reason instead of being skipped.
+Otherwise an 8/16-bit image whose content is a normal map
+(:func:`envtool.core.check.normals.normal_content`) is one; then the cube
+layouts by aspect ratio (4:3, 3:4, 6:1, 1:6), then lat-long (2:1).
 """
 
 from __future__ import annotations
@@ -19,16 +19,33 @@ import numpy as np
 from envtool.core.check.normals import normal_content
 from envtool.core.cube.layouts import layout_from_shape
 
-__all__ = ["NORMAL_NAME", "named_like_normal_map", "detect_image_kind"]
+__all__ = ["NORMAL_WORDS", "named_like_normal_map", "detect_image_kind"]
 
-#: File names (without folders) that say "normal map".
-NORMAL_NAME = re.compile(r"normal|nrm|nor(?:mal)?_?(?:gl|dx)|[_\-.]n\.[a-z0-9]+$", re.IGNORECASE)
+#: The texture-type word of a normal map's file name (compared in lower case).
+NORMAL_WORDS = frozenset(
+    {"normal", "normals", "normalmap", "normalgl", "normaldx", "nrm", "nrml", "nor", "n"}
+)
+#: Words that may follow the texture type: a resolution, a convention, a format.
+_TRAILING = re.compile(r"^(?:\d+k|\d+|\d+bit|gl|dx|ogl|opengl|directx|jpg|png|exr|tif|hdr)$")
+_WORDS = re.compile(r"[_\-. ]+")
 
 
 def named_like_normal_map(name: str) -> bool:
-    """Whether a file name (the last path component is looked at) names a normal map."""
+    """Whether a file name says "normal map": its texture-type word is one of :data:`NORMAL_WORDS`.
+
+    The texture type is the last word of the name without extension, words split
+    at ``_ - . space``, after trailing resolutions, conventions and formats
+    (``1K``, ``gl``, ``dx``) are dropped: ``Chip005_1K_NormalGL.jpg``,
+    ``Metal08_nrm.jpg``, ``T_Brick_N.png``, ``wood_nor_gl_1k.png`` are normal
+    maps; ``NormalTangentMirrorTest_BaseColor.png`` (a model's name) and
+    ``matcap_check_normal+y.exr`` are not.
+    """
     base = re.split(r"[\\/]", str(name))[-1]
-    return NORMAL_NAME.search(base) is not None
+    stem = base.rsplit(".", 1)[0] if "." in base else base
+    words = [w.lower() for w in _WORDS.split(stem) if w]
+    while len(words) > 1 and _TRAILING.match(words[-1]):
+        words.pop()
+    return bool(words) and len(words) > (words[-1] == "n") and words[-1] in NORMAL_WORDS
 
 
 def detect_image_kind(
