@@ -275,9 +275,11 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
         if scheduler:
             try:
                 client = stack.enter_context(Client(scheduler, timeout="10s"))
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:
+                # ValueError: not an address at all ("missing port number")
                 raise ParameterError(
-                    f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})"
+                    f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc}); "
+                    "give its address as tcp://host:8786"
                 ) from None
         else:
             cluster = stack.enter_context(

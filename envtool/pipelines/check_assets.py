@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envtool.errors import EnvtoolError, InvalidInputError
+from envtool.errors import EnvtoolError, InvalidInputError, MeshIOError
 from envtool.io.discovery import MESH_EXTENSIONS, CheckTask
 from envtool.pipelines.check_report import AssetReport
 
@@ -32,6 +32,18 @@ def _status(results) -> str:
 
 def check_asset(task: CheckTask) -> AssetReport:
     """Read one asset, decide its kind if not known, and run its rules."""
+    try:
+        task.path.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = task.display.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+        return AssetReport(
+            shown,
+            "",
+            "error",
+            (),
+            "the file name is not valid UTF-8, which the image and mesh readers cannot "
+            "open; rename the file",
+        )
     if task.skip_reason:
         return AssetReport(task.display, "", "skipped", (), task.skip_reason)
     if task.problem:
@@ -205,7 +217,17 @@ def _check_mesh(task: CheckTask) -> AssetReport:
     path = task.path
     tangents = None
     if Path(path).suffix.lower() in GLTF_EXTENSIONS:
-        prims = read_gltf(path)
+        try:
+            prims = read_gltf(path)
+        except (KeyError, IndexError, TypeError, AttributeError, ValueError) as exc:
+            if isinstance(exc, EnvtoolError):
+                raise
+            # a document of the wrong shape (a top-level list, an index out of range)
+            raise MeshIOError(
+                f"not a valid glTF file ({type(exc).__name__}: {exc}); check it with the "
+                "Khronos glTF validator",
+                path=path,
+            ) from None
         if not prims:
             return AssetReport(task.display, "mesh", "skipped", (), "no triangle primitives")
         pos, nrm, uvs, tan, faces = [], [], [], [], []
