@@ -1,10 +1,18 @@
-"""Throughput of ``envtool check`` over a folder of small generated assets.
+"""Whole-process figures of ``envtool check``: one large JPEG, and a folder serially and with --jobs 2.
 
-Writes ``docs/_perf_check.md``: assets per second serially, with 2 local
-processes and on a 2-worker Dask LocalCluster (loopback), and the overhead per
-asset of each executor measured with a task that does nothing.
+Each figure is the median of ``--repeat`` runs of ``python -m envtool check ...``
+in a fresh process (wall time, and peak RSS from ``wait4``), runs of the
+compared variants alternating so that a change in the machine's load hits both.
+Writes ``docs/_perf_check.md``.
 
-    python benchmarks/bench_check.py [--count 300]
+- ESO's 6000 x 3000 JPEG (``../shared/assets/equirect_ldr``), target 2 s and 600 MiB;
+- a folder of 64 generated assets (16 each: 512 x 512 8-bit normal maps,
+  1024 x 512 half-float lat-long EXRs, six 128 x 128 EXR faces, 8192-triangle
+  glTFs with TANGENT), ``--jobs 1`` against ``--jobs 2`` (target: 2 jobs at
+  least 1.6 x as fast on 2 cores);
+- the shared assets folder itself, if present, the same way.
+
+    python benchmarks/bench_check.py [--repeat 3]
 """
 
 from __future__ import annotations
@@ -12,23 +20,20 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import platform
 import shutil
+import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
 
 
-def noop(x):
-    return x
-
-
-def make_assets(root: Path, count: int) -> None:
-    from test_core_rules import grid, per_vertex_tangents, smooth_cube, smooth_latlong
-    from test_io_assets import normal_map
+def make_assets(root: Path, count: int = 64) -> None:
+    from _make import grid, normal_map, per_vertex_tangents, smooth_cube, smooth_latlong
 
     from envtool.io.cubes import write_cube
     from envtool.io.images import write_image
@@ -37,123 +42,106 @@ def make_assets(root: Path, count: int) -> None:
     if root.exists():
         shutil.rmtree(root)
     root.mkdir(parents=True)
-    p, n, uv, f = grid(32)
+    p, n, uv, f = grid(64)
     t = per_vertex_tangents(p, n, uv, f)
+    pano = smooth_latlong(512)
+    cube = smooth_cube(128)
     for i in range(count):
         k = i % 4
         if k == 0:
-            write_image(root / f"n{i:04d}.png", normal_map(n=256, seed=i), colorspace="data")
+            write_image(root / f"rock{i:03d}_n.png", normal_map(n=512, seed=i), colorspace="data")
         elif k == 1:
-            write_image(root / f"pano{i:04d}.exr", smooth_latlong(128) * (1 + i % 7))
+            write_image(root / f"pano{i:03d}.exr", pano * (1 + i % 7))
         elif k == 2:
-            (root / f"sky{i:04d}").mkdir()
-            write_cube(root / f"sky{i:04d}" / "{face}.exr", smooth_cube(32))
+            write_cube(root / f"sky{i:03d}_{{face}}.exr", cube * (1 + i % 5))
         else:
-            write_gltf(root / f"mesh{i:04d}.gltf", p, n, uv, t, f)
+            write_gltf(root / f"mesh{i:03d}.gltf", p, n, uv, t, f)
 
 
-def timed(fn):
+def run_once(args: list[str]) -> tuple[float, float, int]:
+    """(wall seconds, peak RSS MiB, exit code) of one ``envtool check`` process."""
+    env = dict(os.environ, PYTHONPATH=str(HERE.parent))
     t0 = time.perf_counter()
-    out = fn()
-    return time.perf_counter() - t0, out
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "envtool", "check", "-q", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    return wall, usage.ru_maxrss / 1024, proc.returncode
+
+
+def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple[float, float]]:
+    runs: dict[str, list] = {name: [] for name in variants}
+    for _ in range(repeat):
+        for name, args in variants.items():
+            runs[name].append(run_once(args))
+    return {
+        name: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs))
+        for name, rs in runs.items()
+    }
 
 
 def main() -> None:
+    from _machine import cpu_model
+    from _paths import ASSETS
+
     parser = argparse.ArgumentParser()
-    parser.add_argument("--count", type=int, default=300)
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    from envtool.io.assets import check_asset, find_assets
-
-    from envtool.batch import run_tasks
-
-    root = HERE / "_work" / "check_assets"
-    make_assets(root, 2 * args.count)
-    every = find_assets([root])
-    tasks = every[::2]  # every second asset: the same mix, half the count
-    rows = []  # (executor, seconds for tasks, seconds for every)
-    ref = None
-
-    def measure(name, **kw):
-        nonlocal ref
-        t_half, out = timed(lambda: run_tasks(check_asset, tasks, **kw))
-        t_all, out_all = timed(lambda: run_tasks(check_asset, every, **kw))
-        if ref is None:
-            ref = out_all
-        assert out_all == ref  # the same reports from every executor
-        rows.append((name, t_half, t_all))
-
-    measure("serial (1 process)")
-    measure("--jobs 2 (processes)", jobs=2)
-    overhead = {}
-    overhead["serial (1 process)"] = timed(lambda: run_tasks(noop, list(range(len(tasks)))))[0]
-    overhead["--jobs 2 (processes)"] = timed(
-        lambda: run_tasks(noop, list(range(len(tasks))), jobs=2)
-    )[0]
-    try:
-        from distributed import Client, LocalCluster
-
-        with (
-            LocalCluster(
-                n_workers=2,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-            ) as cluster,
-            Client(cluster),
-        ):
-            addr = cluster.scheduler_address
-            run_tasks(check_asset, tasks[:4], scheduler=addr)  # warm the workers' imports
-            measure("Dask, 2 workers (running cluster)", scheduler=addr)
-            overhead["Dask, 2 workers (running cluster)"] = timed(
-                lambda: run_tasks(noop, list(range(len(tasks))), scheduler=addr)
-            )[0]
-        measure("--executor dask -j 2 (cluster started per run)", executor="dask", jobs=2)
-    except ImportError:
-        pass
-    n = len(tasks)
-    kinds = {}
-    for r in ref[::2]:
-        kinds[r.kind] = kinds.get(r.kind, 0) + 1
+    now = datetime.datetime.now(datetime.timezone.utc)
+    load_before = os.getloadavg()[0]
+    rows = []
+    eso = ASSETS / "equirect_ldr" / "eso0932a_milky_way_6000x3000.jpg"
+    if eso.exists():
+        m = medians({"eso": [str(eso)]}, args.repeat)["eso"]
+        rows.append(("ESO 6000x3000 JPEG (one lat-long map)", "1 process", m, None))
+    work = HERE / "_work" / "check_folder"
+    make_assets(work)
+    folders = [("64 generated assets", work)]
+    if ASSETS.exists():
+        folders.append((f"{ASSETS.name}/ (the shared real assets)", ASSETS))
+    for label, folder in folders:
+        m = medians(
+            {"1": [str(folder), "--jobs", "1"], "2": [str(folder), "--jobs", "2"]}, args.repeat
+        )
+        rows.append((label, "--jobs 1", m["1"], None))
+        rows.append((label, "--jobs 2", m["2"], m["1"][0] / m["2"][0]))
+    shutil.rmtree(work)
+    load_after = os.getloadavg()[0]
     lines = [
-        "## envtool check throughput",
+        "## envtool check, whole process",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores (shared), "
-        f"{platform.python_version()}, {platform.system()}; "
-        f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC.",
-        f"{n} generated assets ({', '.join(f'{v} {k}' for k, v in sorted(kinds.items()))}): "
-        "256x256 8-bit normal maps, 256x128 half-float lat-long EXRs, six 32x32 EXR faces, "
-        "2048-triangle glTFs with TANGENT. `benchmarks/bench_check.py`.",
+        f"`benchmarks/bench_check.py`, {now:%Y-%m-%d %H:%M} UTC, {cpu_model()} "
+        f"({os.cpu_count()} cores, shared with other work; 1-minute load {load_before:.1f} "
+        f"before, {load_after:.1f} after), Python {sys.version.split()[0]}. Medians of "
+        f"{args.repeat} fresh `python -m envtool check -q` processes, variants alternating; "
+        "peak RSS of the process tree's largest process (`wait4`).",
         "",
-        f"| executor | run of {n} (s) | assets / s, whole run | run of {2 * n} (s) | "
-        "assets / s, steady | start-up (s) | overhead per asset, no-op task |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| input | run | wall (s) | peak RSS (MiB) | speed-up |",
+        "|---|---|---:|---:|---:|",
     ]
-    for name, t_half, t_all in rows:
-        steady = n / max(t_all - t_half, 1e-9)
-        startup = max(0.0, t_half - n / steady)
-        over = overhead.get(name)
+    for label, how, (wall, rss), speedup in rows:
         lines.append(
-            f"| {name} | {t_half:.2f} | {n / t_half:.0f} | {t_all:.2f} | "
-            f"{steady:.0f} | {startup:.2f} | "
-            + (f"{1e3 * over / n:.2f} ms |" if over is not None else "- |")
+            f"| {label} | {how} | {wall:.2f} | {rss:.0f} | "
+            + (f"{speedup:.2f}x |" if speedup else "- |")
         )
     lines += [
         "",
-        "*Whole run*: what one `envtool check` invocation sees, start-up included "
-        "(spawning processes and importing numpy, OpenImageIO, scipy in each; for "
-        "`--executor dask`, starting the cluster). *Steady*: the marginal rate, "
-        f"{n} / (t({2 * n}) - t({n})), once the workers are up. *Start-up*: t({n}) minus "
-        f"{n} assets at the steady rate. *Overhead per asset*: the time for {n} tasks that do "
-        "nothing, divided by the count (pool start-up included for processes; a running "
-        "cluster for Dask: scheduling and one round trip per task).",
-        "",
-        "The machine's two cores are shared with other jobs, so two workers are not twice one.",
+        "Targets (issue 14): the ESO JPEG at most 2 s and 600 MiB; a folder of 60+ assets "
+        "with `--jobs 2` at least 1.6x `--jobs 1` on 2 cores. The lat-long rules of an "
+        "8-bit file look its codes up in a table of sRGB-decoded, tone-mapped values in "
+        "row blocks (`core/check/latlong.py`), so no decoded float copy of the image is "
+        "made; normal-map statistics use a fixed-stride sample of 262,144 texels. With "
+        "other jobs on the two cores, neither a speed-up of 2 nor the idle-machine wall "
+        "time is reachable; the load is given above.",
     ]
     text = "\n".join(lines) + "\n"
     (HERE.parent / "docs" / "_perf_check.md").write_text(text)
     print(text)
-    shutil.rmtree(root)
 
 
 if __name__ == "__main__":

@@ -37,7 +37,13 @@ def _colour_science():
     return _colour
 
 
-__all__ = ["linear_to_srgb", "premultiply", "srgb_to_linear", "unpremultiply"]
+__all__ = [
+    "linear_to_srgb",
+    "premultiply",
+    "srgb_code_lut",
+    "srgb_to_linear",
+    "unpremultiply",
+]
 
 #: elements converted per call to colour-science (its float64 temporaries stay
 #: at a few MiB whatever the image size)
@@ -94,6 +100,24 @@ def srgb_to_linear(x) -> np.ndarray:
     and management - Part 2-1: Default RGB colour space - sRGB.
     """
     return _apply_chunked(_colour_science().cctf_decoding, x)
+
+
+def srgb_code_lut(bits: int) -> np.ndarray:
+    """Linear value of every integer code ``0 .. 2**bits - 1`` of an sRGB file.
+
+    The formula of :func:`srgb_to_linear` (IEC 61966-2-1:1999, section 5.2) on
+    ``code / (2**bits - 1)``, in numpy float64 and rounded once to float32,
+    without importing colour-science (about a second), for callers that only
+    need the integer codes of 8/16-bit files.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(2**bits,)``, float32, read-only
+    """
+    v = np.arange(2**bits, dtype=np.float64) / (2**bits - 1)
+    lut = np.where(v <= 0.040449936, v / 12.92, ((v + 0.055) / 1.055) ** 2.4).astype(np.float32)
+    lut.setflags(write=False)
+    return lut
 
 
 def linear_to_srgb(x) -> np.ndarray:

@@ -179,16 +179,43 @@ def check(
 
         refuse_overwriting_inputs([junit], _input_files(tasks))
     bar = Progress(len(tasks), enabled=None if progress else False)
+    # largest first, so that with several workers a big file does not start last
+    # and leave the others idle; the report keeps the path order
+    order = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i]))
     try:
-        reports = run_tasks(
-            check_asset, tasks, jobs=jobs, executor=executor, scheduler=scheduler, progress=bar
+        done = run_tasks(
+            check_asset,
+            [tasks[i] for i in order],
+            jobs=jobs,
+            executor=executor,
+            scheduler=scheduler,
+            progress=bar,
         )
     finally:
         bar.close()
+    reports = [None] * len(tasks)
+    for i, r in zip(order, done, strict=True):
+        reports[i] = r
     report = CheckReport(tuple(reports))
     if junit is not None:
         report.write_junit(junit)
     return report
+
+
+def _cost(task) -> int:
+    # bytes to read, as a measure of the work (skipped and broken tasks cost nothing)
+    if task.skip_reason or task.problem:
+        return 0
+    if "{face}" in task.path or os.path.isdir(task.path):
+        return 6 * _size(next(iter(_input_files([task])), ""))
+    return _size(task.path)
+
+
+def _size(path: str) -> int:
+    try:
+        return os.stat(path).st_size
+    except OSError:
+        return 0
 
 
 def _input_files(tasks) -> list[str]:

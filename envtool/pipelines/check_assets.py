@@ -6,10 +6,10 @@ settings), reads the files itself, and returns a small
 :class:`~envtool.pipelines.check_report.AssetReport` (no pixels). Errors
 reading a file become a report with status ``error``.
 
-Memory: one image is read once, as data; a lat-long map of 8/16-bit integers
-is sRGB-decoded in place, in row blocks, and its rules walk it in row blocks
-(:mod:`envtool.core.check.latlong`), so a 6000 x 3000 JPEG costs one float32
-copy of the image (216 MB) and blocks of a few MB beside it.
+Memory: one image is read once, as data; the rules of a lat-long map of
+8/16-bit integers look its codes up in a table of sRGB-decoded values, block by
+block (:func:`envtool.core.check.latlong.latlong_statistics`), so a 6000 x 3000
+JPEG costs the float32 image the reader returns (216 MB) and blocks of a few MB.
 """
 
 from __future__ import annotations
@@ -112,14 +112,16 @@ def _check_image(task: CheckTask) -> AssetReport:
     )
     if kind == "normal":
         return _check_normal(task, image, desc, why)
-    pixels = image.pixels
-    if not image.is_float:
-        _decode_srgb_in_place(pixels, image.alpha_channel)
     from envtool.core.check.latlong import latlong_rules
+    from envtool.core.colour import srgb_code_lut
 
+    # 8/16-bit files are sRGB colour, as read_image(colorspace="auto") decodes them:
+    # the rules look the stored codes up in the table instead of a decoded copy
+    lut = None if image.is_float else srgb_code_lut(min(int(image.bits), 16))
     results = latlong_rules(
-        pixels,
+        image.pixels,
         alpha_channel=image.alpha_channel,
+        codes_lut=lut,
         power_of_two=bool(s.get("power_of_two")),
         thresholds=thresholds,
         skip=skip,
@@ -128,18 +130,6 @@ def _check_image(task: CheckTask) -> AssetReport:
     return AssetReport(
         task.display, kind, _status(results), tuple(results), f"lat-long map ({desc})"
     )
-
-
-def _decode_srgb_in_place(pixels: np.ndarray, alpha_channel: int | None) -> None:
-    # What read_image(colorspace="auto") does for 8/16-bit files, without a second copy.
-    from envtool.core.check.common import row_blocks
-    from envtool.core.colour import srgb_to_linear
-
-    keep = [c for c in range(pixels.shape[-1]) if c != alpha_channel]
-    h, w = pixels.shape[:2]
-    for rows in row_blocks(h, w * pixels.shape[-1]):
-        block = pixels[rows]
-        block[..., keep] = srgb_to_linear(block[..., keep])
 
 
 def _check_normal(task, image, desc, why) -> AssetReport:

@@ -212,3 +212,11 @@ def test_core_colour_works_without_click_and_openimageio_and_prints_nothing():
     )
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""
+
+
+def test_srgb_code_lut_is_srgb_to_linear_of_the_codes():
+    from envtool.core.colour import srgb_code_lut, srgb_to_linear
+
+    for bits in (8, 16):
+        codes = np.arange(2**bits) / (2**bits - 1)
+        np.testing.assert_array_max_ulp(srgb_code_lut(bits), srgb_to_linear(codes), maxulp=1)

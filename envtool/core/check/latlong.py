@@ -23,6 +23,7 @@ from envtool.core.check.registry import RuleResult, result, rule, threshold_of
 from envtool.core.cube.seams import SEAM_FLOOR
 
 __all__ = [
+    "latlong_statistics",
     "latlong_seam_ratio",
     "latlong_pole_spread",
     "rule_latlong_aspect",
@@ -41,10 +42,13 @@ def _colour(x: np.ndarray, alpha_channel: int | None) -> list[int]:
     return [i for i in range(c) if i != alpha_channel] or list(range(c))
 
 
-def _exposure(x: np.ndarray, keep: list[int]) -> float:
+def _exposure(x: np.ndarray, keep: list[int], lut: np.ndarray | None) -> float:
     h, w = x.shape[:2]
     step = max(1, int(np.sqrt(h * w / 65536)))
-    sample = np.maximum(x[::step, ::step][..., keep].astype(np.float64), 0.0)
+    sample = x[::step, ::step][..., keep]
+    if lut is not None:
+        sample = lut[_codes(sample, lut)]
+    sample = np.maximum(sample.astype(np.float64), 0.0)
     sample = np.where(np.isfinite(sample), sample, 0.0).mean(axis=-1)
     m = float(np.median(sample))
     if not m > 0:
@@ -52,9 +56,68 @@ def _exposure(x: np.ndarray, keep: list[int]) -> float:
     return m if m > 0 else 1.0
 
 
-def _toned(block: np.ndarray, keep: list[int], m: float) -> np.ndarray:
-    y = np.maximum(block[..., keep].astype(np.float32), 0.0) / np.float32(m)
-    return y / (1.0 + y)
+def _codes(values: np.ndarray, lut: np.ndarray) -> np.ndarray:
+    # the integer code of stored values code / (2^b - 1); clipped so a value
+    # outside [0, 1] (a float array passed by a caller) cannot index past the table
+    top = len(lut) - 1
+    scaled = values * np.float32(top)
+    np.clip(scaled, 0, top, out=scaled)
+    scaled += np.float32(0.5)
+    return scaled.astype(np.int32)
+
+
+def _tone(x: np.ndarray, keep: list[int], lut: np.ndarray | None):
+    # block -> perceptual values p = y / (1 + y), y = max(linear, 0) / exposure
+    m = np.float32(_exposure(x, keep, lut))
+    if lut is None:
+
+        def tone(block):
+            y = np.maximum(block[..., keep].astype(np.float32), 0.0) / m
+            return y / (1.0 + y)
+
+        return tone
+    y = np.maximum(lut.astype(np.float32), 0.0) / m
+    toned = (y / (1.0 + y)).astype(np.float32)
+    return lambda block: np.take(toned, _codes(block[..., keep], lut))
+
+
+def latlong_statistics(
+    pixels: np.ndarray, *, alpha_channel: int | None = None, codes_lut: np.ndarray | None = None
+) -> tuple[float, float]:
+    """:func:`latlong_seam_ratio` and :func:`latlong_pole_spread` in one pass of row blocks.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape ``(H, W, C)``, float, finite, ``W >= 2``
+        Linear colour; or, with ``codes_lut``, the stored values of an integer
+        file (``code / (2^b - 1)``).
+    codes_lut : ndarray, shape ``(2^b,)``, optional
+        Linear value of every code (:func:`envtool.core.colour.srgb_code_lut`):
+        then no decoded copy of the image is made; each block is looked up in
+        the table of perceptual values of the codes.
+    """
+    x = np.asarray(pixels)
+    keep = _colour(x, alpha_channel)
+    tone = _tone(x, keep, codes_lut)
+    h, w = x.shape[:2]
+    c = len(keep)
+    cross = inner = 0.0
+    total = np.zeros(c)
+    squares = np.zeros(c)
+    for rows in row_blocks(h, w * x.shape[-1]):
+        p = tone(x[rows])
+        cross += float(np.abs(p[:, 0] - p[:, -1]).sum(dtype=np.float64))
+        inner += float(np.abs(p[:, 1:] - p[:, :-1]).sum(dtype=np.float64))
+        flat = p.reshape(-1, c)
+        total += flat.sum(axis=0, dtype=np.float64)
+        squares += np.einsum("ij,ij->j", flat, flat, dtype=np.float64)
+    seam = (cross / (h * c)) / (inner / (h * max(1, w - 1) * c) + SEAM_FLOOR)
+    count = h * w
+    mean = total / count
+    s_img = float(np.mean(np.sqrt(np.maximum(squares / count - mean * mean, 0.0))))
+    s_top = float(np.mean(np.std(tone(x[:1])[0].astype(np.float64), axis=0)))
+    s_bot = float(np.mean(np.std(tone(x[-1:])[0].astype(np.float64), axis=0)))
+    return seam, max(s_top, s_bot) / (s_img + SEAM_FLOOR)
 
 
 def latlong_seam_ratio(pixels: np.ndarray, *, alpha_channel: int | None = None) -> float:
@@ -72,17 +135,7 @@ def latlong_seam_ratio(pixels: np.ndarray, *, alpha_channel: int | None = None) 
         domain. About 1 for a full 360 degree panorama, far above 1 when the
         two ends do not meet (a cropped or shifted-by-part panorama).
     """
-    x = np.asarray(pixels)
-    keep = _colour(x, alpha_channel)
-    m = _exposure(x, keep)
-    h, w = x.shape[:2]
-    cross = inner = 0.0
-    for rows in row_blocks(h, w * len(keep)):
-        p = _toned(x[rows], keep, m)
-        cross += float(np.abs(p[:, 0] - p[:, -1]).sum(dtype=np.float64))
-        inner += float(np.abs(np.diff(p, axis=1)).sum(dtype=np.float64))
-    c = len(keep)
-    return (cross / (h * c)) / (inner / (h * (w - 1) * c) + SEAM_FLOOR)
+    return latlong_statistics(pixels, alpha_channel=alpha_channel)[0]
 
 
 def latlong_pole_spread(pixels: np.ndarray, *, alpha_channel: int | None = None) -> float:
@@ -97,22 +150,7 @@ def latlong_pole_spread(pixels: np.ndarray, *, alpha_channel: int | None = None)
         this is near 0 for a lat-long map and near 1 for an image that is not
         one (a photograph that happens to be 2:1).
     """
-    x = np.asarray(pixels)
-    keep = _colour(x, alpha_channel)
-    m = _exposure(x, keep)
-    h, w = x.shape[:2]
-    total = np.zeros(len(keep))
-    squares = np.zeros(len(keep))
-    for rows in row_blocks(h, w * len(keep)):
-        p = _toned(x[rows], keep, m).reshape(-1, len(keep)).astype(np.float64)
-        total += p.sum(axis=0)
-        squares += (p * p).sum(axis=0)
-    count = h * w
-    mean = total / count
-    s_img = float(np.mean(np.sqrt(np.maximum(squares / count - mean * mean, 0.0))))
-    s_top = float(np.mean(np.std(_toned(x[0], keep, m).astype(np.float64), axis=0)))
-    s_bot = float(np.mean(np.std(_toned(x[-1], keep, m).astype(np.float64), axis=0)))
-    return max(s_top, s_bot) / (s_img + SEAM_FLOOR)
+    return latlong_statistics(pixels, alpha_channel=alpha_channel)[1]
 
 
 @rule("latlong.aspect", figure="width / height - 2")
@@ -156,13 +194,20 @@ def rule_latlong_non_negative(
     threshold=3.0,
 )
 def rule_latlong_seam(
-    pixels: np.ndarray, *, threshold: float | None = None, alpha_channel: int | None = None
+    pixels: np.ndarray,
+    *,
+    threshold: float | None = None,
+    alpha_channel: int | None = None,
+    ratio: float | None = None,
 ) -> RuleResult:
-    """The first and last columns meet (see latlong_seam_ratio)."""
+    """The first and last columns meet (see latlong_seam_ratio).
+
+    ``ratio``: the figure when already measured (:func:`latlong_statistics`).
+    """
     t = threshold_of(None, "latlong.seam") if threshold is None else float(threshold)
     if pixels.shape[1] < 3:
         return result("latlong.seam", True, float("nan"), t, "too narrow to measure")
-    r = latlong_seam_ratio(pixels, alpha_channel=alpha_channel)
+    r = latlong_seam_ratio(pixels, alpha_channel=alpha_channel) if ratio is None else ratio
     ok = r <= t
     return result(
         "latlong.seam",
@@ -181,11 +226,18 @@ def rule_latlong_seam(
     severity="warning",
 )
 def rule_latlong_poles(
-    pixels: np.ndarray, *, threshold: float | None = None, alpha_channel: int | None = None
+    pixels: np.ndarray,
+    *,
+    threshold: float | None = None,
+    alpha_channel: int | None = None,
+    spread: float | None = None,
 ) -> RuleResult:
-    """The pole rows are nearly constant (see latlong_pole_spread)."""
+    """The pole rows are nearly constant (see latlong_pole_spread).
+
+    ``spread``: the figure when already measured (:func:`latlong_statistics`).
+    """
     t = threshold_of(None, "latlong.poles") if threshold is None else float(threshold)
-    s = latlong_pole_spread(pixels, alpha_channel=alpha_channel)
+    s = latlong_pole_spread(pixels, alpha_channel=alpha_channel) if spread is None else spread
     ok = s <= t
     return result(
         "latlong.poles",
@@ -201,16 +253,25 @@ def latlong_rules(
     pixels: np.ndarray,
     *,
     alpha_channel: int | None = None,
+    codes_lut: np.ndarray | None = None,
     power_of_two: bool = False,
     sizes=None,
     max_size=None,
     thresholds: dict | None = None,
     skip=(),
 ) -> list[RuleResult]:
-    """All lat-long rules on one image ``(H, W, C)`` (float, linear), in registry order.
+    """All lat-long rules on one image ``(H, W, C)``, in registry order.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape ``(H, W, C)``, float
+        Linear colour; with ``codes_lut``, the stored values of an 8/16-bit file.
+    codes_lut : ndarray, optional
+        Linear value of every integer code (an integer file: no NaN and no
+        negative sample can be stored, so those rules pass without a scan).
 
     The seam and pole rules see non-finite samples as 0 (a copy is made only
-    when there are any).
+    when there are any) and share one pass over the image.
     """
     x = np.asarray(pixels)
     h, w = x.shape[:2]
@@ -221,23 +282,41 @@ def latlong_rules(
         out.append(rule_latlong_power_of_two(h))
     if (sizes or max_size is not None) and "latlong.size" not in skip:
         out.append(rule_latlong_size(h, sizes=sizes, max_size=max_size))
-    finite = rule_latlong_finite(x)
+    if codes_lut is not None:
+        finite = result("latlong.finite", True, 0, 0, "all samples finite (an integer file)")
+        negative = result(
+            "latlong.non_negative", True, 0, 0, "no negative samples (an integer file)"
+        )
+    else:
+        finite = rule_latlong_finite(x)
+        negative = None
     if "latlong.finite" not in skip:
         out.append(finite)
     if "latlong.non_negative" not in skip:
-        out.append(rule_latlong_non_negative(x, alpha_channel=alpha_channel))
+        out.append(negative or rule_latlong_non_negative(x, alpha_channel=alpha_channel))
     if not finite.passed:
         x = np.where(np.isfinite(x), x, 0).astype(x.dtype)
-    if "latlong.seam" not in skip:
+    wanted = {"latlong.seam", "latlong.poles"} - set(skip)
+    if wanted and w >= 2:
+        seam, spread = latlong_statistics(x, alpha_channel=alpha_channel, codes_lut=codes_lut)
+    else:
+        seam = spread = float("nan")
+    if "latlong.seam" in wanted:
         out.append(
             rule_latlong_seam(
-                x, threshold=threshold_of(thresholds, "latlong.seam"), alpha_channel=alpha_channel
+                x,
+                threshold=threshold_of(thresholds, "latlong.seam"),
+                alpha_channel=alpha_channel,
+                ratio=seam,
             )
         )
-    if "latlong.poles" not in skip:
+    if "latlong.poles" in wanted:
         out.append(
             rule_latlong_poles(
-                x, threshold=threshold_of(thresholds, "latlong.poles"), alpha_channel=alpha_channel
+                x,
+                threshold=threshold_of(thresholds, "latlong.poles"),
+                alpha_channel=alpha_channel,
+                spread=spread,
             )
         )
     return out
