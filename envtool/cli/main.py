@@ -55,10 +55,6 @@ class LazyGroup(click.Group):
         except EnvtoolError as exc:
             click.echo(f"envtool: error: {one_line(str(exc))}", err=True)
             ctx.exit(exc.exit_code)
-        except click.UsageError as exc:
-            # one line, like every other error (click's own form takes three)
-            click.echo(f"envtool: error: {exc.format_message()}", err=True)
-            ctx.exit(exc.exit_code)
 
 
 class OneLineUsageError(click.ClickException):
