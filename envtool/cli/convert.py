@@ -33,14 +33,6 @@ def is_face_spec(path: str) -> bool:
     return "{face}" in path or os.path.isdir(path)
 
 
-def face_paths(spec: str) -> list[str]:
-    """The six file names a face output spec stands for (``_{face}`` added if missing)."""
-    if "{face}" not in spec:
-        root, ext = os.path.splitext(spec)
-        spec = f"{root}_{{face}}{ext}"
-    return [spec.replace("{face}", token) for token in conventions.FACE_TOKENS]
-
-
 def detect_source(path: str, shape: tuple[int, int]) -> str:
     """The input projection of a single image for ``--from auto``, by aspect ratio."""
     height, width = shape
@@ -176,7 +168,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
 
     target = o.target or ("latlong" if is_cube_in else "faces")
     is_cube_out = target in CUBE_LAYOUTS
-    out_paths = face_paths(output) if target == "faces" else [output]
+    out_paths = cubes.face_spec_paths(output) if target == "faces" else [output]
     write_options = dict(
         bits=_output_bits(o.bits, output, in_bits, in_float),
         float_type=o.float_type,
