@@ -174,9 +174,11 @@ def check(
                 settings["layout"], settings["colorspace"] = layout, colorspace
             changed.append(dataclasses.replace(t, settings=settings))
         tasks = changed
-    if junit is not None:
+    if junit is not None and not _is_envtool_junit(junit):
         from envtool.io.atomic import refuse_overwriting_inputs
 
+        # every file found, skipped ones too (a LICENSE is not to be replaced
+        # either); a previous report of envtool check may be replaced
         refuse_overwriting_inputs([junit], _input_files(tasks))
     bar = Progress(len(tasks), enabled=None if progress else False)
     # largest first, so that with several workers a big file does not start last
@@ -229,15 +231,18 @@ def _input_files(tasks) -> list[str]:
                 files.extend(cube_face_paths(t.path))
             except ValueError:
                 pass
-            if os.path.isdir(t.path):
-                files.extend(os.path.join(t.path, n) for n in _listing(t.path))
         else:
             files.append(t.path)
     return files
 
 
-def _listing(folder: str) -> list[str]:
+def _is_envtool_junit(path) -> bool:
+    # a JUnit report this command wrote before (what a re-run in CI replaces)
     try:
-        return os.listdir(folder)
+        with open(path, "rb") as f:
+            head = f.read(200)
     except OSError:
-        return []
+        return False
+    return head.startswith(
+        b'<?xml version="1.0" encoding="UTF-8"?>\n<testsuites name="envtool check"'
+    )

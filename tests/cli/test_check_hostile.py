@@ -50,6 +50,16 @@ def test_junit_onto_a_checked_asset_is_refused(folder, target):
     assert snapshot(folder) == before
 
 
+def test_a_previous_report_in_the_checked_folder_is_replaced(folder):
+    assert run(folder, "--junit", folder / "report.xml").exit_code == 0
+    assert "report.xml" not in (folder / "report.xml").read_text()
+    result = run(folder, "--junit", folder / "report.xml")  # found as a (skipped) file now
+    assert result.exit_code == 0, result.output
+    assert 'classname="assets/report.xml" name="kind"' in (folder / "report.xml").read_text()
+    (folder / "notes.xml").write_text("<notes/>")
+    assert run(folder, "--junit", folder / "notes.xml").exit_code == 2
+
+
 def test_junit_through_a_hard_link_is_refused(folder):
     os.link(folder / "pano.exr", "report.xml")
     result = run(folder, "--junit", "report.xml")
