@@ -59,12 +59,7 @@ from envtool.pipelines.check import COLORSPACES, LAYOUTS
     "[tool.envtool.check], found from the current folder upward).",
 )
 @click.option("--no-config", is_flag=True, help="Ignore configuration files.")
-@click.option(
-    "--normal-convention",
-    default=None,
-    metavar="[opengl|directx]",
-    help="Expected green channel of normal maps (default: the configuration's, else opengl).",
-)
+@options.normal_convention
 @options.quiet
 @click.option(
     "-v", "--verbose", is_flag=True, help="List every rule (and cube edge), not only failures."
@@ -103,9 +98,13 @@ def check(
     Exit codes: 0 everything passed, 1 anything failed (or an input is
     unusable), 2 usage error.
     """
-    # The option's default is opengl on the other commands; here None lets the
-    # configuration decide.
     from envtool.pipelines.check import check as run_check
+
+    # given on the command line, the convention overrides the configuration's;
+    # left at its default, the configuration decides (its own default is opengl)
+    source = click.get_current_context().get_parameter_source("normal_convention")
+    if source is click.core.ParameterSource.DEFAULT:
+        normal_convention = None
 
     report = run_check(
         paths,
