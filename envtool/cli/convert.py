@@ -219,12 +219,18 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
         images.write_image(output, result, alpha_channel=alpha, **write_options)
         written = [output]
 
-    # ---- check what was written
+    # ---- check what was written, and a cube that was read
     seam = None
     if is_cube_out and o.check:
         from envtool.core.cube.seams import check_cube_seams
 
         seam = check_cube_seams(result, alpha_channel=alpha)
+    input_seam = None
+    if is_cube_in and o.check:
+        from envtool.core.check.cube import rule_cube_seams
+
+        verdict = rule_cube_seams(pixels, alpha_channel=alpha)  # finite: fix_nonfinite ran
+        input_seam = None if verdict.passed else verdict.message
     return {
         "input": input,
         "inputs": input_paths,
@@ -240,6 +246,7 @@ def convert_file(input: str, output: str, options: ConvertOptions, progress=None
         "seconds": round(time.perf_counter() - started, 4),
         "compute_seconds": round(compute_seconds, 4),
         "seam_check": None if seam is None else seam.as_dict(),
+        "input_seam_check": input_seam,
     }
 
 
@@ -404,6 +411,12 @@ def _convert_task(args):
 
 
 def _report(summary: dict, output: str, as_json: bool) -> None:
+    if summary.get("input_seam_check"):
+        click.echo(
+            f"envtool: warning: {summary['input']}: the input cube fails its seam check: "
+            f"{summary['input_seam_check']}",
+            err=True,
+        )
     seam = summary["seam_check"]
     if seam is not None and not seam["passed"]:
         suspects = seam["suspect_faces"]

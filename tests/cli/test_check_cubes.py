@@ -247,3 +247,17 @@ def test_real_directx_map_fails_under_the_opengl_default(tmp_path):
     failed = {r["rule"] for r in doc["assets"][0]["rules"] if not r["passed"]}
     assert failed == {"normal.convention"}
     assert run("check", found[0], "--normal-convention", "directx").exit_code == 0
+
+
+def test_convert_warns_when_its_input_cube_fails_the_seam_check(tmp_path):
+    cube = smooth_cube(N)
+    write_cube(tmp_path / "good_{face}.exr", cube)
+    cube[4] = np.rot90(cube[4])
+    write_cube(tmp_path / "bad_{face}.exr", cube)
+    good = run("convert", tmp_path / "good_{face}.exr", "-o", tmp_path / "good.exr")
+    assert good.exit_code == 0 and "input cube" not in good.stderr
+    bad = run("convert", tmp_path / "bad_{face}.exr", "-o", tmp_path / "bad.exr", "--json")
+    assert bad.exit_code == 0  # a warning: the conversion itself is right
+    line = next(x for x in bad.stderr.splitlines() if "input cube" in x)
+    assert "fails its seam check" in line and "likely +Z rotated 90° counter-clockwise" in line
+    assert json.loads(bad.stdout)["input_seam_check"].endswith("counter-clockwise")
