@@ -181,9 +181,7 @@ def check(
         # either); a previous report of envtool check may be replaced
         refuse_overwriting_inputs([junit], _input_files(tasks))
     bar = Progress(len(tasks), enabled=None if progress else False)
-    # largest first, so that with several workers a big file does not start last
-    # and leave the others idle; the report keeps the path order
-    order = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i]))
+    order = _balanced_order(tasks, jobs)
     try:
         done = run_tasks(
             check_asset,
@@ -202,6 +200,26 @@ def check(
     if junit is not None:
         report.write_junit(junit)
     return report
+
+
+def _balanced_order(tasks, jobs: int) -> list[int]:
+    """Task indices in the order to run them; the report keeps the path order.
+
+    Largest first, so that a big file does not start last and leave the other
+    workers idle; and dealt across the chunks :func:`envtool.batch.run_tasks`
+    sends (consecutive runs of up to 8 tasks, at least four per worker), so that
+    one chunk does not get all the big files.
+    """
+    from envtool.batch import worker_count
+
+    by_size = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i]))
+    workers = worker_count(jobs, len(tasks))
+    if workers == 1 or not by_size:
+        return by_size
+    size = max(1, min(8, len(tasks) // (4 * workers)))
+    chunks = -(-len(tasks) // size)
+    dealt = [by_size[c::chunks] for c in range(chunks)]
+    return [i for chunk in dealt for i in chunk]
 
 
 def _cost(task) -> int:
