@@ -201,8 +201,9 @@ def diagnose_seams(
     Notes
     -----
     Candidates run on faces box-reduced to at most :data:`DIAGNOSIS_SIZE`
-    texels (about 45 seam checks of 64 x 64 faces), judged with the seam
-    thresholds of ``report``.
+    texels, judged with the seam thresholds of ``report``: the faces with the
+    most failed edges first, and the first candidate after which every edge
+    passes ends the search (at most about 45 seam checks of 64 x 64 faces).
     """
     failed = [e for e in report.edges if not e.passed]
     if not failed:
@@ -210,27 +211,35 @@ def diagnose_seams(
     small = _reduced(np.asarray(faces), DIAGNOSIS_SIZE)
     t, ct = report.threshold, report.corner_threshold
     before, _ = _max_edge(small, t, ct, alpha_channel)
-    touched = sorted({f for e in failed for f in (e.edge.face_a, e.edge.face_b)})
-    candidates = []  # (faces at fault, fault, the cube with the fault undone)
-    for f in touched:
-        name = (FACE_NAMES[f],)
-        for k, fault in _ROTATIONS.items():
-            candidates.append((name, fault, _with_face(small, f, np.rot90(small[f], k))))
-        candidates.append((name, "mirrored left-right", _with_face(small, f, small[f][:, ::-1])))
-        candidates.append((name, "mirrored top-bottom", _with_face(small, f, small[f][::-1])))
-    for a in touched:
-        for b in range(6):
-            if b != a and (b not in touched or b > a):
-                swapped = small.copy()
-                swapped[[a, b]] = small[[b, a]]
-                names = (FACE_NAMES[a], FACE_NAMES[b])
-                candidates.append((names, f"swapped with {FACE_NAMES[b]}", swapped))
+    counts = [0] * 6
+    for e in failed:
+        counts[e.edge.face_a] += 1
+        counts[e.edge.face_b] += 1
+    # the faces with the most failed edges first: a broken face fails all its own
+    touched = sorted((f for f in range(6) if counts[f]), key=lambda f: (-counts[f], f))
+
+    def candidates():  # (faces at fault, fault, the cube with the fault undone)
+        for f in touched:
+            name = (FACE_NAMES[f],)
+            for k, fault in _ROTATIONS.items():
+                yield name, fault, _with_face(small, f, np.rot90(small[f], k))
+            yield name, "mirrored left-right", _with_face(small, f, small[f][:, ::-1])
+            yield name, "mirrored top-bottom", _with_face(small, f, small[f][::-1])
+        for a in touched:
+            for b in range(6):
+                if b != a and (not counts[b] or touched.index(b) > touched.index(a)):
+                    swapped = small.copy()
+                    swapped[[a, b]] = small[[b, a]]
+                    yield (FACE_NAMES[a], FACE_NAMES[b]), f"swapped with {FACE_NAMES[b]}", swapped
+
     best = None
-    for names, fault, trial in candidates:
+    for names, fault, trial in candidates():
         score, ok = _max_edge(trial, t, ct, alpha_channel)
         key = (not ok, score)
         if best is None or key < best[0]:
             best = (key, names, fault, ok, score)
+        if ok:
+            break  # every edge passes: this fault explains the failure
     (_, names, fault, ok, score) = best
     if not ok and score > before * 2 / 3:
         return None
