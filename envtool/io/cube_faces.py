@@ -38,8 +38,12 @@ IMAGE_EXTENSIONS = (".exr", ".hdr", ".png", ".tif", ".tiff", ".jpg", ".jpeg")
 FACE_SEPARATORS = ("_", "-", ".", " ")
 
 #: Faces of one naming found in a folder before an incomplete set is reported as a
-#: broken cube (fewer are taken as unrelated files: a lone ``top.png``).
+#: broken cube (fewer are taken as unrelated files).
 MIN_FACES_OF_A_SET = 4
+
+#: Namings whose tokens are ordinary words (``wall_top.png``, ``door_left.png``):
+#: only a complete set of six is a cube.
+WORD_NAMINGS = ("words", "short")
 
 
 @dataclass(frozen=True)
@@ -143,8 +147,9 @@ def find_face_sets(folder: str | os.PathLike, names=None) -> tuple[list[FaceSet]
     -------
     (list of FaceSet, set of str)
         Complete sets, and incomplete sets of at least
-        :data:`MIN_FACES_OF_A_SET` faces (reported as broken cubes), sorted by
-        template; and the file names those sets hold (not assets of their own).
+        :data:`MIN_FACES_OF_A_SET` faces (reported as broken cubes; not for the
+        word namings, :data:`WORD_NAMINGS`, whose tokens name other textures
+        too), sorted by template; and the file names those sets hold (not assets of their own).
 
     Notes
     -----
@@ -180,7 +185,8 @@ def find_face_sets(folder: str | os.PathLike, names=None) -> tuple[list[FaceSet]
     for key in order:
         faces = {f: [n for n in names_ if n not in used] for f, names_ in groups[key].items()}
         faces = {f: n for f, n in faces.items() if n}
-        if len(faces) < MIN_FACES_OF_A_SET:
+        need = 6 if key[2] in WORD_NAMINGS else MIN_FACES_OF_A_SET
+        if len(faces) < need:
             continue
         prefix, suffix, naming, ext = key
         files = tuple((f, os.path.join(folder, faces[f][0])) for f in sorted(faces))

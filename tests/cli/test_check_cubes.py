@@ -75,10 +75,14 @@ def test_capitals_and_several_cubes_in_one_folder(tmp_path):
     assert read_cube(sets[0].template).faces.shape == (6, 8, 8, 3)
 
 
-def test_lone_word_files_are_no_cube(tmp_path):
-    for name in ("top.png", "left.png", "back.png"):  # three of six: unrelated textures
-        write_image(tmp_path / name, np.zeros((4, 4, 3), np.float32))
+def test_word_files_short_of_six_are_no_cube(tmp_path):
+    for name in ("wall_top.png", "wall_bottom.png", "wall_left.png", "wall_right.png", "px.png"):
+        write_image(tmp_path / name, np.zeros((4, 4, 3), np.float32))  # unrelated textures
     assert find_face_sets(tmp_path) == ([], set())
+    for name in ("nx.png", "py.png", "ny.png"):  # four of an unambiguous naming: a broken cube
+        write_image(tmp_path / name, np.zeros((4, 4, 3), np.float32))
+    (face_set,), used = find_face_sets(tmp_path)
+    assert face_set.naming == "px" and face_set.missing == (4, 5) and len(used) == 4
 
 
 CONVERT_OUTPUTS = [
