@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envtool.errors import EnvtoolError, InvalidInputError, MeshIOError
+from envtool.errors import EnvtoolError, InvalidInputError
 from envtool.io.discovery import MESH_EXTENSIONS, CheckTask
 from envtool.pipelines.check_report import AssetReport
 
@@ -201,25 +201,30 @@ def _check_cube(task: CheckTask) -> AssetReport:
 
 def _check_mesh(task: CheckTask) -> AssetReport:
     from envtool.core.check.meshes import mesh_rules
-    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
+    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh
 
     _, skip, thresholds, _ = _options(task)
     path = task.path
     tangents = None
+    missing_some = False
     if Path(path).suffix.lower() in GLTF_EXTENSIONS:
-        try:
-            prims = read_gltf(path)
-        except (KeyError, IndexError, TypeError, AttributeError, ValueError) as exc:
-            if isinstance(exc, EnvtoolError):
-                raise
-            # a document of the wrong shape (a top-level list, an index out of range)
-            raise MeshIOError(
-                f"not a valid glTF file ({type(exc).__name__}: {exc}); check it with the "
-                "Khronos glTF validator",
-                path=path,
-            ) from None
+        from envtool.io.gltf.flatten import read_triangles
+
+        prims = read_triangles(path)
         if not prims:
             return AssetReport(task.display, "mesh", "skipped", (), "no triangle primitives")
+        # TANGENT is asked for where a material reads a map in tangent space (what
+        # envtool tangents writes), and checked wherever it is stored
+        prims = [p for p in prims if p.needs_tangents or "TANGENT" in p.attributes]
+        if not prims:
+            return AssetReport(
+                task.display,
+                "mesh",
+                "skipped",
+                (),
+                "no material uses a normal map and no primitive has TANGENT: "
+                "no tangent space to check",
+            )
         pos, nrm, uvs, tan, faces = [], [], [], [], []
         offset = 0
         for p in prims:
@@ -240,7 +245,6 @@ def _check_mesh(task: CheckTask) -> AssetReport:
     else:
         mesh = load_mesh(path)
         positions, normals, uv_all, faces_all = mesh.positions, mesh.normals, mesh.uvs, mesh.faces
-        missing_some = False
     if uv_all is None and tangents is None:
         return AssetReport(
             task.display,

@@ -6,6 +6,7 @@ import errno
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from _make import smooth_cube, smooth_latlong
 from click.testing import CliRunner
@@ -202,3 +203,60 @@ def test_a_file_name_that_is_not_utf8(tmp_path):
     result = run(tmp_path, "--json")
     assert result.exit_code == 1
     assert "not valid UTF-8" in one_line(result)
+
+
+def _triangle_gltf(path: Path, *, normal_mapped: bool) -> None:
+    import base64
+    import json
+    import struct
+
+    data = struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<6f", 0, 0, 1, 0, 0, 1)
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "buffers": [
+            {
+                "byteLength": len(data),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode(),
+            }
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 24},
+        ],
+        "accessors": [
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": 3,
+                "type": "VEC3",
+                "min": [0, 0, 0],
+                "max": [1, 1, 0],
+            },
+            {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"},
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}}]}],
+    }
+    if normal_mapped:
+        write_image(path.parent / "n.png", np.full((4, 4, 3), 0.5, np.float32))
+        doc["images"] = [{"uri": "n.png"}]
+        doc["textures"] = [{"source": 0}]
+        doc["materials"] = [{"normalTexture": {"index": 0}}]
+        doc["meshes"][0]["primitives"][0]["material"] = 0
+    path.write_text(json.dumps(doc))
+
+
+def test_tangent_asked_for_only_where_a_normal_map_reads_it(tmp_path):
+    _triangle_gltf(tmp_path / "plain.gltf", normal_mapped=False)
+    _triangle_gltf(tmp_path / "mapped.gltf", normal_mapped=True)
+    result = run(tmp_path, "--json")
+    assert result.exit_code == 1, result.output
+    import json
+
+    status = {Path(a["path"]).name: a for a in json.loads(result.stdout)["assets"]}
+    assert status["plain.gltf"]["status"] == "skipped"
+    assert "no material uses a normal map" in status["plain.gltf"]["message"]
+    mapped = status["mapped.gltf"]
+    assert mapped["status"] == "failed" and mapped["rules"][0]["rule"] == "mesh.tangent_present"
