@@ -155,15 +155,45 @@ def _check_normal(task, image, desc, why) -> AssetReport:
     )
 
 
+def _read_cube_linear(path: str, *, colorspace: str, layout: str | None):
+    """``read_cube(path, colorspace=colorspace)``; for ``"auto"`` on 8/16-bit faces without
+    alpha, the faces are read as data and their codes looked up in the sRGB table
+    (:func:`envtool.core.colour.srgb_code_lut`), the same numbers without importing
+    colour-science in every worker process (about a second each)."""
+    from envtool.core.check.common import row_blocks
+    from envtool.core.colour import srgb_code_lut
+    from envtool.io.cubes import read_cube
+
+    if colorspace != "auto":
+        return read_cube(path, colorspace=colorspace, layout=layout)
+    cube = read_cube(path, colorspace="data", layout=layout)
+    only_float = all(p.lower().endswith((".exr", ".hdr")) for p in cube.paths)
+    if cube.is_float and only_float:
+        return cube  # float files hold linear values: data is what "auto" reads
+    if cube.is_float or cube.alpha_channel is not None or cube.bits > 16:
+        return read_cube(path, colorspace="auto", layout=layout)  # the reader's own rules
+    # a 16-bit table is exact for 8-bit codes too: code / 255 = (257 code) / 65535
+    lut = srgb_code_lut(cube.bits)
+    top = np.float32(len(lut) - 1)
+    flat = cube.faces.reshape(-1, cube.faces.shape[-1])
+    for rows in row_blocks(flat.shape[0], flat.shape[1]):
+        block = flat[rows]
+        codes = np.rint(block * top).astype(np.int32)
+        np.clip(codes, 0, len(lut) - 1, out=codes)
+        block[...] = lut[codes]
+    cube.colorspace = "srgb"
+    return cube
+
+
 def _check_cube(task: CheckTask) -> AssetReport:
     from envtool.core.check.cube import cube_rules, rule_cube_faces_square
-    from envtool.io.cubes import cube_face_paths, read_cube
+    from envtool.io.cubes import cube_face_paths
     from envtool.io.headers import image_shape
 
     s, skip, thresholds, size_opts = _options(task)
     layout = s.get("layout")
     try:
-        cube = read_cube(
+        cube = _read_cube_linear(
             task.path,
             colorspace=s.get("colorspace") or "auto",
             layout=None if layout in (None, "auto") else layout,

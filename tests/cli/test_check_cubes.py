@@ -265,3 +265,16 @@ def test_convert_warns_when_its_input_cube_fails_the_seam_check(tmp_path):
     line = next(x for x in bad.stderr.splitlines() if "input cube" in x)
     assert "fails its seam check" in line and "likely +Z rotated 90° counter-clockwise" in line
     assert json.loads(bad.stdout)["input_seam_check"].endswith("counter-clockwise")
+
+
+def test_cube_codes_decode_as_the_reader_does(tmp_path):
+    from envtool.io.cubes import read_cube
+    from envtool.pipelines.check_assets import _read_cube_linear
+
+    cube = smooth_cube(16)
+    write_cube(tmp_path / "a_{face}.png", cube / cube.max(), bits=16)
+    write_cube(tmp_path / "b_{face}.png", cube / cube.max(), bits=8)
+    for name in ("a_{face}.png", "b_{face}.png"):
+        fast = _read_cube_linear(str(tmp_path / name), colorspace="auto", layout=None)
+        ref = read_cube(tmp_path / name, colorspace="auto")
+        np.testing.assert_array_equal(fast.faces, ref.faces)

@@ -219,4 +219,5 @@ def test_srgb_code_lut_is_srgb_to_linear_of_the_codes():
 
     for bits in (8, 16):
         codes = np.arange(2**bits) / (2**bits - 1)
-        np.testing.assert_array_max_ulp(srgb_code_lut(bits), srgb_to_linear(codes), maxulp=1)
+        # bit for bit: the reader's sRGB table (colour-science) and this one agree
+        np.testing.assert_array_equal(srgb_code_lut(bits), srgb_to_linear(codes))
