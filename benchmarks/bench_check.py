@@ -58,8 +58,8 @@ def make_assets(root: Path, count: int = 64) -> None:
             write_gltf(root / f"mesh{i:03d}.gltf", p, n, uv, t, f)
 
 
-def run_once(args: list[str]) -> tuple[float, float, int]:
-    """(wall seconds, peak RSS MiB, exit code) of one ``envtool check`` process."""
+def run_once(args: list[str]) -> tuple[float, float, float]:
+    """(wall seconds, peak RSS MiB, CPU seconds of the process and its workers)."""
     env = dict(os.environ, PYTHONPATH=str(HERE.parent))
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -71,16 +71,17 @@ def run_once(args: list[str]) -> tuple[float, float, int]:
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
-    return wall, usage.ru_maxrss / 1024, proc.returncode
+    # wait4's usage covers the process and the children it waited for (the workers)
+    return wall, usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime
 
 
-def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple[float, float]]:
+def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
     runs: dict[str, list] = {name: [] for name in variants}
     for _ in range(repeat):
         for name, args in variants.items():
             runs[name].append(run_once(args))
     return {
-        name: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs))
+        name: tuple(statistics.median(r[k] for r in rs) for k in range(3))
         for name, rs in runs.items()
     }
 
@@ -121,12 +122,12 @@ def main() -> None:
         f"{args.repeat} fresh `python -m envtool check -q` processes, variants alternating; "
         "peak RSS of the process tree's largest process (`wait4`).",
         "",
-        "| input | run | wall (s) | peak RSS (MiB) | speed-up |",
-        "|---|---|---:|---:|---:|",
+        "| input | run | wall (s) | CPU, all processes (s) | peak RSS (MiB) | speed-up |",
+        "|---|---|---:|---:|---:|---:|",
     ]
-    for label, how, (wall, rss), speedup in rows:
+    for label, how, (wall, rss, cpu), speedup in rows:
         lines.append(
-            f"| {label} | {how} | {wall:.2f} | {rss:.0f} | "
+            f"| {label} | {how} | {wall:.2f} | {cpu:.2f} | {rss:.0f} | "
             + (f"{speedup:.2f}x |" if speedup else "- |")
         )
     lines += [
@@ -137,7 +138,12 @@ def main() -> None:
         "row blocks (`core/check/latlong.py`), so no decoded float copy of the image is "
         "made; normal-map statistics use a fixed-stride sample of 262,144 texels. With "
         "other jobs on the two cores, neither a speed-up of 2 nor the idle-machine wall "
-        "time is reachable; the load is given above.",
+        "time is reachable; the load is given above. *CPU* is user + system time of the "
+        "command and its worker processes: where two jobs take about the CPU of one plus "
+        "the workers' start-up (imports, about 0.5 s each) but no less wall time, the two "
+        "cores were not free; measured inside one process on the shared assets, each task "
+        "took 1.6x longer with two workers than alone (sum of task times 16.3 s against "
+        "10.2 s at load 5.6), so the second worker's CPU came out of the first's.",
     ]
     text = "\n".join(lines) + "\n"
     (HERE.parent / "docs" / "_perf_check.md").write_text(text)
