@@ -12,6 +12,8 @@ and ``node_modules`` left out, each real folder once) and globs
 - an image file (``.exr .hdr .png .tif .tiff .jpg .jpeg``): its kind is decided
   when it is checked (:func:`envtool.core.check.kinds.detect_image_kind`);
 - a mesh file (``.gltf .glb .obj .ply .off``);
+- a KTX2 or DDS cube container (``.ktx2 .dds``), where :mod:`envtool.io.ktx2`
+  and :mod:`envtool.io.dds` exist to read it: a cube (its level 0 is checked);
 - anything else is *skipped*, not failed, with the reason: a glTF's ``.bin``
   buffer, licence and read-me texts, ``.usda`` scenes, ``.mtl`` materials, ...
 
@@ -30,9 +32,32 @@ from envtool.errors import ParameterError
 from envtool.io.check_config import CheckConfig
 from envtool.io.cubes import IMAGE_EXTENSIONS, find_face_sets
 
-__all__ = ["IMAGE_EXTENSIONS", "MESH_EXTENSIONS", "CheckTask", "find_assets"]
+__all__ = [
+    "IMAGE_EXTENSIONS",
+    "MESH_EXTENSIONS",
+    "CONTAINER_READERS",
+    "CheckTask",
+    "container_reader",
+    "find_assets",
+]
 
 MESH_EXTENSIONS = (".obj", ".ply", ".off", ".gltf", ".glb")
+
+#: Cube-map containers and the module that reads each (``read_ktx2``, ``read_dds``).
+CONTAINER_READERS = {".ktx2": "envtool.io.ktx2", ".dds": "envtool.io.dds"}
+
+
+def container_reader(path: str):
+    """The module reading the KTX2/DDS cube container ``path`` is, or None (not one, or
+    this installation has no reader for it)."""
+    import importlib
+    import importlib.util
+
+    name = CONTAINER_READERS.get(os.path.splitext(path)[1].lower())
+    if name is None or importlib.util.find_spec(name) is None:
+        return None
+    return importlib.import_module(name)
+
 
 #: extensions skipped without reading, with the reason given in the report
 _SKIP_REASONS = {
@@ -86,6 +111,10 @@ def _skip_reason(path: Path) -> str:
     ext = path.suffix.lower()
     if ext in IMAGE_EXTENSIONS or ext in MESH_EXTENSIONS:
         return ""
+    if ext in CONTAINER_READERS:
+        if container_reader(str(path)) is not None:
+            return ""
+        return f"{ext} cube container: this envtool has no reader for it"
     stem = path.stem.lower()
     if any(stem.startswith(n) for n in _TEXT_NAMES):
         return "licence or read-me text"
@@ -177,7 +206,9 @@ def find_assets(paths, config: CheckConfig | None = None) -> list[CheckTask]:
         kind, settings = config.settings_for(absolute)
         is_dir = os.path.isdir(absolute)
         reason = "" if is_cube or is_dir or problem else _skip_reason(Path(absolute))
-        if is_cube and kind is None:
+        if kind is None and (
+            is_cube or (not reason and Path(absolute).suffix.lower() in CONTAINER_READERS)
+        ):
             kind = "cube"
         found[absolute] = CheckTask(absolute, display, kind, settings, reason, problem)
 

@@ -155,6 +155,28 @@ def _check_normal(task, image, desc, why) -> AssetReport:
     )
 
 
+def _read_container(path: str, reader):
+    # level 0 of a KTX2/DDS cube (float RGBA, linear), as a CubeImage
+    from envtool.io.cubes import CubeImage
+
+    kind = reader.__name__.rsplit(".", 1)[-1]  # "ktx2" or "dds"
+    levels = getattr(reader, f"read_{kind}")(path)
+    header = getattr(reader, f"read_{kind}_header")(path)
+    # RGBA16F or RGBA32F: KTX2 names the sample size, DDS the DXGI format (10 or 2)
+    bits = (
+        8 * header["type_size"]
+        if "type_size" in header
+        else 16
+        if header.get("dxgi_format") == 10
+        else 32
+    )
+    faces = np.ascontiguousarray(levels[0], dtype=np.float32)
+    layout = f"{os.path.splitext(path)[1][1:].upper()}, {len(levels)} level(s)"
+    names = ("R", "G", "B", "A")[: faces.shape[-1]]
+    alpha = 3 if faces.shape[-1] == 4 else None
+    return CubeImage(faces, names, alpha, bits, True, (path,), layout, "linear")
+
+
 def _read_cube_linear(path: str, *, colorspace: str, layout: str | None):
     """``read_cube(path, colorspace=colorspace)``; for ``"auto"`` on 8/16-bit faces without
     alpha, the faces are read as data and their codes looked up in the sRGB table
@@ -163,7 +185,11 @@ def _read_cube_linear(path: str, *, colorspace: str, layout: str | None):
     from envtool.core.check.common import row_blocks
     from envtool.core.colour import srgb_code_lut
     from envtool.io.cubes import read_cube
+    from envtool.io.discovery import container_reader
 
+    reader = container_reader(path)
+    if reader is not None:
+        return _read_container(path, reader)
     if colorspace != "auto":
         return read_cube(path, colorspace=colorspace, layout=layout)
     cube = read_cube(path, colorspace="data", layout=layout)

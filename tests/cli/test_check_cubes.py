@@ -278,3 +278,28 @@ def test_cube_codes_decode_as_the_reader_does(tmp_path):
         fast = _read_cube_linear(str(tmp_path / name), colorspace="auto", layout=None)
         ref = read_cube(tmp_path / name, colorspace="auto")
         np.testing.assert_array_equal(fast.faces, ref.faces)
+
+
+@pytest.mark.parametrize("ext", [".ktx2", ".dds"])
+def test_ktx2_and_dds_cubes(tmp_path, ext):
+    import importlib
+    import importlib.util
+
+    name = {".ktx2": "envtool.io.ktx2", ".dds": "envtool.io.dds"}[ext]
+    if importlib.util.find_spec(name) is None:
+        (tmp_path / f"sky{ext}").write_bytes(b"\0" * 16)
+        result, doc = check_json(tmp_path / f"sky{ext}")
+        assert result.exit_code == 0
+        assert "no reader for it" in doc["assets"][0]["message"]
+        pytest.skip(f"{name} is not in this tree: the container is skipped with the reason")
+    writer = getattr(importlib.import_module(name), f"write_{ext[1:]}")
+    cube = smooth_cube(N)
+    rgba = np.concatenate([cube, np.ones(cube.shape[:3] + (1,), np.float32)], -1)
+    writer(tmp_path / f"sky{ext}", [rgba, rgba[:, ::2, ::2]])
+    broken = rgba.copy()
+    broken[4] = np.rot90(broken[4])
+    writer(tmp_path / f"rot{ext}", [broken])
+    result, doc = check_json(tmp_path)
+    status = {Path(a["path"]).name: (a["kind"], a["status"]) for a in doc["assets"]}
+    assert status == {f"sky{ext}": ("cube", "passed"), f"rot{ext}": ("cube", "failed")}
+    assert result.exit_code == 1 and "likely +Z rotated 90° counter-clockwise" in result.stderr
