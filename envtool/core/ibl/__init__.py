@@ -1,0 +1,1 @@
+"""Image-based lighting: GGX-prefiltered specular, irradiance, spherical harmonics, BRDF table."""
