@@ -17,6 +17,8 @@ The Python API works on arrays (channels last, float32 images):
 - ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
 - ``check`` (``envtool.pipelines.check``): the ``envtool check`` command; its
   report's ``as_dict()`` is what ``--json`` prints
+- ``prefilter_specular``, ``irradiance_cube``, ``sh_coefficients``, ``brdf_lut``
+  (``envtool.core.ibl``) and the ``ibl`` pipeline (``envtool.pipelines.ibl``)
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -48,6 +50,11 @@ _API = {
     "over": "envtool.core.render.blend",
     "tangents": "envtool.pipelines.tangents",
     "check": "envtool.pipelines.check",
+    "ibl": "envtool.pipelines.ibl",
+    "prefilter_specular": "envtool.core.ibl.specular",
+    "irradiance_cube": "envtool.core.ibl.diffuse",
+    "sh_coefficients": "envtool.core.ibl.diffuse",
+    "brdf_lut": "envtool.core.ibl.brdf",
 }
 
 __all__ = sorted(_API)

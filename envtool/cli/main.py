@@ -25,6 +25,7 @@ COMMANDS = {
     "normals": "envtool.cli.normals:normals",
     "tangents": "envtool.cli.tangents:tangents",
     "preview": "envtool.cli.preview:preview",
+    "ibl": "envtool.cli.ibl:ibl",
 }
 
 

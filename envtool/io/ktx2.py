@@ -40,6 +40,7 @@ __all__ = [
     "VK_FORMAT_R16G16B16A16_SFLOAT",
     "VK_FORMAT_R32G32B32A32_SFLOAT",
     "write_ktx2",
+    "write_ktx2_image",
     "read_ktx2",
     "read_ktx2_header",
     "rgba_levels",
@@ -95,8 +96,8 @@ def rgba_levels(levels) -> list[np.ndarray]:
     return out
 
 
-def _dfd(type_size: int) -> bytes:
-    samples = len(_CHANNEL_IDS)
+def _dfd(type_size: int, channel_ids: tuple[int, ...] = _CHANNEL_IDS) -> bytes:
+    samples = len(channel_ids)
     block_size = 24 + 16 * samples
     words = [
         0,  # vendorId 0 (Khronos), descriptorType 0 (basic)
@@ -105,12 +106,12 @@ def _dfd(type_size: int) -> bytes:
         | (_KHR_DF_PRIMARIES_BT709 << 8)
         | (_KHR_DF_TRANSFER_LINEAR << 16),  # flags 0: straight alpha
         0,  # texel block 1x1x1x1 (dimensions minus one)
-        4 * type_size,  # bytesPlane0: bytes per texel
+        samples * type_size,  # bytesPlane0: bytes per texel
         0,
     ]
     bits = 8 * type_size
     qualifiers = _KHR_DF_SAMPLE_DATATYPE_SIGNED | _KHR_DF_SAMPLE_DATATYPE_FLOAT
-    for index, channel in enumerate(_CHANNEL_IDS):
+    for index, channel in enumerate(channel_ids):
         words += [
             (index * bits) | ((bits - 1) << 16) | ((channel | qualifiers) << 24),
             0,  # sample position
@@ -168,25 +169,51 @@ def write_ktx2(path: str | os.PathLike, levels, *, float32: bool = False) -> Non
     """
     rgba = rgba_levels(levels)
     fmt = VK_FORMAT_R32G32B32A32_SFLOAT if float32 else VK_FORMAT_R16G16B16A16_SFLOAT
-    dtype = _FORMATS[fmt]
-    type_size = dtype.itemsize
-    block = 4 * type_size
+    payloads = [encode_levels_data(level, _FORMATS[fmt]) for level in rgba]
+    size = rgba[0].shape[1]
+    _write_container(path, payloads, fmt, _CHANNEL_IDS, (size, size), faces=6)
+
+
+def write_ktx2_image(path: str | os.PathLike, pixels, *, float32: bool = False) -> None:
+    """Write one 2-D image (no mips) as KTX 2.0: RG or RGBA, half or float.
+
+    Parameters
+    ----------
+    pixels : array_like, shape ``(H, W, 2)`` or ``(H, W, 4)``
+        Row 0 at the top (``KTXorientation`` "rd"). Two channels are written
+        as ``VK_FORMAT_R16G16_SFLOAT`` (83) or ``R32G32_SFLOAT`` (103), four as
+        97 or 109: the split-sum BRDF table is an RG16F texture.
+    """
+    a = np.asarray(pixels, dtype=np.float32)
+    if a.ndim != 3 or a.shape[2] not in (2, 4):
+        raise InvalidInputError(f"a KTX2 image must be (H, W, 2|4); got {tuple(a.shape)}")
+    formats = {(2, False): 83, (2, True): 103, (4, False): 97, (4, True): 109}
+    fmt = formats[(a.shape[2], bool(float32))]
+    dtype = np.dtype("<f4" if float32 else "<f2")
+    channel_ids = _CHANNEL_IDS if a.shape[2] == 4 else (0, 1)
+    payload = encode_levels_data(a, dtype)
+    _write_container(path, [payload], fmt, channel_ids, (a.shape[1], a.shape[0]), faces=1)
+
+
+def _write_container(path, payloads, fmt, channel_ids, shape, *, faces) -> None:
+    # payloads: level 0 first
+    type_size = 4 if fmt in (VK_FORMAT_R32G32B32A32_SFLOAT, 103) else 2
+    block = len(channel_ids) * type_size
     alignment = block * 4 // math.gcd(block, 4)
-    count = len(rgba)
-    dfd = _dfd(type_size)
+    count = len(payloads)
+    dfd = _dfd(type_size, channel_ids)
     kvd = _key_values({"KTXorientation": "rd", "KTXwriter": _WRITER})
     dfd_offset = _HEADER.size + 24 * count
     kvd_offset = dfd_offset + len(dfd)
     offset = kvd_offset + len(kvd)
-    payloads = [encode_levels_data(level, dtype) for level in rgba]
     offsets = [0] * count
     for index in reversed(range(count)):  # smallest level first in the file
         offset = _align(offset, alignment)
         offsets[index] = offset
         offset += len(payloads[index])
-    size = rgba[0].shape[1]
+    width, height = shape
     header = _HEADER.pack(
-        KTX2_IDENTIFIER, fmt, type_size, size, size, 0, 0, 6, count, 0,
+        KTX2_IDENTIFIER, fmt, type_size, width, height, 0, 0, faces, count, 0,
         dfd_offset, len(dfd), kvd_offset, len(kvd), 0, 0,
     )  # fmt: skip
     index = b"".join(
