@@ -698,3 +698,12 @@ def preview_tangents(mesh, normal_map, convention, source, size, output, as_json
                 else ""
             )
             click.echo(f"{v['view']:<8} coverage {v['coverage']:.3f}{extra}")
+
+
+def _add_ibl() -> None:
+    from envtool.cli.preview_ibl import preview_ibl
+
+    preview.add_command(preview_ibl)
+
+
+_add_ibl()

@@ -43,6 +43,7 @@ __all__ = [
     "write_ktx2_image",
     "read_ktx2",
     "read_ktx2_header",
+    "read_ktx2_image",
     "rgba_levels",
 ]
 
@@ -337,3 +338,29 @@ def read_ktx2(path: str | os.PathLike) -> list[np.ndarray]:
         pixels = np.frombuffer(data, dtype=dtype, count=length // dtype.itemsize, offset=offset)
         out.append(pixels.reshape(6, n, n, 4).astype(np.float32))
     return out
+
+
+def read_ktx2_image(path: str | os.PathLike) -> np.ndarray:
+    """Level 0 of a 2-D KTX 2.0 image, RG or RGBA half/float (the BRDF table): ``(H, W, C)``."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as exc:
+        raise ImageIOError(f"cannot read the KTX2 file ({exc.strerror})", path=str(path)) from exc
+    if len(data) < _HEADER.size + 24 or not data.startswith(KTX2_IDENTIFIER):
+        _fail(path, "not a KTX 2.0 file (no KTX2 identifier)")
+    fields = _HEADER.unpack_from(data)
+    fmt, _, width, height, depth, layers, faces = fields[1:8]
+    formats = {83: ("<f2", 2), 103: ("<f4", 2), 97: ("<f2", 4), 109: ("<f4", 4)}
+    if fmt not in formats or faces != 1 or depth or layers or fields[9]:
+        _fail(path, f"not a 2-D RG/RGBA float image (vkFormat {fmt}, faceCount {faces})")
+    dtype, channels = formats[fmt]
+    offset, length, _ = struct.unpack_from("<3Q", data, _HEADER.size)
+    if length != width * height * channels * np.dtype(dtype).itemsize or offset + length > len(
+        data
+    ):
+        _fail(path, "level 0 does not hold the image it describes (truncated?)")
+    pixels = np.frombuffer(
+        data, dtype=dtype, count=length // np.dtype(dtype).itemsize, offset=offset
+    )
+    return pixels.reshape(height, width, channels).astype(np.float32)
