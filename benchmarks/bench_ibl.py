@@ -192,7 +192,17 @@ def _texel_average(dirs, n, k):
     return out / (k * k)
 
 
+_PICKS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
 def sample_texels(n: int, count: int = 600):
+    """The same random and edge texels of an n^2 level for every tool (truth is cached)."""
+    if n not in _PICKS:
+        _PICKS[n] = _pick(n, count)
+    return _PICKS[n]
+
+
+def _pick(n: int, count: int):
     total = 6 * n * n
     flat = np.arange(total)
     i = (flat // n) % n
@@ -302,7 +312,7 @@ def diffuse_and_lut_checks():
     nov = (np.arange(128) + 0.5) / 128
     worst = 0.0
     for j in range(0, 128, 4):
-        a, b = brdf.brdf_scale_bias(nov, (j + 0.5) / 128, rings=1024, per_ring=32)
+        a, b = brdf.brdf_scale_bias(nov, (j + 0.5) / 128, rings=2048, per_ring=16)
         worst = max(
             worst, float(np.abs(lut[j, :, 0] - a).max()), float(np.abs(lut[j, :, 1] - b).max())
         )
@@ -384,6 +394,8 @@ def main():
         "",
     ]
     lines += _run_table(runs)
+    lines += ["", "| target (analytic sky) | measured | |", "|---|---|---|"]
+    lines += [f"| {t} | {m} | {'PASS' if ok else 'FAIL'} |" for t, m, ok in _targets(runs)]
     if real_runs is not None:
         lines += ["", "Real HDRI with a sun (`venice_sunset_1k.hdr`, shared assets; truth: brute force "
                   "over envtool's area-filtered 256^2 level 0, so level 0 is not scored):", ""]  # fmt: skip
@@ -400,6 +412,32 @@ def main():
         lines.append(f"| {name} | {window} | {fmt(ringing)} | {fmt(err)} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def _targets(runs):
+    by = {name: (wall, cpu, rows) for name, wall, cpu, rows in runs}
+    out = []
+    for name in ("envtool draft", "envtool default", "envtool high"):
+        rows = by[name][2]
+        level0 = rows[0][3]
+        out.append((f"{name}: level 0 within 1%", fmt(level0), level0 <= 0.01))
+        worst = max(e1 for _, n, r, e1, _ in rows if r >= 0.3 and n > 4)
+        small = max([e1 for _, n, r, e1, _ in rows if r >= 0.3 and n <= 4] or [0.0])
+        out.append((f"{name}: r >= 0.3 within 3% (6% at 4^2)", f"{fmt(worst)}, {fmt(small)}",
+                    worst <= 0.03 and small <= 0.06))  # fmt: skip
+        ratio = max(e2 / e1 for _, _, r, e1, e2 in rows if r >= 0.3)
+        out.append((f"{name}: edge texels within 1.7x (r >= 0.3)", f"{ratio:.2f}x", ratio <= 1.7))
+    if "cmgen" in by:
+        wall, cpu, rows = by["envtool default"]
+        c_wall, c_cpu, c_rows = by["cmgen"]
+        out.append(("default wall time <= 0.5x cmgen", f"{wall:.2f} s vs {c_wall:.2f} s = "
+                    f"{wall / c_wall:.2f}x (CPU {cpu:.2f} vs {c_cpu:.2f} s = {cpu / c_cpu:.2f}x)",
+                    wall <= 0.5 * c_wall))  # fmt: skip
+        ours = np.mean([e1 for _, _, r, e1, _ in rows if r > 0])
+        theirs = np.mean([e1 for _, _, r, e1, _ in c_rows if r > 0])
+        out.append(("default error below cmgen's (mean over levels r > 0)",
+                    f"{fmt(ours)} vs {fmt(theirs)}", ours < theirs))  # fmt: skip
+    return out
 
 
 def _run_table(runs):

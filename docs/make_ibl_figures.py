@@ -50,7 +50,7 @@ def main() -> None:
         ibl(sky, chain, size=128, irradiance=tmp / "irr.ktx2", brdf_lut=tmp / "lut.ktx2")
         levels = ktx2.read_ktx2(chain)
         rough = [i / (len(levels) - 1) for i in range(len(levels))]
-        panels = [tone_map(cube_to_latlong(lv[..., :3], 128), exposure_ev=-1.5) for lv in levels]
+        panels = [tone_map(cube_to_latlong(lv[..., :3], 128), exposure_ev=-3.0) for lv in levels]
         labels = [
             f"LEVEL {i} {lv.shape[1]}PX R {r:.2f}"
             for i, (lv, r) in enumerate(zip(levels, rough, strict=True))

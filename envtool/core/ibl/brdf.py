@@ -27,10 +27,10 @@ __all__ = ["brdf_lut", "brdf_scale_bias", "LUT_SAMPLES"]
 
 #: (rings, azimuths) of the stratified samples per quality
 #: (many rings: the n.l > 0 cut-off near grazing n.v converges as 1 / rings; docs/ibl.md)
-LUT_SAMPLES = {"draft": (64, 8), "default": (256, 8), "high": (512, 16), "reference": (1024, 32)}
+LUT_SAMPLES = {"draft": (128, 8), "default": (512, 8), "high": (1024, 16), "reference": (2048, 32)}
 
 
-def brdf_scale_bias(nov: np.ndarray, roughness: float, *, rings: int = 256, per_ring: int = 8):
+def brdf_scale_bias(nov: np.ndarray, roughness: float, *, rings: int = 512, per_ring: int = 8):
     """Karis' ``(A, B)`` at one roughness for an array of ``n.v`` in ``(0, 1]``.
 
     Returns
@@ -65,8 +65,9 @@ def brdf_lut(
     width, height : int
         Columns (``n.v``) and rows (roughness); ``height`` defaults to ``width``.
     quality : {"draft", "default", "high", "reference"}, keyword-only
-        Samples per texel: 512, 2048, 8192 or 32768 (largest error 0.03, 0.007,
-        0.004, 0.002 against 65536).
+        Samples per texel: 1024, 4096, 16384 or 65536 (rings x azimuths:
+        ``LUT_SAMPLES``; benchmarks/bench_ibl.py measures the default's largest
+        error against 32768).
 
     Returns
     -------
