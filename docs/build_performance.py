@@ -35,6 +35,8 @@ to 2x with it. Compute timings are best of 3 in one process.
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 4.29 s vs 6.14 s = 0.70 x (455 vs 346 MiB; 2026-12-16, load 8.4) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.054-0.063 s | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.47 s (0.71 s with frame lines) | PASS |
+| ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 4.14 s vs 15.97 s = 0.26 x (CPU 0.26 x); 0.67 % vs 2.54 % mean error | PASS |
+| ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 For context (from the brief, same machine): cmft converts a 4096x2048 HDR to
 six 1024 faces in 0.41 s whole process (227 MiB) but samples texel corners and
