@@ -28,8 +28,9 @@ __all__ = ["IblReport", "ibl", "MAX_BYTES"]
 
 #: the run is refused when its arrays would need more than this (bytes)
 MAX_BYTES = 12 * 2**30
-#: bytes per level-0 texel the prefilter holds at once (chains, padded quads, result)
-_BYTES_PER_TEXEL = 3 * 4 * 16
+#: bytes per level-0 texel the prefilter holds at once (chains, padded quads, result):
+#: about 360 measured (218 MiB peak for the whole process at 256^2), rounded up
+_BYTES_PER_TEXEL = 400
 
 
 @dataclass
@@ -169,7 +170,7 @@ def ibl(
     started = time.perf_counter()
     input, output = os.fspath(input), os.fspath(output)
     size = _check_power_of_two("--size", size, 4, 4096)
-    irradiance_size = _check_power_of_two("--irradiance-size", irradiance_size, 1, 512)
+    irradiance_size = _check_power_of_two("--irradiance-size", irradiance_size, 1, 256)
     if not 1 <= int(brdf_lut_size) <= 4096:
         raise ParameterError(f"--brdf-lut-size must be 1-4096, got {brdf_lut_size}")
     specular.quality_settings(quality)

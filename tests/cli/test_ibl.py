@@ -115,6 +115,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, sky):
     out = tmp_path / "o.ktx2"
     line = _one_line_error(run(sky, "-o", out, "--size", 100), 2)
     assert "power of two" in line
+    line = _one_line_error(run(sky, "-o", out, "--size", 4096), 2)  # refused before allocating
+    assert "GiB" in line
     line = _one_line_error(run(sky, "-o", tmp_path / "o.png"), 2)
     assert "o.png" in line and ".ktx2" in line
     _one_line_error(run(sky, "-o", out, "--brdf-lut", tmp_path / "lut.jpg"), 2)
