@@ -138,7 +138,8 @@ def ibl(
         ``.ktx2``, ``.dds`` or an image template with ``{face}`` and ``{mip}``:
         the specular chain, level ``i`` at perceptual roughness ``i / (L - 1)``.
     size : int, keyword-only
-        Face size of level 0, a power of two (4-4096); the chain ends at 4x4.
+        Face size of level 0, a power of two from 4 (refused above ``MAX_BYTES``
+        of estimated memory: 4096 is); the chain ends at 4x4.
     irradiance : path, optional, keyword-only
         Cube of ``E / pi`` (``.ktx2``, ``.dds`` or a ``{face}`` image template).
     irradiance_size : int, keyword-only
