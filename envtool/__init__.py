@@ -19,6 +19,9 @@ The Python API works on arrays (channels last, float32 images):
   report's ``as_dict()`` is what ``--json`` prints
 - ``prefilter_specular``, ``irradiance_cube``, ``sh_coefficients``, ``brdf_lut``
   (``envtool.core.ibl``) and the ``ibl`` pipeline (``envtool.pipelines.ibl``)
+- ``sky_latlong``, ``height_field``, ``height_field_normals``, ``mirrored_panel``
+  (``envtool.core.samples``) and ``write_samples`` (``envtool.io.samples``): the
+  generated sample assets of ``samples/``
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -55,6 +58,11 @@ _API = {
     "irradiance_cube": "envtool.core.ibl.diffuse",
     "sh_coefficients": "envtool.core.ibl.diffuse",
     "brdf_lut": "envtool.core.ibl.brdf",
+    "sky_latlong": "envtool.core.samples",
+    "height_field": "envtool.core.samples",
+    "height_field_normals": "envtool.core.samples",
+    "mirrored_panel": "envtool.core.samples",
+    "write_samples": "envtool.io.samples",
 }
 
 __all__ = sorted(_API)
