@@ -420,6 +420,7 @@ def test_tiff_and_16_bit_inputs(tmp_path, ext, bits):
     assert np.array_equal(read_image(out, colorspace="data").pixels, expected)
 
 
+@pytest.mark.shared_assets
 def test_real_jpeg_height_end_to_end(tmp_path):
 
     base = _ASSETS / "height_normal" / "ambientcg_Chip005"

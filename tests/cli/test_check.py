@@ -141,6 +141,7 @@ def test_threshold_option(rotated, good):
     assert run(good, "--corner-threshold", "1e-6").exit_code == 1
 
 
+@pytest.mark.shared_assets
 def test_real_cube_passes():
     folder = ASSETS / "cubemaps" / "citrus_orchard_puresky_512"
     if not folder.exists():

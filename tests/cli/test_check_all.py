@@ -185,6 +185,7 @@ def test_two_to_one_image_is_a_latlong(tmp_path):
     assert run(path, "--layout", "hcross").exit_code == 1
 
 
+@pytest.mark.shared_assets
 def test_real_assets():
     meshes = ASSETS / "meshes"
     if not meshes.exists():

@@ -17,7 +17,7 @@ from envtool.core.cube import projections as P
 
 ROOT = _ROOT
 ASSETS = _ASSETS_ROOT
-SAMPLE = ROOT / "samples" / "venice_sunset_1k.hdr"
+SAMPLE = ROOT / "samples" / "sky.hdr"
 
 
 def run(*args):
@@ -120,6 +120,7 @@ def test_faces_to_latlong(tmp_path):
     assert read(tmp_path / "ll.exr").shape == (64, 128, 3)
 
 
+@pytest.mark.shared_assets
 def test_real_cube_folder_to_latlong(tmp_path):
     folder = asset("cubemaps", "citrus_orchard_puresky_512")
     result = run("convert", folder, "-o", tmp_path / "citrus.exr", "--size", "128")
@@ -130,6 +131,7 @@ def test_real_cube_folder_to_latlong(tmp_path):
     assert ll[:32].mean() > ll[-32:].mean()
 
 
+@pytest.mark.shared_assets
 def test_sphere_map_needs_from_and_converts(tmp_path):
     matcap = sorted(asset("sphere_maps").glob("*.exr"))[0]
     result = run("convert", matcap, "-o", tmp_path / "m_{face}.exr")
@@ -140,6 +142,7 @@ def test_sphere_map_needs_from_and_converts(tmp_path):
     assert json.loads(result.stdout)["size"] == P.default_cube_size((512, 512), "sphere")
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("name", ["forest", "interior", "sunrise"])
 def test_dwab_exr_keeps_its_range(tmp_path, name):
     path = asset("equirect_hdr", f"blender_studiolight_{name}.exr")

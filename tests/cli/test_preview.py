@@ -62,6 +62,7 @@ def test_flip_error_is_zero_for_identical_images_and_grows_with_difference():
     assert 0 < small < large <= 1
 
 
+@pytest.mark.shared_assets
 @needs_assets
 def test_correct_cube_scores_high_and_a_rotated_face_clearly_worse(venice, venice_cube):
     good = view_flips(venice, venice_cube)
@@ -72,6 +73,7 @@ def test_correct_cube_scores_high_and_a_rotated_face_clearly_worse(venice, venic
     assert bad.max() > 10 * good.max()
 
 
+@pytest.mark.shared_assets
 @needs_assets
 def test_a_face_shifted_by_three_texels_shows_in_the_seam_band(venice, venice_cube):
     """A subtle seam error: small in the mean, plain in the band along the face edge."""
@@ -107,16 +109,24 @@ def write_cube(folder: Path, faces: np.ndarray, name="cube") -> str:
 
 
 @pytest.fixture()
-def cli_cubes(tmp_path, venice_cube):
-    pytest.importorskip("envtool.io.cubes", reason="envtool.io.cubes (read_cube) has not landed")
+def venice_cli_cubes(tmp_path, venice_cube):
     good = write_cube(tmp_path, venice_cube, "good")
     bad = write_cube(tmp_path, with_rotated_face(venice_cube), "bad")
     return good, bad
 
 
+@pytest.fixture()
+def cli_cubes(tmp_path, sky_faces):
+    """A correct cube of the generated sky (conftest) and the same with +Z rotated."""
+    good = write_cube(tmp_path, sky_faces, "good")
+    bad = write_cube(tmp_path, with_rotated_face(sky_faces), "bad")
+    return good, bad
+
+
+@pytest.mark.shared_assets
 @needs_assets
-def test_cli_gate_passes_a_correct_cube_and_fails_a_rotated_face(tmp_path, cli_cubes):
-    good, bad = cli_cubes
+def test_cli_gate_passes_a_correct_cube_and_fails_a_rotated_face(tmp_path, venice_cli_cubes):
+    good, bad = venice_cli_cubes
     runner = CliRunner()
     args = ["preview", "cube", "--against", str(VENICE), "--size", "64", "--json"]
     ok = runner.invoke(cli, [*args, good, "--max-flip", "0.05"])
@@ -215,6 +225,7 @@ def chip_crops(tmp_path_factory):
     return paths
 
 
+@pytest.mark.shared_assets
 def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
     runner = CliRunner()
     base = ["preview", "normals", "--height", str(chip_crops["Displacement"]), "--json"]
@@ -240,6 +251,7 @@ def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
     assert 0 < right["torus_flip_mean_vs_height"] < 0.1
 
 
+@pytest.mark.shared_assets
 def test_cli_normals_several_strengths_pick_the_best(chip_crops):
     result = CliRunner().invoke(
         cli,
@@ -262,6 +274,7 @@ def test_cli_normals_several_strengths_pick_the_best(chip_crops):
     assert report["best_strength"] == 4.0  # the fitted k of this map is about 4.3
 
 
+@pytest.mark.shared_assets
 def test_cli_normals_bad_input(chip_crops, tmp_path):
     from envtool.io.images import write_image
 
@@ -308,6 +321,7 @@ MIRROR = ASSETS / "meshes" / "NormalTangentMirrorTest" / "NormalTangentMirrorTes
 needs_mirror = pytest.mark.skipif(not MIRROR.exists(), reason=f"test asset missing: {MIRROR}")
 
 
+@pytest.mark.shared_assets
 @needs_mirror
 def test_cli_tangents_file_frames_agree_with_envtool_and_broken_ones_do_not(tmp_path):
     from envtool.io.meshes import read_gltf, write_gltf

@@ -111,6 +111,7 @@ def test_generated_scene_comes_back_whole(tmp_path, ext):
     assert validator_errors(out) == 0
 
 
+@pytest.mark.shared_assets
 def test_asset_scene_matches_blenders_tangents(tmp_path):
     src = asset_scene(need(MIRROR_TEST), need(SUZANNE), tmp_path / "scene.gltf")
     for ext in (".glb", ".gltf"):

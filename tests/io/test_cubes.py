@@ -74,6 +74,7 @@ def test_posx_and_png_names_and_srgb_metadata(tmp_path):
     np.testing.assert_array_equal(tmpl.faces, back.faces)
 
 
+@pytest.mark.shared_assets
 def test_real_cube_folder():
     folder = ASSETS / "cubemaps" / "citrus_orchard_puresky_512"
     if not folder.exists():

@@ -42,6 +42,7 @@ def test_written_exr_as_openexr_reads_it(tmp_path, float_type, dtype, compressio
     assert not any("date" in key.lower() or "time" in key.lower() for key in header)
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("name", ["forest", "interior", "sunrise"])
 def test_dwab_assets_decode_as_openexr_decodes_them(name):
     path = ASSETS / "equirect_hdr" / f"blender_studiolight_{name}.exr"

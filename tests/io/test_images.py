@@ -539,6 +539,7 @@ def test_grey_stays_one_channel_and_rgba_four(tmp_path):
 # ============================================================================ real assets
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("name", [p.name for p in DWAB_EXRS] or ["missing"])
 def test_dwab_negatives_come_through_untouched(name, tmp_path):
     path = _asset("equirect_hdr", name)
@@ -555,6 +556,7 @@ def test_dwab_negatives_come_through_untouched(name, tmp_path):
     assert _sha256(path) == before
 
 
+@pytest.mark.shared_assets
 def test_real_hdr_keeps_its_sun_peak():
     path = _asset("equirect_hdr", "royal_esplanade_1k.hdr")
     image = read_image(path)
@@ -562,6 +564,7 @@ def test_real_hdr_keeps_its_sun_peak():
     assert image.pixels.max() == pytest.approx(49664, rel=1 / 128)
 
 
+@pytest.mark.shared_assets
 def test_real_jpeg_and_png_read_as_srgb_colour():
     jpeg = read_image(_asset("equirect_ldr", "nasa_blue_marble_land_ocean_ice_cloud_2048.jpg"))
     assert jpeg.pixels.shape == (1024, 2048, 3) and jpeg.bits == 8 and jpeg.colorspace == "srgb"
@@ -571,6 +574,7 @@ def test_real_jpeg_and_png_read_as_srgb_colour():
     assert np.all(png.pixels[..., :3] <= png.pixels[..., 3:] + 1e-6)
 
 
+@pytest.mark.shared_assets
 def test_reading_never_changes_the_input(tmp_path):
     paths = [
         _asset("equirect_hdr", "studio_small_03_1k.exr"),
@@ -584,6 +588,7 @@ def test_reading_never_changes_the_input(tmp_path):
     assert [(_sha256(p), p.stat().st_mtime_ns) for p in paths] == before
 
 
+@pytest.mark.shared_assets
 def test_exr_and_hdr_of_the_same_asset_agree():
     exr = read_image(_asset("equirect_hdr", "studio_small_03_1k.exr")).pixels
     hdr = read_image(_asset("equirect_hdr", "studio_small_03_1k.hdr")).pixels
@@ -838,6 +843,7 @@ def test_importing_the_io_layer_does_not_import_click():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.mark.shared_assets
 def test_reading_a_6000x3000_jpeg_peaks_below_three_times_its_float32_size():
     path = _asset("equirect_ldr", "eso0932a_milky_way_6000x3000.jpg")
     small = _asset("equirect_ldr", "nasa_blue_marble_land_ocean_ice_cloud_2048.jpg")

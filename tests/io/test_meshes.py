@@ -115,6 +115,7 @@ def test_split_corners_welds_equal_frames_and_splits_others():
     np.testing.assert_array_equal(faces, [[0, 1, 2], [0, 3, 4]])
 
 
+@pytest.mark.shared_assets
 def test_obj_keeps_file_normals_and_uv_seams():
     # trimesh.load(maintain_order=True) merges corners by position index (162
     # vertices, UV seams lost) and a processed load forgets the file's normals.
@@ -129,6 +130,7 @@ def test_obj_keeps_file_normals_and_uv_seams():
     assert np.all(np.einsum("ij,ij->i", mesh.normals[mesh.faces[:, 0]], face_normal) > 0.99)
 
 
+@pytest.mark.shared_assets
 def test_obj_without_normals_and_triangle_order():
     path = need(MESHES / "spot" / "spot_triangulated.obj")
     mesh = load_mesh(path)
@@ -154,6 +156,7 @@ def test_ply_and_off(tmp_path, ext):
     assert mesh.uvs is None
 
 
+@pytest.mark.shared_assets
 def test_ply_texture_coordinates(tmp_path):
     import trimesh
 
@@ -204,6 +207,7 @@ def test_missing_file():
         load_mesh("/nonexistent/mesh.obj")
 
 
+@pytest.mark.shared_assets
 def test_mirror_test_asset_loads_with_tangent():
     path = need(MESHES / "NormalTangentMirrorTest" / "NormalTangentMirrorTest.gltf")
     (prim,) = read_gltf(path)

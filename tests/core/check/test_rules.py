@@ -58,6 +58,7 @@ def test_curl_is_independent_of_strength():
     assert a == pytest.approx(b, rel=0.15)
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize(
     "name, convention",
     [
@@ -268,11 +269,13 @@ def _gltf(name):
     return meshes.mesh_rules(a["POSITION"], a["NORMAL"], uv, prim.faces, a["TANGENT"])
 
 
+@pytest.mark.shared_assets
 def test_khronos_mirror_test_passes():
     results = _gltf("NormalTangentMirrorTest/NormalTangentMirrorTest.gltf")
     assert all(r.passed for r in results), [r for r in results if not r.passed]
 
 
+@pytest.mark.shared_assets
 def test_suzanne_fails_orthogonality():
     results = {r.rule: r for r in _gltf("Suzanne_gltf/Suzanne.gltf")}
     assert not results["mesh.tangent_orthogonal"].passed

@@ -122,6 +122,7 @@ def test_energy_is_conserved_by_the_area_filter():
     np.testing.assert_allclose(cube, source, rtol=1e-3)
 
 
+@pytest.mark.shared_assets
 def test_energy_of_a_real_hdri_with_a_sun():
     oiio = pytest.importorskip("OpenImageIO")
     path = ASSETS / "equirect_hdr" / "royal_esplanade_1k.hdr"

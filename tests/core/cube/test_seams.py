@@ -229,6 +229,7 @@ def test_negative_values_are_clamped_and_alpha_is_ignored():
     assert [e.score for e in r.edges] == pytest.approx([e.score for e in ref.edges])
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("name", ["citrus_orchard_puresky_512", "eso_milkyway_1024"])
 def test_real_edge_inclusive_cubes_pass(name):
     from envtool.io.cubes import read_cube
@@ -240,6 +241,7 @@ def test_real_edge_inclusive_cubes_pass(name):
     assert r.worst_edge.score < 0.2
 
 
+@pytest.mark.shared_assets
 def test_real_cube_broken_variants_fail():
     from envtool.io.cubes import read_cube
 
@@ -247,6 +249,7 @@ def test_real_cube_broken_variants_fail():
     assert_all_broken_fail(cube[:, ::2, ::2])  # 256 faces, to keep the test fast
 
 
+@pytest.mark.shared_assets
 def test_star_field_broken_variants_fail():
     # star fields are noise-like at the texel scale: the coarse band has to see it
     from envtool.io.cubes import read_cube
@@ -275,12 +278,14 @@ def venice():
     return read_float(need(ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"))
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("mode, n", [("bilinear", 256), ("nearest", 256), ("nearest", 384)])
 def test_hdri_sampled_at_texel_centres_passes(venice, mode, n):
     r = check_cube_seams(latlong_lookup(venice, n, mode))
     assert r.passed, [e.as_dict() for e in r.edges if not e.passed]
 
 
+@pytest.mark.shared_assets
 def test_blocky_nearest_lookup_near_a_content_edge_passes():
     # nearest lookups repeat source pixels near cube edges (texels are smallest there);
     # a wall edge runs beside -X|+Z here: only the 2-texel scale sees the cube as continuous
@@ -289,10 +294,12 @@ def test_blocky_nearest_lookup_near_a_content_edge_passes():
     assert r.passed, r.worst_edge.as_dict()
 
 
+@pytest.mark.shared_assets
 def test_hdri_broken_variants_fail(venice):
     assert_all_broken_fail(latlong_lookup(venice, 128, "bilinear"))
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize("asset", ["royal_esplanade_1k.hdr", "blender_studiolight_forest.exr"])
 def test_envtool_converted_hdri_passes_and_broken_fails(asset):
     from envtool.core.cube.projections import latlong_to_cube
@@ -362,6 +369,7 @@ def test_core_imports_no_click_or_openimageio():
     assert out.stdout.split() == ["False", "False"]
 
 
+@pytest.mark.shared_assets
 def test_small_cubes_are_measured_but_not_failed():
     # studio_small_03's floor meets its backdrop along the -Y|+Z cube edge: at 16
     # texels a face, that content edge spans whole texels on both sides and the

@@ -519,6 +519,7 @@ def fit_strengths(height, reference):
     return float((gx1 * gx).sum() / (gx1 * gx1).sum()), float((gy1 * gy).sum() / (gy1 * gy1).sum())
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize(
     "height_file, normal_file, convention, bound",
     REAL_PAIRS,

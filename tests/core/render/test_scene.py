@@ -285,6 +285,7 @@ def test_shading_error_and_normal_map_shading_extremes():
     assert np.all(down == 0)  # facing away from every light: black, not negative
 
 
+@pytest.mark.shared_assets
 @pytest.mark.skipif(
     not CHIP.with_name("Chip005_1K_NormalGL.jpg").exists(), reason=f"test asset missing: {CHIP}"
 )

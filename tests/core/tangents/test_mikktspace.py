@@ -267,6 +267,7 @@ def test_opposite_derivatives_split_a_group_as_in_the_reference():
     np.testing.assert_allclose(ours[0, :3], np.array([2, -1, 0]) / np.sqrt(5), atol=1e-6)
 
 
+@pytest.mark.shared_assets
 def test_mirror_test_asset_against_blender_and_reference():
     p, n, uv, faces, blender = read_mirror_test()
     result = vertex_tangents(p, n, uv, faces)
@@ -279,6 +280,7 @@ def test_mirror_test_asset_against_blender_and_reference():
     np.testing.assert_array_equal(result.tangents[:, 3], ref[:, 3])
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize(
     ("name", "unwrap"),
     [
@@ -309,6 +311,7 @@ def test_real_meshes_and_xatlas_charts_match_the_reference(name, unwrap):
     np.testing.assert_array_equal(ours.tangents[:, 3], ref[:, 3])
 
 
+@pytest.mark.shared_assets
 def test_indexed_and_unindexed_layouts_agree():
     p, n, uv, faces, _ = read_mirror_test()
     indexed = vertex_tangents(p, n, uv, faces).tangents
