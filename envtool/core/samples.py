@@ -139,13 +139,15 @@ def sky_radiance(directions) -> np.ndarray:
     cos_sun = np.clip(d @ SUN_DIRECTION, -1.0, 1.0)[..., None]
     sky = _ZENITH + (_HORIZON - _ZENITH) * np.exp(-np.maximum(y, 0.0) / 0.22)
     sky = sky * (1.0 + 1.5 * np.exp((cos_sun - 1.0) / 0.02) + 0.3 * (1.0 + cos_sun) ** 2 / 4)
-    # ground: a checkered plane y = -1 (squares of 1/2), contrast fading with distance
+    # ground: a checkered plane y = -1 (squares of 1/2, off-centre so that the -Y face
+    # has no symmetry), contrast fading with distance, a little brighter towards +X
     below = np.minimum(y, -1e-6)
     px, pz = d[..., 0:1] / -below, d[..., 2:3] / -below
     distance = np.sqrt(px * px + pz * pz)
-    checker = np.tanh(2.5 * np.sin(2 * np.pi * px) * np.sin(2 * np.pi * pz))
+    checker = np.tanh(2.5 * np.sin(2 * np.pi * (px + 0.23)) * np.sin(2 * np.pi * (pz + 0.11)))
     fade = np.exp(-distance / 4.0)
     ground = _GROUND * (1.0 + 0.6 * checker * fade) * (0.6 + 0.4 * np.exp(-distance / 20.0))
+    ground = ground * (1.0 + 0.3 * np.tanh(0.5 * px))
     # a soft horizon (half a degree) between the two
     t = np.clip(y / (0.5 * _DEG) * 0.5 + 0.5, 0.0, 1.0)
     out = ground + (sky - ground) * (t * t * (3.0 - 2.0 * t))
