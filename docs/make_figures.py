@@ -1,17 +1,25 @@
-"""Render the pictures of docs/conventions.md and docs/convert.md with envtool itself.
+"""Render every picture of docs/img with envtool itself, from the project's own samples.
 
     python docs/make_figures.py
 
-Every picture is computed by envtool's own conversions from the bundled sample
-or from a direction-coded map (each pixel's colour is its direction,
-``RGB = (d + 1) / 2``: +X red, +Y green, +Z blue). Writes docs/img/*.png.
+Inputs are the generated samples in ``samples/`` (``samples/make_samples.py``) and
+direction-coded maps (each pixel's colour is its direction, ``RGB = (d + 1) / 2``:
++X red, +Y green, +Z blue); no third-party asset is read. The preview sheets are
+made by the ``envtool preview`` commands themselves, and their JSON figures are
+printed, for the tables of docs/preview.md, docs/convert.md, docs/bake-normals.md
+and docs/tangents.md. Writes docs/img/*.png; ``perf_convert.png`` alone is a plot
+of measurements, written by ``benchmarks/bench_convert.py``.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
+from click.testing import CliRunner
 
 from envtool.core import conventions as C
 from envtool.core.cube import layouts, projections
@@ -23,6 +31,8 @@ from envtool.io.images import read_image, write_image
 
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
+SAMPLES = ROOT / "samples"
+LOCAL = Path("samples")  # the samples, as the preview sheets name them
 AXES = {
     "+X": (1, 0, 0),
     "-X": (-1, 0, 0),
@@ -115,12 +125,135 @@ def cube_faces() -> None:
 
 
 def sample_cross() -> None:
-    image = read_image(ROOT / "samples" / "venice_sunset_1k.hdr").pixels
+    image = read_image(SAMPLES / "sky.hdr").pixels
     faces = projections.latlong_to_cube(image, 128)
-    display = tone_map(faces, exposure_ev=0.0, operator="aces")
+    display = tone_map(faces, exposure_ev=-1.0, operator="aces")
     for f in range(6):
         stamp(display[f], C.FACE_TOKENS[f], (20, 14))
-    save("convert_venice_hcross.png", layouts.pack_layout(display, "hcross"))
+    save("convert_sky_hcross.png", layouts.pack_layout(display, "hcross"))
+
+
+# ------------------------------------------------------------------ normal maps
+
+
+def lambert(normals, light=(-1.0, 1.0, 0.45), albedo=0.8, ambient=0.08):
+    """Lambert shading of tangent-space normals (OpenGL convention, y up the image)."""
+    light = np.asarray(light) / np.linalg.norm(light)
+    return ambient + albedo * np.clip(normals @ light, 0, None)
+
+
+def save_grey(name: str, strip: np.ndarray) -> None:
+    IMG.mkdir(parents=True, exist_ok=True)
+    write_image(IMG / name, np.clip(strip, 0, 1).astype(np.float32), bits=8, colorspace="srgb")
+    print("wrote", IMG / name)
+
+
+def normals_lit() -> None:
+    """envtool's bake of the sample height, the exact map, and the DirectX map read as GL."""
+    from envtool.core.normals.height import decode_normals, height_to_normals
+    from envtool.core.samples import HEIGHT_STRENGTH, height_field_normals
+
+    h = read_image(SAMPLES / "height.png", colorspace="data").pixels[..., 0]
+    exact = decode_normals(read_image(SAMPLES / "normal_gl.png", colorspace="data").pixels)
+    dx = height_field_normals(h.shape[0], convention="directx")
+    ours = height_to_normals(h, strength=HEIGHT_STRENGTH)
+    crop = (slice(0, 256), slice(0, 256))
+    gap = np.ones((256, 6))
+    panels = [lambert(ours[crop]), gap, lambert(exact[crop]), gap, lambert(dx[crop])]
+    save_grey("normals_sample_lit.png", np.concatenate(panels, axis=1))
+
+
+def normals_generated() -> None:
+    """normals_rivets_lit.png and normals_terracing.png: bench_normals.py's generated heights."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_normals
+
+    bench_normals.figures()
+
+
+# ------------------------------------------------------------------ preview sheets
+
+
+def envtool(*args) -> dict:
+    """Run an envtool command in this process; its --json report."""
+    from envtool.cli.main import cli
+
+    result = CliRunner().invoke(cli, [str(a) for a in args])
+    if result.exit_code not in (0, 1):
+        raise SystemExit(f"envtool {' '.join(map(str, args))} failed:\n{result.output}")
+    return json.loads(result.stdout) if "--json" in args else {}
+
+
+def print_report(name: str, report: dict) -> None:
+    print(name, json.dumps(report, indent=None)[:2000])
+
+
+def preview_cube() -> None:
+    from envtool.io.cubes import read_cube, write_cube
+
+    sky = LOCAL / "sky.hdr"
+    cube = Path("sky_{face}.exr")
+    envtool("convert", sky, "-o", cube, "--size", "256")
+    args = ["--against", sky, "--size", "192", "--exposure", "-1", "--json"]
+    print_report(
+        "preview_cube_sky",
+        envtool("preview", "cube", cube, *args, "-o", IMG / "preview_cube_sky.png"),
+    )
+    faces = read_cube(str(cube)).faces
+    faces[4] = np.rot90(faces[4])
+    rotated = Path("rotated_{face}.exr")
+    write_cube(str(rotated), faces)
+    out = IMG / "preview_cube_sky_pz_rotated.png"
+    print_report(
+        "preview_cube_sky_pz_rotated",
+        envtool("preview", "cube", rotated, *args, "--max-flip", "0.05", "-o", out),
+    )
+
+
+def preview_normals() -> None:
+    from envtool.core.normals.height import encode_normals
+    from envtool.core.samples import height_field_normals
+
+    height = LOCAL / "height.png"
+    dx = Path("normal_dx.png")
+    write_image(
+        dx, encode_normals(height_field_normals(512, convention="directx")), colorspace="data"
+    )
+    args = ["--height", height, "--size", "192", "--json"]
+    out = IMG / "preview_normals_sample.png"
+    print_report(
+        "preview_normals_sample",
+        envtool("preview", "normals", LOCAL / "normal_gl.png", *args, "-o", out),
+    )
+    out = IMG / "preview_normals_sample_dx_read_as_gl.png"
+    print_report(
+        "preview_normals_sample_dx_read_as_gl",
+        envtool("preview", "normals", dx, *args, "-o", out),
+    )
+
+
+def preview_tangents() -> None:
+    from envtool.io.meshes import read_gltf, write_gltf
+
+    panel = Path("panel.gltf")
+    envtool("tangents", LOCAL / "panel.gltf", "-o", panel)
+    args = ["--normal-map", LOCAL / "normal_gl.png", "--size", "256", "--json"]
+    out = IMG / "preview_tangents_panel.png"
+    print_report("preview_tangents_panel", envtool("preview", "tangents", panel, *args, "-o", out))
+    (prim,) = read_gltf(panel)
+    a = prim.attributes
+    tangents = a["TANGENT"].copy()
+    tangents[:, 3] *= -1
+    uv = np.stack([a["TEXCOORD_0"][:, 0], 1 - a["TEXCOORD_0"][:, 1]], axis=1)
+    flipped = Path("panel_w_flipped.gltf")
+    write_gltf(flipped, a["POSITION"], a["NORMAL"], uv, tangents, prim.faces)
+    out = IMG / "preview_tangents_panel_w_flipped.png"
+    print_report(
+        "preview_tangents_panel_w_flipped",
+        envtool("preview", "tangents", flipped, *args, "-o", out),
+    )
 
 
 if __name__ == "__main__":
@@ -128,3 +261,13 @@ if __name__ == "__main__":
     sphere_and_angular()
     cube_faces()
     sample_cross()
+    normals_lit()
+    normals_generated()
+    # the sheets' titles show the command's paths: run where they read samples/... and
+    # intermediate files by short relative names
+    with tempfile.TemporaryDirectory() as folder:
+        (Path(folder) / "samples").symlink_to(SAMPLES)
+        os.chdir(folder)
+        preview_cube()
+        preview_normals()
+        preview_tangents()
