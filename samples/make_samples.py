@@ -3,7 +3,7 @@
     python samples/make_samples.py [FOLDER]
 
 Writes sky.hdr, height.png, normal_gl.png and panel.gltf (see README.md) into
-FOLDER (default: this folder). The output is byte-identical on every run;
+FOLDER (default: this folder; created if missing). The output is byte-identical on every run;
 tests/test_samples.py checks the committed files against a fresh run.
 """
 
@@ -16,5 +16,6 @@ from envtool.io.samples import write_samples
 
 if __name__ == "__main__":
     folder = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent
+    folder.mkdir(parents=True, exist_ok=True)
     for path in write_samples(folder):
         print("wrote", path, f"({path.stat().st_size:,} bytes)")

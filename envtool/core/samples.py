@@ -41,6 +41,7 @@ from envtool.core import conventions as C
 __all__ = [
     "AXIS_MARKER_COLOURS",
     "HEIGHT_STRENGTH",
+    "MARKER_DOT_OFFSET",
     "MARKER_RADIUS",
     "MARKER_UP",
     "PanelMesh",
@@ -85,7 +86,8 @@ AXIS_MARKER_COLOURS = np.array(
 #: face's image (``-t`` of :data:`envtool.core.conventions.FACE_AXES`); the large dot
 #: sits there, the small one towards ``+s`` (the right of the face's image)
 MARKER_UP = -C.FACE_AXES[:, 2]
-_DOT_OFFSET = 9.5 * _DEG
+#: angle between an axis marker's centre and each of its two dots, radians
+MARKER_DOT_OFFSET = 9.5 * _DEG
 _UP_DOT_RADIUS = 2.4 * _DEG
 _RIGHT_DOT_RADIUS = 1.4 * _DEG
 _RING_INNER = 3.0 * _DEG
@@ -158,13 +160,9 @@ def sky_radiance(directions) -> np.ndarray:
         cover = _coverage(a, MARKER_RADIUS)
         if face % 2:  # negative axes are rings
             cover = cover * (1.0 - _coverage(a, _RING_INNER))
-        cover = np.maximum(
-            cover, _coverage(_angle(d, _rotate_towards(axis, up, _DOT_OFFSET)), _UP_DOT_RADIUS)
-        )
-        cover = np.maximum(
-            cover,
-            _coverage(_angle(d, _rotate_towards(axis, right, _DOT_OFFSET)), _RIGHT_DOT_RADIUS),
-        )
+        for side, radius in ((up, _UP_DOT_RADIUS), (right, _RIGHT_DOT_RADIUS)):
+            dot = _rotate_towards(axis, side, MARKER_DOT_OFFSET)
+            cover = np.maximum(cover, _coverage(_angle(d, dot), radius))
         out = out + (AXIS_MARKER_COLOURS[face] - out) * cover[..., None]
     sun = _coverage(np.arccos(cos_sun[..., 0]), SUN_RADIUS)[..., None]
     return out + (SUN_RADIANCE - out) * sun

@@ -44,7 +44,7 @@ def assert_markers_in_place(faces):
     for face in range(6):
         axis, s_axis, t_axis = C.FACE_AXES[face]
         colour = S.AXIS_MARKER_COLOURS[face]
-        turn = S._DOT_OFFSET
+        turn = S.MARKER_DOT_OFFSET
         for side, expected in ((-t_axis, True), (s_axis, True), (t_axis, False), (-s_axis, False)):
             found, value = texel(np.cos(turn) * axis + np.sin(turn) * side)
             assert found == face
