@@ -173,6 +173,7 @@ def test_errors_are_one_line_and_write_nothing(tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "o.png").exists()
 
 
+@pytest.mark.shared_assets
 def test_authors_opengl_map_flipped_matches_their_directx_map(tmp_path):
     base = ASSETS / "height_normal" / "ambientcg_Chip005"
     if not base.exists():

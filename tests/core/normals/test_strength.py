@@ -86,6 +86,7 @@ REAL = [
 ]
 
 
+@pytest.mark.shared_assets
 @pytest.mark.parametrize(
     "height_file, normal_file, convention, k, error", REAL, ids=[r[0].split("/")[0] for r in REAL]
 )
