@@ -242,6 +242,7 @@ def test_issue_11_folder_passes_and_each_broken_copy_fails(acceptance, tmp_path)
         assert rule in failed and needle in failed[rule], (name, failed)
 
 
+@pytest.mark.shared_assets
 def test_real_directx_map_fails_under_the_opengl_default(tmp_path):
     found = sorted((ASSETS / "height_normal").glob("*/*NormalDX*"))
     if not found:

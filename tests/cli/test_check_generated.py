@@ -81,3 +81,14 @@ def test_samples_and_meshes_get_their_verdicts(tmp_path, meshes, monkeypatch):
     assert rules["mesh.tangent_w"]["passed"]
     bare = next(x for x in doc["assets"] if x["path"].endswith("no_tangents.gltf"))
     assert {r["rule"] for r in bare["rules"] if not r["passed"]} == {"mesh.tangent_present"}
+
+
+def test_exact_directx_map_fails_under_the_opengl_default(height_pair, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    result = run(height_pair["directx"], "--json")
+    assert result.exit_code == 1
+    doc = json.loads(result.stdout)
+    failed = {r["rule"] for r in doc["assets"][0]["rules"] if not r["passed"]}
+    assert failed == {"normal.convention"}
+    assert run(height_pair["directx"], "--normal-convention", "directx").exit_code == 0
+    assert run(height_pair["opengl"]).exit_code == 0
