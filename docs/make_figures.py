@@ -7,8 +7,10 @@ direction-coded maps (each pixel's colour is its direction, ``RGB = (d + 1) / 2`
 +X red, +Y green, +Z blue); no third-party asset is read. The preview sheets are
 made by the ``envtool preview`` commands themselves, and their JSON figures are
 printed, for the tables of docs/preview.md, docs/convert.md, docs/bake-normals.md
-and docs/tangents.md. Writes docs/img/*.png; ``perf_convert.png`` alone is a plot
-of measurements, written by ``benchmarks/bench_convert.py``.
+and docs/tangents.md. The normal-map figures of bench_normals.py and the IBL
+figures of docs/make_ibl_figures.py (their own generated heights and sky) are
+rendered through those scripts. Writes docs/img/*.png; ``perf_convert.png``
+alone is a plot of measurements, written by ``benchmarks/bench_convert.py``.
 """
 
 from __future__ import annotations
@@ -163,6 +165,16 @@ def normals_lit() -> None:
     save_grey("normals_sample_lit.png", np.concatenate(panels, axis=1))
 
 
+def ibl_generated() -> None:
+    """ibl_levels.png and ibl_preview.png: docs/make_ibl_figures.py's generated sky."""
+    import sys
+
+    sys.path.insert(0, str(ROOT / "docs"))
+    import make_ibl_figures
+
+    make_ibl_figures.main()
+
+
 def normals_generated() -> None:
     """normals_rivets_lit.png and normals_terracing.png: bench_normals.py's generated heights."""
     import sys
@@ -271,3 +283,4 @@ if __name__ == "__main__":
         preview_cube()
         preview_normals()
         preview_tangents()
+    ibl_generated()
