@@ -64,10 +64,36 @@ def expand_inputs(inputs: Sequence[str]) -> list[str]:
 
 
 def output_for(template: str, input: str) -> str:
-    """``template`` with ``{stem}`` replaced by the input's name without extension."""
+    """``template`` with ``{stem}`` and ``{ext}`` filled in from ``input``.
+
+    ``{stem}`` is the input's name without its extension (``sky`` for
+    ``hdri/sky.hdr``, ``cube`` for ``{face}.exr``); ``{ext}`` its extension
+    without the dot (``hdr``; for a folder of faces, the faces' extension).
+    ``{face}`` is left for the writer of a cube.
+    """
     name = os.path.basename(os.path.normpath(input.replace("{face}", "")))
-    stem = os.path.splitext(name)[0].rstrip("_") or "cube"
-    return template.replace("{stem}", stem)
+    stem, ext = os.path.splitext(name)
+    stem = stem.rstrip("_") or "cube"
+    if os.path.isdir(input):
+        stem, ext = name or "cube", _folder_extension(input)
+    elif "{face}" in input:
+        ext = os.path.splitext(input)[1]
+    return template.replace("{stem}", stem).replace("{ext}", ext.lstrip("."))
+
+
+def _folder_extension(folder: str) -> str:
+    """The extension of the first image file in ``folder`` (a folder of cube faces)."""
+    from envtool.io.formats import READ_EXTENSIONS
+
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        return ""
+    for name in names:
+        ext = os.path.splitext(name)[1]
+        if ext.lower() in READ_EXTENSIONS:
+            return ext
+    return ""
 
 
 def batch_outputs(inputs: list[str], template: str) -> list[tuple[str, str]]:
@@ -122,9 +148,20 @@ class Progress:
         Default ``sys.stderr``.
     enabled : bool, optional
         Default: whether ``stream`` is a terminal.
+    delay : float, optional
+        Seconds before the bar is first drawn (default 0): a job that
+        finishes sooner shows nothing.
     """
 
-    def __init__(self, total: int, *, stream=None, enabled: bool | None = None, label="check"):
+    def __init__(
+        self,
+        total: int,
+        *,
+        stream=None,
+        enabled: bool | None = None,
+        label="check",
+        delay: float = 0.0,
+    ):
         self.total = total
         self.done = 0
         self.stream = stream if stream is not None else sys.stderr
@@ -134,6 +171,8 @@ class Progress:
         self.enabled = enabled and total > 0
         self.label = label
         self.start = time.perf_counter()
+        self.delay = delay
+        self.drawn = False
         self._last = 0.0
 
     def advance(self, n: int = 1) -> None:
@@ -141,8 +180,11 @@ class Progress:
         if not self.enabled:
             return
         now = time.perf_counter()
+        if now - self.start < self.delay:
+            return
         if self.done < self.total and now - self._last < 0.1:
             return
+        self.drawn = True
         self._last = now
         width = 30
         filled = int(width * self.done / self.total)
@@ -154,7 +196,7 @@ class Progress:
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled:
+        if self.enabled and self.drawn:
             self.stream.write("\n")
             self.stream.flush()
 

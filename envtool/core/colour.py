@@ -38,10 +38,12 @@ def _colour_science():
 
 
 __all__ = [
+    "TONEMAP_CURVES",
     "linear_to_srgb",
     "premultiply",
     "srgb_code_lut",
     "srgb_to_linear",
+    "tonemap",
     "unpremultiply",
 ]
 
@@ -222,3 +224,122 @@ def unpremultiply(pixels, alpha_channel: int) -> np.ndarray:
     values[np.broadcast_to(transparent, values.shape)] = 0.0
     values[..., index] = alpha[..., 0]
     return values
+
+
+# ---------------------------------------------------------------- tone mapping
+
+#: the curves :func:`tonemap` knows
+TONEMAP_CURVES = ("clip", "reinhard", "aces", "agx")
+#: the largest exposure (in stops, either way) :func:`tonemap` takes
+MAX_EXPOSURE_EV = 64.0
+
+# AgX (Troy Sobotka 2022) as Benjamin Wrensch's "Minimal AgX" (2023) writes it
+# for linear Rec.709 input: inset matrix, log2 encoding over [-12.47393,
+# 4.026069] EV, a 6th-order polynomial fit of the default contrast sigmoid,
+# outset matrix, 2.2 display exponent. GLSL's mat3 is column-major: the rows
+# here are the columns there.
+_AGX_INSET = np.array(
+    [
+        [0.842479062253094, 0.0784335999999992, 0.0792237451477643],
+        [0.0423282422610123, 0.878468636469772, 0.0791661274605434],
+        [0.0423756549057051, 0.0784336, 0.879142973793104],
+    ],
+    dtype=np.float32,
+)
+_AGX_OUTSET = np.array(
+    [
+        [1.19687900512017, -0.0980208811401368, -0.0990297440797205],
+        [-0.0528968517574562, 1.15190312990417, -0.0989611768448433],
+        [-0.0529716355144438, -0.0980434501171241, 1.15107367264116],
+    ],
+    dtype=np.float32,
+)
+_AGX_MIN_EV, _AGX_MAX_EV = -12.47393, 4.026069
+
+
+def _agx_contrast(x: np.ndarray) -> np.ndarray:
+    x2 = x * x
+    x4 = x2 * x2
+    return (
+        15.5 * x4 * x2
+        - 40.14 * x4 * x
+        + 31.96 * x4
+        - 6.868 * x2 * x
+        + 0.4298 * x2
+        + 0.1191 * x
+        - 0.00232
+    )
+
+
+def _agx(x: np.ndarray) -> np.ndarray:
+    rgb = x.shape[-1] == 3
+    if rgb:
+        x = x @ _AGX_INSET.T
+    x = np.log2(np.maximum(x, np.float32(2.0**_AGX_MIN_EV)))
+    x = (np.clip(x, _AGX_MIN_EV, _AGX_MAX_EV) - _AGX_MIN_EV) / (_AGX_MAX_EV - _AGX_MIN_EV)
+    x = _agx_contrast(x.astype(np.float32))
+    if rgb:
+        x = x @ _AGX_OUTSET.T
+    return np.power(np.maximum(x, 0), np.float32(2.2))
+
+
+def tonemap(values, *, curve: str, exposure_ev: float = 0.0) -> np.ndarray:
+    """Map linear scene light to linear display values in ``[0, 1]``.
+
+    Parameters
+    ----------
+    values : array_like, shape ``(..., C)``, float
+        Linear light, straight (not premultiplied) colour channels only: alpha
+        is the caller's to keep apart.
+    curve : {"clip", "reinhard", "aces", "agx"}, keyword-only
+        ``clip``: ``min(max(x, 0), 1)``. ``reinhard``: ``x / (1 + x)`` per
+        channel (Reinhard, Stark, Shirley and Ferwerda 2002, "Photographic
+        tone reproduction for digital images", equation 3, without the key
+        scaling: the exposure is that). ``aces``: Krzysztof Narkowicz's 2015 fit
+        of the ACES RRT + sRGB ODT, ``x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14)``,
+        as published (it runs about 1/0.6 brighter than the ACES reference).
+        ``agx``: Troy Sobotka's AgX (2022) in Benjamin Wrensch's "Minimal AgX"
+        form (2023), for 3 channels (other channel counts get its curve per
+        channel): it desaturates highlights towards white instead of
+        clipping hues.
+    exposure_ev : float, keyword-only
+        Stops applied first: the values are multiplied by ``2 ** exposure_ev``.
+        Finite, at most 64 either way.
+
+    Returns
+    -------
+    ndarray, same shape, float32, in ``[0, 1]``
+        Linear display values, for the sRGB encoding of an 8/16-bit file.
+        NaN becomes 0.
+
+    Raises
+    ------
+    ParameterError
+        An unknown curve, or an exposure that is not finite or beyond 64 stops.
+    """
+    from envtool.errors import ParameterError
+
+    if curve not in TONEMAP_CURVES:
+        raise ParameterError(
+            f"unknown tone curve {curve!r}; use one of {', '.join(TONEMAP_CURVES)}"
+        )
+    ev = float(exposure_ev)
+    if not np.isfinite(ev) or abs(ev) > MAX_EXPOSURE_EV:
+        raise ParameterError(
+            f"exposure {exposure_ev!r} EV is not a finite number of stops between "
+            f"-{MAX_EXPOSURE_EV:g} and {MAX_EXPOSURE_EV:g}"
+        )
+    x = np.array(values, dtype=np.float32)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if ev:
+            x *= np.float32(2.0**ev)
+        np.nan_to_num(x, copy=False, nan=0.0, posinf=np.finfo(np.float32).max)
+        np.maximum(x, 0, out=x)
+        if curve == "reinhard":
+            x = x / (1 + x)
+        elif curve == "aces":
+            x = np.minimum(x, np.float32(1e18))  # x*x stays finite; the curve is 1 there
+            x = (x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)
+        elif curve == "agx":
+            x = _agx(x)
+    return np.clip(x, 0, 1).astype(np.float32, copy=False)

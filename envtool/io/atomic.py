@@ -97,6 +97,10 @@ def refuse_overwriting_inputs(
 def _temporary_name(target: Path) -> str:
     suffix = "".join(target.suffixes[-1:])
     stem = target.name[: len(target.name) - len(suffix)] if suffix else target.name
+    # OpenImageIO's Python binding takes UTF-8 text only; a name that is not
+    # (any bytes a POSIX name may hold) gets a temporary name that is
+    suffix = suffix.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    stem = stem.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
     token = secrets.token_hex(4)
     extra = len(os.fsencode(f"..tmp-{token}{suffix}"))
     # a legal 250-byte output name must not give an illegal temporary one
@@ -110,8 +114,11 @@ def check_writable(path: str | os.PathLike, *, error_class: type = ImageIOError)
     """Refuse an output path that cannot be written; return its folder.
 
     Raises ``error_class`` (one line naming the path and what to do) when the
-    path is an existing folder, or its folder is missing or not writable. Call it
-    before expensive work so that a bad output fails at once.
+    path is an existing folder, when a part of its folder path is a file, or
+    when the folder (or, for a folder still to be created, its nearest existing
+    parent) is not writable. A missing folder is fine: :func:`atomic_path`
+    creates it. Call this before expensive work so that a bad output fails at
+    once.
     """
     target = Path(os.fspath(path))
     folder = target.parent if str(target.parent) else Path(".")
@@ -119,19 +126,49 @@ def check_writable(path: str | os.PathLike, *, error_class: type = ImageIOError)
         raise error_class(
             "the output path is an existing folder; give a file name instead", path=str(target)
         )
-    if not folder.is_dir():
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        if existing.is_symlink():  # a dangling link cannot become a folder
+            break
+        existing = existing.parent
+    if not existing.is_dir():
         raise error_class(
-            f"cannot write here: the folder {str(folder)!r} does not exist; create it first "
-            "or choose another output path",
+            f"cannot write here: {str(existing)!r} is not a folder; choose another output path",
             path=str(target),
         )
-    if not os.access(folder, os.W_OK | os.X_OK):
+    if not os.access(existing, os.W_OK | os.X_OK):
         raise error_class(
-            f"cannot write here: the folder {str(folder)!r} is not writable; check its "
+            f"cannot write here: the folder {str(existing)!r} is not writable; check its "
             "permissions or choose another output path",
             path=str(target),
         )
     return folder
+
+
+def _make_folders(folder: Path, target: Path, error_class: type) -> list[Path]:
+    """Create ``folder`` and its missing parents; return those created, outermost first."""
+    missing = []
+    current = folder
+    while not current.exists() and current != current.parent:
+        missing.append(current)
+        current = current.parent
+    created = []
+    for item in reversed(missing):
+        try:
+            item.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            for done in reversed(created):
+                with contextlib.suppress(OSError):
+                    done.rmdir()
+            raise error_class(
+                f"cannot create the folder {str(item)!r} ({exc.strerror}); create it "
+                "yourself or choose another output path",
+                path=str(target),
+            ) from None
+        created.append(item)
+    return created
 
 
 @contextlib.contextmanager
@@ -141,7 +178,9 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     Parameters
     ----------
     path : str or os.PathLike
-        The file to write in the end. Its folder must exist and be writable.
+        The file to write in the end. Missing folders on its path are created
+        (and removed again if the block fails); the nearest existing one must
+        be writable.
     error_class : type, optional
         The :class:`envtool.errors.EnvtoolError` subclass raised when the
         folder is missing or not writable (``ImageIOError`` by default; a mesh
@@ -159,8 +198,8 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     Raises
     ------
     ImageIOError
-        (or ``error_class``) when the folder of ``path`` does not exist, is not
-        a folder, or is not writable, or ``path`` is an existing folder.
+        (or ``error_class``) when the folder of ``path`` cannot be created, is
+        not a folder, or is not writable, or ``path`` is an existing folder.
 
     Notes
     -----
@@ -174,6 +213,7 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     """
     target = Path(os.fspath(path))
     folder = check_writable(target, error_class=error_class)
+    created = _make_folders(folder, target, error_class)
     temporary = folder / _temporary_name(target)
     with _LIVE_LOCK:
         _LIVE.add(str(temporary))
@@ -194,6 +234,9 @@ def atomic_path(path: str | os.PathLike, *, error_class: type = ImageIOError) ->
     except BaseException:
         with contextlib.suppress(OSError):
             temporary.unlink()
+        for made in reversed(created):  # only if empty: another file may have landed there
+            with contextlib.suppress(OSError):
+                made.rmdir()
         raise
     finally:
         with _LIVE_LOCK:

@@ -134,12 +134,12 @@ def write_png_rows(
     exist at full size, in float or in integers.
     """
     from envtool.io.atomic import atomic_path
-    from envtool.io.images import _quantise
+    from envtool.io.image_write import quantise
 
     height, width, channels = shape
     if channels not in (1, 3) or bits not in (8, 16) or level not in PNG_LEVELS:
         raise ValueError(f"unsupported PNG rows: {channels} channels, {bits} bits, level {level}")
-    quantised = (_quantise(block, bits, colorspace, None) for block in blocks)
+    quantised = (quantise(block, bits, colorspace, None) for block in blocks)
     dtype = np.dtype(np.uint8 if bits == 8 else np.uint16)
     with atomic_path(path) as temporary:
         _write_blocks(temporary, quantised, shape, dtype, level, colorspace, os.fspath(path))

@@ -16,13 +16,13 @@ def image_shape(path: str | os.PathLike) -> tuple[int, int, int] | None:
     """
     import OpenImageIO as oiio
 
-    from envtool.io.images import _QuietStderr
+    from envtool.io._oiio import QuietStderr, oiio_name
 
     name = os.fspath(path)
     if not os.path.isfile(name):
         return None
-    with _QuietStderr():
-        image_input = oiio.ImageInput.open(name)
+    with QuietStderr(), oiio_name(name) as oiio_path:
+        image_input = oiio.ImageInput.open(oiio_path)
         if image_input is None:
             oiio.geterror()
             return None

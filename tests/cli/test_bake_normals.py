@@ -393,8 +393,9 @@ def test_output_equal_to_input(png_height, tmp_path):
 
 
 def test_unwritable_output(png_height, tmp_path):
+    (tmp_path / "plain_file").write_text("not a folder")
     assert_fails(
-        tmp_path, png_height, "-o", tmp_path / "missing" / "n.png", code=1, match="does not exist"
+        tmp_path, png_height, "-o", tmp_path / "plain_file" / "n.png", code=1, match="not a folder"
     )
     (tmp_path / "folder.png").mkdir()
     assert_fails(tmp_path, png_height, "-o", tmp_path / "folder.png", code=1, match="folder")

@@ -189,9 +189,9 @@ def test_cli_bad_source_and_missing_files(tmp_path, cli_cubes):
         assert not sheet.exists()  # no partial output
     result = runner.invoke(cli, ["preview", "cube", str(tmp_path / "nothing_{face}.exr")])
     assert result.exit_code == 1 and "Traceback" not in result.output
+    (tmp_path / "no").write_text("a file where a folder should be")
     result = runner.invoke(cli, ["preview", "cube", good, "-o", str(tmp_path / "no" / "s.png")])
-    assert result.exit_code == 1 and "does not exist" in result.stderr
-    assert not (tmp_path / "no").exists()
+    assert result.exit_code == 1 and "not a folder" in result.stderr
 
 
 # ------------------------------------------------------------ preview normals

@@ -221,3 +221,58 @@ def test_srgb_code_lut_is_srgb_to_linear_of_the_codes():
         codes = np.arange(2**bits) / (2**bits - 1)
         # bit for bit: the reader's sRGB table (colour-science) and this one agree
         np.testing.assert_array_equal(srgb_code_lut(bits), srgb_to_linear(codes))
+
+
+# ---------------------------------------------------------------- tone mapping
+
+from envtool.core.colour import tonemap  # noqa: E402
+from envtool.errors import ParameterError  # noqa: E402
+
+
+def test_reinhard_and_aces_follow_their_published_formulas():
+    x = np.array([0.0, 0.18, 1.0, 4.0, 100.0], np.float32)[:, None]
+    np.testing.assert_allclose(
+        tonemap(x, curve="reinhard")[:, 0], [0, 0.18 / 1.18, 0.5, 0.8, 100 / 101], rtol=1e-6
+    )
+    # Narkowicz 2015 at 1: (2.51 + 0.03) / (2.43 + 0.59 + 0.14) = 2.54 / 3.16
+    np.testing.assert_allclose(tonemap(x[2:3], curve="aces")[0, 0], 2.54 / 3.16, rtol=1e-6)
+    assert tonemap(x[4:], curve="aces")[0, 0] == 1.0  # saturates (2.51 / 2.43 > 1, clipped)
+
+
+def test_exposure_is_a_power_of_two():
+    x = np.full((1, 3), 0.25, np.float32)
+    np.testing.assert_allclose(tonemap(x, curve="clip", exposure_ev=2), 1.0)
+    np.testing.assert_allclose(
+        tonemap(x, curve="reinhard", exposure_ev=-2), 0.0625 / 1.0625, rtol=1e-6
+    )
+
+
+@pytest.mark.parametrize("curve", ["reinhard", "aces", "agx"])
+def test_curves_are_monotonic_bounded_and_keep_grey_neutral(curve):
+    ramp = np.geomspace(1e-4, 1e4, 400, dtype=np.float32)
+    grey = np.repeat(ramp[:, None], 3, axis=1)
+    out = tonemap(grey, curve=curve)
+    assert out.min() >= 0 and out.max() <= 1
+    assert (np.diff(out[:, 0]) >= -1e-6).all()
+    np.testing.assert_allclose(out[:, 0], out[:, 1], atol=2e-3)  # grey stays grey
+    np.testing.assert_allclose(out[:, 0], out[:, 2], atol=2e-3)
+    assert out[-1, 0] > 0.9  # very bright is near white, not clipped to a hue
+
+
+def test_agx_desaturates_a_saturated_highlight_and_maps_black_to_black():
+    red = np.array([[64.0, 0.0, 0.0]], np.float32)
+    out = tonemap(red, curve="agx")[0]
+    assert out[0] > 0.9 and out[1] > 0.2 and out[2] > 0.2  # towards white, as AgX intends
+    assert tonemap(np.zeros((1, 3), np.float32), curve="agx").max() < 1e-3
+    # clip keeps the hue and loses the highlight
+    np.testing.assert_array_equal(tonemap(red, curve="clip")[0], [1, 0, 0])
+
+
+def test_nan_and_bad_arguments():
+    x = np.array([[np.nan, np.inf, -1.0]], np.float32)
+    np.testing.assert_array_equal(tonemap(x, curve="reinhard"), [[0, 1, 0]])
+    for bad in (np.nan, np.inf, 1e308, 65):
+        with pytest.raises(ParameterError, match="exposure"):
+            tonemap(x, curve="clip", exposure_ev=bad)
+    with pytest.raises(ParameterError, match="tone curve"):
+        tonemap(x, curve="filmic")

@@ -199,10 +199,14 @@ def test_failed_rewrite_keeps_the_previous_faces(tmp_path, monkeypatch):
     assert after == before  # all six old faces, byte for byte, and no temporaries
 
 
-def test_unwritable_folder(tmp_path):
-    with pytest.raises(ImageIOError, match="does not exist"):
-        write_cube(tmp_path / "missing" / "{face}.exr", random_cube(4))
-    assert os.listdir(tmp_path) == []
+def test_missing_folder_is_created_and_a_file_in_the_way_refused(tmp_path):
+    paths = write_cube(tmp_path / "new" / "deeper" / "{face}.exr", random_cube(4))
+    assert sorted(os.listdir(tmp_path / "new" / "deeper")) == sorted(
+        os.path.basename(p) for p in paths
+    )
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ImageIOError, match="not a folder"):
+        write_cube(tmp_path / "file" / "{face}.exr", random_cube(4))
 
 
 def test_writes_are_deterministic(tmp_path):

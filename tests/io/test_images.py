@@ -18,7 +18,7 @@ from _paths import ASSETS as _ASSETS_ROOT
 
 from envtool.core.colour import linear_to_srgb, srgb_to_linear
 from envtool.errors import ImageIOError, InvalidInputError, ParameterError
-from envtool.io import images
+from envtool.io import image_write, images
 from envtool.io.atomic import atomic_path
 from envtool.io.images import HALF_MAX, Image, read_image, write_image
 
@@ -135,13 +135,21 @@ def test_atomic_path_removes_the_temporary_file_on_error_and_keeps_the_old_file(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
 
 
-def test_atomic_path_refuses_a_missing_folder(tmp_path):
+def test_atomic_path_creates_missing_folders_and_removes_them_on_failure(tmp_path):
     target = tmp_path / "no" / "such" / "out.exr"
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as temporary:
+            Path(temporary).write_bytes(b"half")
+            raise RuntimeError("the writer failed")
+    assert list(tmp_path.iterdir()) == []  # the folders it made are gone again
+    with atomic_path(target) as temporary:
+        Path(temporary).write_bytes(b"whole")
+    assert target.read_bytes() == b"whole"
+    (tmp_path / "plain").write_text("x")
     with pytest.raises(ImageIOError) as caught:
-        with atomic_path(target):
+        with atomic_path(tmp_path / "plain" / "out.exr"):
             pass
-    assert str(target) in str(caught.value)
-    assert "does not exist" in str(caught.value) and "create it" in str(caught.value)
+    assert "not a folder" in str(caught.value) and str(tmp_path / "plain") in str(caught.value)
 
 
 def test_atomic_path_refuses_a_folder_that_is_not_writable(tmp_path, monkeypatch):
@@ -754,10 +762,10 @@ def test_bad_pixel_arrays(tmp_path, pixels):
 # ============================================================================ atomic, deterministic
 
 
-def test_write_into_a_missing_folder_leaves_nothing(tmp_path):
+def test_failed_write_into_a_missing_folder_leaves_nothing(tmp_path):
     target = tmp_path / "missing" / "out.png"
-    with pytest.raises(ImageIOError, match="does not exist"):
-        write_image(target, np.zeros((2, 2, 3), np.float32))
+    with pytest.raises(ImageIOError, match="1 to 4 channels"):
+        write_image(target, np.zeros((2, 2, 5), np.float32))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -862,7 +870,7 @@ def test_reading_a_6000x3000_jpeg_peaks_below_three_times_its_float32_size():
 def test_block_wise_conversion_gives_the_same_bytes(tmp_path, monkeypatch, name):
     pixels = _smooth_rgb(37, 41, 4) * 1.2 - 0.1
     write_image(tmp_path / ("whole_" + name), pixels)
-    monkeypatch.setattr(images, "_BLOCK_PIXELS", 50)  # one row per block, uneven
+    monkeypatch.setattr(image_write, "_BLOCK_PIXELS", 50)  # one row per block, uneven
     write_image(tmp_path / ("blocks_" + name), pixels)
     assert _sha256(tmp_path / ("whole_" + name)) == _sha256(tmp_path / ("blocks_" + name))
 

@@ -89,8 +89,11 @@ def test_writes_are_byte_identical_and_atomic(tmp_path):
     write_gltf(b, p, n, uv, t, faces)
     assert a.read_bytes() == b.read_bytes()
     assert sorted(x.name for x in tmp_path.iterdir()) == ["a.glb", "b.glb"]  # no leftovers
-    with pytest.raises(MeshIOError, match="does not exist"):
-        write_gltf(tmp_path / "missing" / "c.glb", p, n, uv, t, faces)
+    write_gltf(tmp_path / "missing" / "c.glb", p, n, uv, t, faces)  # the folder is created
+    assert (tmp_path / "missing" / "c.glb").read_bytes() == a.read_bytes()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(MeshIOError, match="not a folder"):
+        write_gltf(tmp_path / "file" / "c.glb", p, n, uv, t, faces)
     with pytest.raises(MeshIOError, match=".glb or .gltf"):
         write_gltf(tmp_path / "c.obj", p, n, uv, t, faces)
 

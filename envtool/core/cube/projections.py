@@ -53,7 +53,11 @@ __all__ = [
     "angular_to_cube",
     "projection_to_cube",
     "cube_to_latlong",
+    "cube_to_sphere",
+    "cube_to_angular",
     "cube_to_projection",
+    "area_weights",
+    "power_of_two_floor",
 ]
 
 ResampleFilter = Literal["auto", "nearest", "bilinear", "bicubic", "area"]
@@ -124,6 +128,11 @@ def default_projection_size(face_size: int, out_projection: str) -> int:
     if out_projection == "angular":
         return 4 * face_size
     raise ParameterError(f"unknown projection {out_projection!r}")
+
+
+def power_of_two_floor(value: float) -> int:
+    """The largest power of two not above ``value`` (1 for anything below 2)."""
+    return 1 << max(0, int(math.floor(math.log2(value)))) if value >= 1 else 1
 
 
 def choose_filter(filter: str, ratio: float) -> tuple[str, int]:
@@ -293,8 +302,23 @@ def _face_block_directions(face: int, rows: slice, n: int) -> np.ndarray:
     return d
 
 
-def _area_weights(n: int, k: int) -> np.ndarray:
-    """Sub-texel solid angles normalised per texel: ``(n, k, n, k)`` float32."""
+def area_weights(n: int, k: int) -> np.ndarray:
+    """Weights of the area filter's sub-texels on a cube face.
+
+    Parameters
+    ----------
+    n : int
+        Face size of the output.
+    k : int
+        Sub-texels per output texel and axis.
+
+    Returns
+    -------
+    ndarray, shape ``(n, k, n, k)``, float32
+        The exact solid angle of each sub-texel of the ``n k`` face
+        (``conventions.face_texel_solid_angles``), divided by the sum over its
+        output texel, so the ``k x k`` weights of a texel sum to one.
+    """
     omega = conventions.face_texel_solid_angles(n * k).reshape(n, k, n, k)
     return (omega / omega.sum(axis=(1, 3), keepdims=True)).astype(np.float32)
 
@@ -354,7 +378,7 @@ def projection_to_cube(
     if projection == "latlong":
         tables = _latlong_face_xy(fine, img.shape[:2], conv)
         boundary = "clamp" if conv.edge_inclusive else "latlong"
-    weights = _area_weights(n, k) if k > 1 else None
+    weights = area_weights(n, k) if k > 1 else None
     rows_per_block = max(1, _BLOCK_SAMPLES // (fine * k))  # output rows per block
 
     def run_block(f: int, r0: int) -> None:
@@ -561,3 +585,61 @@ def cube_to_latlong(
     return cube_to_projection(
         faces, "latlong", size, filter=filter, convention=convention, progress=progress
     )
+
+
+def cube_to_sphere(
+    faces: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    progress: Progress = None,
+) -> np.ndarray:
+    """Cube map to a GL sphere map (mirror ball seen from +Z), the inverse of ``sphere_to_cube``.
+
+    Parameters
+    ----------
+    faces : ndarray, shape ``(6, N, N, C)``
+    size : int, optional
+        Width and height; default ``default_projection_size(N, "sphere")``.
+    filter : {"auto", "nearest", "bilinear", "bicubic", "area"}
+
+    Returns
+    -------
+    ndarray, shape ``(size, size, C)``, float32
+        Pixels outside the disc are 0.
+
+    References
+    ----------
+    Miller and Hoffman 1984, "Illumination and reflection maps"; the OpenGL
+    ``GL_SPHERE_MAP`` texture-coordinate generation.
+    """
+    return cube_to_projection(faces, "sphere", size, filter=filter, progress=progress)
+
+
+def cube_to_angular(
+    faces: np.ndarray,
+    size: int | None = None,
+    *,
+    filter: ResampleFilter = "auto",
+    progress: Progress = None,
+) -> np.ndarray:
+    """Cube map to a Debevec angular map (centre -Z, rim +Z), the inverse of ``angular_to_cube``.
+
+    Parameters
+    ----------
+    faces : ndarray, shape ``(6, N, N, C)``
+    size : int, optional
+        Width and height; default ``default_projection_size(N, "angular")``.
+    filter : {"auto", "nearest", "bilinear", "bicubic", "area"}
+
+    Returns
+    -------
+    ndarray, shape ``(size, size, C)``, float32
+        Pixels outside the disc are 0.
+
+    References
+    ----------
+    Debevec 1998, "Rendering synthetic objects into real scenes" (the angular
+    map of the Light Probe Image Gallery).
+    """
+    return cube_to_projection(faces, "angular", size, filter=filter, progress=progress)

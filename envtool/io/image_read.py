@@ -1,0 +1,267 @@
+"""Reading image files into float32 arrays (the colour contract is in :mod:`envtool.io.images`)."""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from envtool.core.colour import premultiply, srgb_to_linear, unpremultiply
+from envtool.errors import ImageIOError
+from envtool.io._oiio import QuietStderr, oiio_name, read_problem
+from envtool.io.formats import COLORSPACES, check_choice
+
+__all__ = ["Colorspace", "Image", "read_image"]
+
+Colorspace = Literal["auto", "srgb", "linear", "data"]
+
+
+@dataclass
+class Image:
+    """An image read from a file.
+
+    Attributes
+    ----------
+    pixels : numpy.ndarray, shape (H, W, C), float32, C-contiguous
+        Row 0 is the top row. Linear light with premultiplied alpha, or the
+        file's numbers when read with ``colorspace="data"`` (see the module
+        docstring). Integer files are scaled to ``[0, 1]``.
+    channel_names : tuple of str
+        One name per channel, as the file calls them (``("R", "G", "B", "A")``,
+        ``("Y",)``, ...).
+    alpha_channel : int or None
+        Index of the alpha channel in the last axis, or None.
+    bits : int
+        Bits per sample in the file: 8 or 16 for integer files, 16 for half
+        float, 32 for float.
+    is_float : bool
+        True for half and float files.
+    path : str
+        The file it was read from.
+    colorspace : str
+        What was decoded: ``"srgb"`` (sRGB-decoded to linear), ``"linear"``
+        (taken as linear, as stored) or ``"data"`` (no interpretation at all).
+    file_format : str
+        What the file is, for reports: ``"8-bit PNG, 3 channels"``,
+        ``"half-float EXR, 4 channels"``, or for a JPEG with a gain map
+        ``"Ultra HDR JPEG (...)"``.
+    """
+
+    pixels: np.ndarray
+    channel_names: tuple
+    alpha_channel: int | None
+    bits: int
+    is_float: bool
+    path: str
+    colorspace: str
+    file_format: str = ""
+
+    @property
+    def height(self) -> int:
+        return int(self.pixels.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.pixels.shape[1])
+
+    @property
+    def channels(self) -> int:
+        return int(self.pixels.shape[2])
+
+
+@functools.lru_cache(maxsize=8)
+def _int_lut(bits: int, decode_srgb: bool) -> np.ndarray:
+    """Float32 value of every integer code ``0 .. 2**bits - 1``, read-only."""
+    codes = np.arange(2**bits, dtype=np.float64) / (2**bits - 1)
+    lut = srgb_to_linear(codes) if decode_srgb else codes.astype(np.float32)
+    lut.setflags(write=False)
+    return lut
+
+
+def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> Image:
+    """Read an image file into a float32 ``(H, W, C)`` array.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        An EXR, Radiance HDR, PNG, TIFF or JPEG file (anything OpenImageIO
+        reads; the first subimage, full resolution).
+    colorspace : {"auto", "srgb", "linear", "data"}, keyword-only
+        How to interpret the stored numbers. ``"auto"``: 8/16-bit files are
+        sRGB-encoded colour, float files are linear. ``"srgb"``: decode the
+        colour channels from sRGB whatever the sample type. ``"linear"``: take
+        the numbers as linear light. ``"data"``: no decoding and no alpha
+        premultiplication at all (heights, normal maps, masks).
+
+    Returns
+    -------
+    Image
+        ``pixels`` is float32 ``(H, W, C)``, C-contiguous; ``C`` is the file's
+        channel count (grey stays 1 channel, grey+alpha 2, RGBA 4).
+
+    Raises
+    ------
+    ImageIOError
+        The file does not exist, is a folder, is empty, is not an image
+        OpenImageIO can read, is truncated or corrupt, or has no pixels. The
+        message names the file.
+    ParameterError
+        ``colorspace`` is not one of the four values.
+
+    Notes
+    -----
+    Integer samples ``q`` of ``b`` bits become ``q / (2**b - 1)``; with sRGB
+    decoding the colour channels become ``srgb_to_linear(q / (2**b - 1))``
+    (looked up in a table of all ``2**b`` codes, so the result equals
+    colour-science's for every code). Alpha is only scaled, never decoded.
+
+    Alpha: PNG stores straight alpha; it is read unassociated (OpenImageIO's
+    ``"oiio:UnassociatedAlpha"`` hint, so OpenImageIO does not premultiply in
+    the encoded domain), decoded, then premultiplied here in linear light:
+    ``c = srgb_to_linear(c_file) * a``. A TIFF with associated 8/16-bit alpha
+    stores premultiplied encoded values: they are unpremultiplied, decoded and
+    premultiplied again. EXR alpha is premultiplied already and left alone.
+    With ``"data"`` alpha is returned as stored.
+
+    Memory: integer files are read in their own sample type and converted in
+    one table lookup, so the peak is about 1.25x (8-bit) or 1.5x (16-bit) the
+    float32 result; float files cost about the float32 result. A file with
+    alpha costs one more float32 copy while premultiplying.
+
+    Float files: values are returned untouched, including negatives, values
+    above 65504, NaN and inf (lossy DWAB files do hold small negatives).
+
+    What OpenImageIO decides: an EXR's *data window* is returned (the usual
+    case is data window = display window); the Exif orientation of a JPEG is
+    not applied; a JPEG with an Ultra HDR gain map is decoded by OpenImageIO
+    to the HDR image it describes, half-float linear, and so arrives here as
+    a float file (``bits=16, is_float=True``) with three channels: the
+    constant alpha channel OpenImageIO adds is not read.
+    """
+    check_choice("colorspace", colorspace, COLORSPACES)
+    import OpenImageIO as oiio
+
+    file = Path(os.fspath(path))
+    name = str(file)
+    if not file.exists():
+        raise ImageIOError("no such file; check the path", path=name)
+    if file.is_dir():
+        raise ImageIOError("this is a folder, not an image file", path=name)
+    try:
+        size = file.stat().st_size
+    except OSError as exc:
+        raise ImageIOError(f"cannot read the file: {exc.strerror}", path=name) from exc
+    if size == 0:
+        raise ImageIOError("file is empty (0 bytes); export or download it again", path=name)
+    if not os.access(file, os.R_OK):
+        raise ImageIOError("cannot read the file: permission denied", path=name)
+
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    with QuietStderr(), oiio_name(name) as oiio_path:
+        oiio.geterror()  # clear stale global errors
+        image_input = oiio.ImageInput.open(oiio_path, config)
+        if image_input is None:
+            raise ImageIOError(read_problem(oiio.geterror(), opened=False), path=name)
+        try:
+            spec = image_input.spec()
+            width, height, channels = spec.width, spec.height, spec.nchannels
+            if width <= 0 or height <= 0 or channels <= 0 or spec.depth > 1:
+                raise ImageIOError(
+                    f"the image has no pixels to use ({width}x{height}, {channels} channels"
+                    f"{', a volume' if spec.depth > 1 else ''})",
+                    path=name,
+                )
+            basetype = str(spec.format)
+            file_format = image_input.format_name()
+            # an Ultra HDR JPEG (ISO 21496-1 / Adobe gain map): OpenImageIO applies
+            # the gain map and hands over RGB plus a constant alpha it invents
+            ultra_hdr = file_format == "jpeg" and spec.getattribute("hdrgm:Version") is not None
+            if ultra_hdr and channels == 4:
+                channels = 3
+            is_float = basetype in ("half", "float", "double")
+            native = basetype in ("uint8", "uint16")
+            read_format = basetype if native else "float"
+            stored = image_input.read_image(0, 0, 0, channels, read_format)
+            failed = stored is None or image_input.has_error
+            message = image_input.geterror() if failed else ""
+            if failed:
+                raise ImageIOError(read_problem(message or oiio.geterror(), opened=True), path=name)
+            unassociated = bool(spec.get_int_attribute("oiio:UnassociatedAlpha", 0))
+        finally:
+            image_input.close()
+
+    stored = np.asarray(stored)
+    if stored.ndim == 2:
+        stored = stored[:, :, np.newaxis]
+    stored = stored.reshape(height, width, channels)
+    bits = {"uint8": 8, "uint16": 16, "half": 16, "float": 32, "double": 64}.get(
+        basetype, 8 * spec.format.size()
+    )
+    alpha = spec.alpha_channel if 0 <= spec.alpha_channel < channels else None
+    names = tuple(spec.channelnames)[:channels]
+    if channels == 1:
+        alpha = None
+
+    if colorspace == "data":
+        decoded_as = "data"
+    elif colorspace == "srgb" or (colorspace == "auto" and not is_float):
+        decoded_as = "srgb"
+    else:
+        decoded_as = "linear"
+
+    pixels = _decode(
+        stored, native=native, bits=bits, decode=decoded_as, alpha=alpha, unassociated=unassociated
+    )
+    return Image(
+        pixels=np.ascontiguousarray(pixels, dtype=np.float32),
+        channel_names=names,
+        alpha_channel=alpha,
+        bits=int(bits),
+        is_float=is_float,
+        path=name,
+        colorspace=decoded_as,
+        file_format=_describe(file_format, basetype, channels, ultra_hdr),
+    )
+
+
+def _describe(file_format: str, basetype: str, channels: int, ultra_hdr: bool) -> str:
+    if ultra_hdr:
+        return "Ultra HDR JPEG (8-bit sRGB base with a gain map, decoded to linear HDR)"
+    sample = {"uint8": "8-bit", "uint16": "16-bit", "half": "half-float", "float": "float"}
+    kind = {"openexr": "EXR", "hdr": "Radiance HDR", "jpeg": "JPEG"}.get(
+        file_format, file_format.upper()
+    )
+    return f"{sample.get(basetype, basetype)} {kind}, {channels} channel{'s' * (channels > 1)}"
+
+
+def _decode(stored, *, native: bool, bits: int, decode: str, alpha, unassociated: bool):
+    """Stored samples -> float32 pixels as :func:`read_image` documents."""
+    srgb = decode == "srgb"
+    straight = unassociated and alpha is not None
+    if native and (not srgb or alpha is None or unassociated):
+        # one table lookup: codes -> (decoded) float32
+        values = _int_lut(bits, srgb)[stored]
+        if srgb and alpha is not None:
+            values[..., alpha] = _int_lut(bits, False)[stored[..., alpha]]
+    else:
+        # OpenImageIO hands over a fresh float array: use it in place, no copy
+        values = _int_lut(bits, False)[stored] if native else np.asarray(stored, np.float32)
+        if srgb:
+            if alpha is not None and not unassociated:
+                # associated alpha in an sRGB-encoded file stores encode(c) * a
+                values = unpremultiply(values, alpha)
+                straight = True
+            colour = [c for c in range(values.shape[-1]) if c != alpha]
+            if len(colour) == values.shape[-1]:
+                values = srgb_to_linear(values)
+            else:
+                values[..., colour] = srgb_to_linear(values[..., colour])
+    del stored
+    if decode == "data" or not straight:
+        return values
+    return premultiply(values, alpha)
