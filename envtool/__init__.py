@@ -5,6 +5,11 @@ The Python API works on arrays (channels last, float32 images):
 - ``latlong_to_cube``, ``sphere_to_cube``, ``angular_to_cube``,
   ``projection_to_cube``, ``cube_to_latlong``, ``cube_to_projection``
   (``envtool.core.cube.projections``)
+- ``cube_to_sphere``, ``cube_to_angular`` (``envtool.core.cube.projections``),
+  ``resize_cube`` (``envtool.core.cube.resize``)
+- ``convert`` (``envtool.pipelines.convert``): what ``envtool convert`` does
+- ``read_image``, ``write_image`` (``envtool.io.images``), ``read_cube``,
+  ``write_cube`` (``envtool.io.cubes``)
 - ``check_cube_seams`` (``envtool.core.cube.seams``)
 - ``pack_layout``, ``unpack_layout`` (``envtool.core.cube.layouts``)
 - ``height_to_normals`` (``envtool.core.normals.height``), ``encode_normals``,
@@ -38,6 +43,14 @@ _API = {
     "projection_to_cube": "envtool.core.cube.projections",
     "cube_to_latlong": "envtool.core.cube.projections",
     "cube_to_projection": "envtool.core.cube.projections",
+    "cube_to_sphere": "envtool.core.cube.projections",
+    "cube_to_angular": "envtool.core.cube.projections",
+    "resize_cube": "envtool.core.cube.resize",
+    "convert": "envtool.pipelines.convert",
+    "read_image": "envtool.io.images",
+    "write_image": "envtool.io.images",
+    "read_cube": "envtool.io.cubes",
+    "write_cube": "envtool.io.cubes",
     "check_cube_seams": "envtool.core.cube.seams",
     "pack_layout": "envtool.core.cube.layouts",
     "unpack_layout": "envtool.core.cube.layouts",

@@ -35,7 +35,11 @@ class EnvtoolError(Exception):
         self.path = None if path is None else str(path)
 
     def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
+        text = f"{self.path}: {self.message}" if self.path else self.message
+        # one line whatever the file name holds: newlines escaped, bytes that are
+        # not UTF-8 (Python's surrogate escapes) shown as \xNN
+        text = text.replace("\r", "\\r").replace("\n", "\\n")
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 class InvalidInputError(EnvtoolError, ValueError):

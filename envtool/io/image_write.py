@@ -366,9 +366,9 @@ def _ensure_space(target: Path, storage: np.ndarray) -> None:
 
     libjpeg ends the whole process when a write fails, so the free space is
     checked against a generous bound of the compressed size first: twice the
-    samples (quality 100 with 4:4:4 chroma stays well under it) plus 64 KiB.
+    samples (quality 100 with 4:4:4 chroma stays well under it) plus 16 KiB.
     """
-    need = 2 * storage.size + (1 << 16)
+    need = 2 * storage.size + (1 << 14)
     try:
         stats = os.statvfs(target.parent if str(target.parent) else ".")
     except OSError:

@@ -25,6 +25,13 @@ def run(*args):
     return result
 
 
+def only_result(result):
+    """The single result of a ``--json`` report (one schema for one input or many)."""
+    report = json.loads(result.stdout)
+    assert report["failed"] == 0 and len(report["results"]) == 1
+    return report["results"][0]
+
+
 def sha(path):
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
@@ -53,9 +60,9 @@ def test_sample_to_faces_with_json(tmp_path):
     before = sha(SAMPLE)
     result = run("convert", SAMPLE, "-o", tmp_path / "v_{face}.exr", "--json")
     assert result.exit_code == 0, result.output
-    report = json.loads(result.stdout)
+    report = only_result(result)
     assert report["from"] == "latlong" and report["to"] == "faces"
-    assert report["size"] == 256  # width / 4
+    assert report["width"] == report["height"] == 256  # width / 4, a power of two
     assert report["seam_check"]["passed"] is True
     assert len(report["seam_check"]["edges"]) == 12
     assert len(report["seam_check"]["corners"]) == 8
@@ -115,8 +122,9 @@ def test_faces_to_latlong(tmp_path):
     )
     result = run("convert", tmp_path / "f_{face}.exr", "-o", tmp_path / "ll.exr", "--json")
     assert result.exit_code == 0, result.output
-    report = json.loads(result.stdout)
-    assert report["from"] == "faces" and report["to"] == "latlong" and report["size"] == 64
+    report = only_result(result)
+    assert report["from"] == "faces" and report["to"] == "latlong"
+    assert (report["width"], report["height"]) == (128, 64)
     assert read(tmp_path / "ll.exr").shape == (64, 128, 3)
 
 
@@ -137,7 +145,9 @@ def test_sphere_map_needs_from_and_converts(tmp_path):
     assert "--from sphere" in result.stderr
     result = run("convert", matcap, "-o", tmp_path / "m_{face}.exr", "--from", "sphere", "--json")
     assert result.exit_code == 0, result.output
-    assert json.loads(result.stdout)["size"] == P.default_cube_size((512, 512), "sphere")
+    # the sphere map's resolution is a 201-texel face: the power of two below is 128
+    assert P.default_cube_size((512, 512), "sphere") == 201
+    assert only_result(result)["width"] == 128
 
 
 @pytest.mark.parametrize("name", ["forest", "interior", "sunrise"])
@@ -226,7 +236,7 @@ def test_nonfinite_pixels_refused_with_a_count_or_fixed(tmp_path):
     assert_clean_failure(r, tmp_path, 1, "nan.exr", "2 pixel(s)", "--fix-nonfinite")
     r = run("convert", img, "-o", tmp_path / "out_{face}.exr", "--fix-nonfinite", "--json")
     assert r.exit_code == 0, r.output
-    assert json.loads(r.stdout)["nonfinite_fixed"] == 2
+    assert only_result(r)["nonfinite_fixed"] == 2
     assert np.isfinite(read(tmp_path / "out_px.exr")).all()
 
 
@@ -235,15 +245,18 @@ def test_output_equal_to_input(tmp_path):
     before = sha(img)
     r = run("convert", img, "-o", img, "--to", "latlong", "--from", "latlong")
     assert r.exit_code != 0
-    assert "overwrite the input" in r.stderr
+    assert "destroy the input" in r.stderr
     assert sha(img) == before
 
 
-def test_unwritable_output(tmp_path):
-    r = run("convert", SAMPLE, "-o", tmp_path / "missing_dir" / "out_{face}.exr", "--size", "4")
+def test_missing_output_folders_are_created_and_a_file_in_the_way_refused(tmp_path):
+    r = run("convert", SAMPLE, "-o", tmp_path / "new" / "dir" / "out_{face}.exr", "--size", "4")
+    assert r.exit_code == 0, r.output
+    assert len(list((tmp_path / "new" / "dir").iterdir())) == 6
+    (tmp_path / "file").write_text("x")
+    r = run("convert", SAMPLE, "-o", tmp_path / "file" / "out_{face}.exr", "--size", "4")
     assert r.exit_code == 1
-    assert len(r.stderr.strip().splitlines()) == 1 and "missing_dir" in r.stderr
-    assert not (tmp_path / "missing_dir").exists()
+    assert len(r.stderr.strip().splitlines()) == 1 and "not a folder" in r.stderr
 
 
 @pytest.mark.parametrize(
@@ -357,7 +370,7 @@ def test_two_by_one_latlong_and_one_pixel_sphere(tmp_path):
     tiny = write(tmp_path / "tiny.exr", [[[1.0, 2.0, 3.0], [3.0, 2.0, 1.0]]])
     r = run("convert", tiny, "-o", tmp_path / "t_{face}.exr", "--json", "--float", "float")
     assert r.exit_code == 0, r.output
-    assert json.loads(r.stdout)["size"] == 1
+    assert only_result(r)["width"] == 1
     faces = np.stack([read(tmp_path / f"t_{t}.exr") for t in C.FACE_TOKENS])
     assert faces.shape == (6, 1, 1, 3) and np.isfinite(faces).all()
     one = write(tmp_path / "one.exr", [[[0.5, 0.25, 4.0]]])
