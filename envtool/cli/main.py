@@ -29,8 +29,24 @@ COMMANDS = {
 }
 
 
+#: what ``envtool --help`` lists, so that it imports no command (and no numpy)
+SUMMARIES = {
+    "convert": "Convert lat-long, sphere and angular maps to cube maps, and back.",
+    "check": "Check assets: cube maps, lat-long maps, normal maps and meshes.",
+    "bake-normals": "Bake a tangent-space normal map from a height map.",
+    "tangents": "Compute MikkTSpace (or Lengyel) tangents of a mesh.",
+    "preview": "Render assets on the CPU and report how they look.",
+}
+
+
 class LazyGroup(click.Group):
     """A group whose subcommands are imported on first use (fast start-up)."""
+
+    def format_commands(self, ctx, formatter):
+        rows = [(name, SUMMARIES.get(name, "")) for name in self.list_commands(ctx)]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
     def list_commands(self, ctx):
         return sorted(name for name in COMMANDS if _module_exists(COMMANDS[name]))

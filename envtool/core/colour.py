@@ -1,16 +1,16 @@
 """Colour encodings of pixel arrays: the sRGB transfer curve and alpha association.
 
-Pure functions, ndarray in and ndarray out (numpy and colour-science only). The
+Pure functions, ndarray in and ndarray out (numpy only). The
 I/O layer calls them to decode 8/16-bit sRGB files to linear light and to encode
 linear pixels for 8/16-bit output; the filters in between always work on
 linear, premultiplied values.
 
-The sRGB curve is colour-science's implementation of IEC 61966-2-1:1999
-(``colour.cctf_decoding(x, function="sRGB")`` and
-``colour.cctf_encoding(x, function="sRGB")``); this module only fixes the dtype
-(float32 out), works in bounded chunks so a large image does not cost several
-float64 copies of itself, and keeps colour-science's import-time notice about
-optional plotting packages off stderr.
+The sRGB curve is IEC 61966-2-1:1999 computed exactly as colour-science's
+``colour.cctf_decoding(x, function="sRGB")`` and ``colour.cctf_encoding(x,
+function="sRGB")`` compute it (the tests compare the two for every 8-bit and
+16-bit code); it is written out in numpy because importing colour-science
+takes seconds. This module fixes the dtype (float32 out) and works in bounded
+chunks, so a large image does not cost several float64 copies of itself.
 """
 
 from __future__ import annotations
@@ -18,24 +18,6 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-
-_colour = None
-
-
-def _colour_science():
-    """colour-science, imported on first use: it takes about a second to import,
-    and float (HDR) pipelines never need it."""
-    global _colour
-    if _colour is None:
-        with warnings.catch_warnings():
-            # colour-science warns on import that matplotlib is missing; plotting
-            # is not used here, and the CLI must not print that line.
-            warnings.simplefilter("ignore")
-            import colour
-
-        _colour = colour
-    return _colour
-
 
 __all__ = [
     "TONEMAP_CURVES",
@@ -69,6 +51,22 @@ def _apply_chunked(function, x) -> np.ndarray:
     return out
 
 
+#: where the encoded curve changes segment: encode(0.0031308), as colour-science has it
+_SRGB_KNEE = 1.055 * 0.0031308 ** (1 / 2.4) - 0.055
+
+
+def _srgb_decode(v, function="sRGB"):
+    # colour-science's eotf_sRGB, float64, term for term (tests compare every code)
+    v = np.asarray(v, dtype=np.float64)
+    return np.where(v <= _SRGB_KNEE, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+def _srgb_encode(x, function="sRGB"):
+    # colour-science's eotf_inverse_sRGB, float64, term for term
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(x <= 0.0031308, x * 12.92, 1.055 * np.abs(x) ** (1 / 2.4) - 0.055)
+
+
 def srgb_to_linear(x) -> np.ndarray:
     """Decode sRGB-encoded values to linear light (the sRGB EOTF).
 
@@ -84,7 +82,9 @@ def srgb_to_linear(x) -> np.ndarray:
 
     Notes
     -----
-    IEC 61966-2-1:1999, section 5.2, as implemented by colour-science::
+    IEC 61966-2-1:1999, section 5.2, computed as colour-science's
+    ``cctf_decoding(x, function="sRGB")`` does (written out here in numpy:
+    importing colour-science takes seconds; the tests compare the two)::
 
         L = V / 12.92                        if V <= 0.04045
         L = ((V + 0.055) / 1.055) ** 2.4     otherwise
@@ -101,7 +101,7 @@ def srgb_to_linear(x) -> np.ndarray:
     IEC 61966-2-1:1999, Multimedia systems and equipment - Colour measurement
     and management - Part 2-1: Default RGB colour space - sRGB.
     """
-    return _apply_chunked(_colour_science().cctf_decoding, x)
+    return _apply_chunked(_srgb_decode, x)
 
 
 def srgb_code_lut(bits: int) -> np.ndarray:
@@ -137,7 +137,8 @@ def linear_to_srgb(x) -> np.ndarray:
 
     Notes
     -----
-    IEC 61966-2-1:1999, section 5.3, as implemented by colour-science::
+    IEC 61966-2-1:1999, section 5.3, computed as colour-science's
+    ``cctf_encoding(x, function="sRGB")`` does (in numpy; the tests compare)::
 
         V = 12.92 L                          if L <= 0.0031308
         V = 1.055 L ** (1 / 2.4) - 0.055     otherwise
@@ -151,7 +152,7 @@ def linear_to_srgb(x) -> np.ndarray:
     ----------
     IEC 61966-2-1:1999.
     """
-    return _apply_chunked(_colour_science().cctf_encoding, x)
+    return _apply_chunked(_srgb_encode, x)
 
 
 def _check_alpha_channel(pixels: np.ndarray, alpha_channel: int) -> int:

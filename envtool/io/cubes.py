@@ -276,6 +276,17 @@ def write_cube(
     # leaves the previous files (if any) as they were
     with contextlib.ExitStack() as stack:
         temporaries = [stack.enter_context(atomic_path(path)) for path in paths]
-        for face, temporary in enumerate(temporaries):
-            images.write_image(temporary, f[face], **options)
+        # on threads: the encoders (OpenImageIO, zlib) and numpy release the GIL;
+        # the first failure is raised once every face has finished
+        from concurrent.futures import ThreadPoolExecutor
+
+        from envtool.core._shared.parallel import worker_count
+
+        with ThreadPoolExecutor(max_workers=min(6, worker_count())) as pool:
+            futures = [
+                pool.submit(images.write_image, temporary, f[face], **options)
+                for face, temporary in enumerate(temporaries)
+            ]
+        for future in futures:
+            future.result()
     return paths

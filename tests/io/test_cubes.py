@@ -175,7 +175,7 @@ def test_failed_write_leaves_no_partial_set(tmp_path, monkeypatch):
     monkeypatch.setattr(cubes.images, "write_image", flaky)
     with pytest.raises(ImageIOError, match="disk full"):
         write_cube(tmp_path / "{face}.exr", random_cube(4))
-    assert len(calls) == 4
+    assert 4 <= len(calls) <= 6  # faces are written on threads: the others may run too
     assert sorted(os.listdir(tmp_path)) == []  # the three written are gone, no temporaries
 
 
