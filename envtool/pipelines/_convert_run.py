@@ -46,6 +46,7 @@ def run(input: str, output: str, o, progress=None):
         input_paths = [str(p) for p in cube.paths]
         sample = "float" if cube.bits == 32 else "half-float" if in_float else f"{in_bits}-bit"
         input_format = f"{sample} cube ({cube.layout}), {pixels.shape[-1]} channel(s)"
+        del cube
     else:
         image = images.read_image(input, colorspace=o.colorspace)
         if source == "auto":
@@ -61,6 +62,7 @@ def run(input: str, output: str, o, progress=None):
         in_bits, in_float = image.bits, image.is_float
         input_paths = [input]
         input_format = image.file_format
+        del image  # the pixels live on in ``pixels`` only, and go once resampled
     is_cube_in = source in CUBE_LAYOUTS
     shape = tuple(pixels.shape[1:3] if is_cube_in else pixels.shape[:2])
     channels = int(pixels.shape[-1])
