@@ -15,8 +15,8 @@ from envtool.core import conventions
 from envtool.core.colour import MAX_EXPOSURE_EV, TONEMAP_CURVES
 from envtool.core.cube import projections
 from envtool.errors import InvalidInputError, ParameterError
+from envtool.io.cubes import CUBE_LAYOUTS
 
-CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
 SOURCES = ("auto", "latlong", "sphere", "angular", *CUBE_LAYOUTS)
 TARGETS = (*CUBE_LAYOUTS, "latlong", "sphere", "angular")
 #: aspect ratio (width / height) -> projection, for ``source="auto"``
@@ -111,14 +111,6 @@ def check_cube_convention(latlong_convention) -> None:
             "on the +Z face, which no engine reads; for a Y-up cube of the same map use "
             "--latlong-convention gltf (Blender's glTF export axes)"
         )
-
-
-def face_paths(spec: str) -> list[str]:
-    """The six file names a face output spec stands for (``_{face}`` added if missing)."""
-    if "{face}" not in spec:
-        root, ext = os.path.splitext(spec)
-        spec = f"{root}_{{face}}{ext}"
-    return [spec.replace("{face}", token) for token in conventions.FACE_TOKENS]
 
 
 def check_output_template(output: str, target: str) -> None:

@@ -82,7 +82,7 @@ def run(input: str, output: str, o, progress=None):
     plan.check_output_template(output, target)
     if target in CUBE_LAYOUTS:
         plan.check_cube_convention(o.latlong_convention)
-    out_paths = plan.face_paths(output) if target == "faces" else [output]
+    out_paths = cubes.face_spec_paths(output) if target == "faces" else [output]
     write_options = dict(
         bits=_output_bits(o.bits, output, in_bits, in_float),
         float_type=o.float_type,

@@ -232,7 +232,7 @@ def convert(
         pairs = [(paths[0], output_for(output, paths[0]))]
     else:
         pairs = batch_outputs(paths, output)
-    if len(pairs) == 1:
+    if len(pairs) == 1 and executor == "local" and not scheduler:
         bar = Progress(1000, label="convert", delay=1.0, enabled=None if progress else False)
         try:
             result = convert_one(pairs[0][0], pairs[0][1], options, progress=bar)

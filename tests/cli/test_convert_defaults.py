@@ -343,3 +343,10 @@ def test_progress_bar_waits_for_a_second_and_quiet_prints_nothing(tmp_path):
     r = run("convert", SAMPLE, "-o", tmp_path / "q_{face}.exr", "--size", "8", "--quiet")
     assert r.exit_code == 0 and r.stdout == "" and r.stderr == ""
     assert Path(tmp_path / "q_px.exr").exists()
+
+
+def test_a_malformed_scheduler_address_is_one_line(tmp_path):
+    pytest.importorskip("distributed", reason="the Dask executor is an optional extra")
+    r = run("convert", SAMPLE, "-o", tmp_path / "d_{face}.exr", "--scheduler", "notanaddress")
+    one_line_error(r, 2, "--scheduler notanaddress")
+    assert not list(tmp_path.iterdir())
