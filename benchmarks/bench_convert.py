@@ -938,6 +938,11 @@ def main() -> None:
         action="store_true",
         help="rewrite the fragment and the plot from the last run's results",
     )
+    parser.add_argument(
+        "--workloads-only",
+        action="store_true",
+        help="re-measure only the whole-process workloads table (keeps the last run's rest)",
+    )
     args = parser.parse_args()
     if args.quick:
         args.height, sizes, repeat = 512, (256, 32), args.repeat or 1
@@ -949,6 +954,16 @@ def main() -> None:
         suffix = ""
     if args.report_only:
         rewrite_report(args, sizes, suffix)
+        return
+    if args.workloads_only:
+        results = json.loads((WORK / f"results{suffix}.json").read_text())
+        h, w = args.height, 2 * args.height
+        key = f"{_truth.VERSION}_{w}x{h}"
+        source = np.load(WORK / f"source_{key}.npy")
+        results["machine"]["date"] = machine()["date"]
+        results["process"]["workloads"] = workloads(source, WORK / f"source_{key}.exr", WORK)
+        (WORK / f"results{suffix}.json").write_text(json.dumps(results, indent=1))
+        write_outputs(args, sizes, suffix, results)
         return
     start_all = time.perf_counter()
     info = machine()
