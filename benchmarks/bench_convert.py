@@ -404,12 +404,15 @@ def _timed(command: list[str]) -> dict:
         run = subprocess.run([time_bin, "-v", *command], capture_output=True, text=True)
         rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", run.stderr)
         wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\S+)", run.stderr)
+        user = re.search(r"User time \(seconds\): (\S+)", run.stderr)
+        system = re.search(r"System time \(seconds\): (\S+)", run.stderr)
         seconds = 0.0
         for part in wall.group(1).split(":") if wall else []:
             seconds = seconds * 60 + float(part)
         return {
             "ok": run.returncode == 0,
             "wall": seconds,
+            "cpu": float(user.group(1)) + float(system.group(1)) if user and system else math.nan,
             "rss_mib": int(rss.group(1)) / 1024 if rss else math.nan,
             "stderr": run.stderr[-1500:] if run.returncode else "",
         }
@@ -419,7 +422,13 @@ def _timed(command: list[str]) -> dict:
     run = subprocess.run(command, capture_output=True, text=True)
     wall = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # max over children
-    return {"ok": run.returncode == 0, "wall": wall, "rss_mib": peak, "stderr": run.stderr}
+    return {
+        "ok": run.returncode == 0,
+        "wall": wall,
+        "cpu": math.nan,
+        "rss_mib": peak,
+        "stderr": run.stderr,
+    }
 
 
 def _median_runs(commands: dict, repeat: int, prepare) -> dict:
@@ -435,6 +444,7 @@ def _median_runs(commands: dict, repeat: int, prepare) -> dict:
             "ok": all(r["ok"] for r in items),
             "wall": float(np.median([r["wall"] for r in items])),
             "wall_all": [round(r["wall"], 2) for r in items],
+            "cpu": float(np.median([r.get("cpu", math.nan) for r in items])),
             "rss_mib": float(np.median([r["rss_mib"] for r in items])),
             "stderr": next((r["stderr"] for r in items if not r["ok"]), ""),
             "command": " ".join(
@@ -538,8 +548,8 @@ def workloads_markdown(groups: dict, info: dict) -> str:
         f"source, measured on this machine on {CMFT_ANCHOR['date']}); no cmft binary is "
         "available here now, so it is quoted, not re-measured.",
         "",
-        "| workload | command | wall s (median; all runs) | peak RSS MiB | load (1/5/15 min) |",
-        "|---|---|---:|---:|---|",
+        "| workload | command | wall s (median; all runs) | CPU s | peak RSS MiB | load (1/5/15 min) |",
+        "|---|---|---:|---:|---:|---|",
     ]
     names = {
         "cmft": "4096x2048 .hdr -> six 1024 .hdr (cmft's)",
@@ -551,14 +561,15 @@ def workloads_markdown(groups: dict, info: dict) -> str:
         for m in group["runs"].values():
             status = "" if m["ok"] else " (FAILED)"
             walls = ", ".join(f"{w:.2f}" for w in m["wall_all"])
+            cpu = m.get("cpu", math.nan)
             lines.append(
                 f"| {names[key]} | `{m['command']}`{status} | {m['wall']:.2f} ({walls}) | "
-                f"{m['rss_mib']:.0f} | {group['load']} |"
+                f"{cpu:.2f} | {m['rss_mib']:.0f} | {group['load']} |"
             )
         if key == "cmft":
             lines.append(
                 f"| {names[key]} | cmft (the brief's figure, {CMFT_ANCHOR['date']}) | "
-                f"{CMFT_ANCHOR['wall']:.2f} | {CMFT_ANCHOR['rss_mib']} | - |"
+                f"{CMFT_ANCHOR['wall']:.2f} | - | {CMFT_ANCHOR['rss_mib']} | - |"
             )
     lines += ["", "| target (issue 14) | measured | verdict |", "|---|---|---|"]
     c = groups["cmft"]["runs"]["envtool"]

@@ -27,10 +27,10 @@ to 2x with it. Compute timings are best of 3 in one process.
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 1.01 s vs 3.31 s = 0.31 x (2026-12-16, load 8; 0.18 x on 2026-12-13, load 1) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
 | convert | whole process 4096x2048 -> 1024 under 600 MiB | 288 MiB | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the brief's figure) and <= 300 MiB | 287 MiB; 4.64 s at load 9 (0.74-0.78 s on 2026-12-13 at load 1) | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 6.10 s vs 9.51 s = 0.64 x at load 9 (1.11 s vs 2.66 s = 0.42 x at load 1) | FAIL at load 9 |
-| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 38.7 s, 796 MiB at load 9 (the exact area filter: about 13 s of CPU) | FAIL |
-| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.17 s vs 0.08 s: 0.09 s above | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the brief's figure) and <= 300 MiB | 287 MiB; 1.53 s median (1.08 s best, 1.20 s CPU) at load 4.6 (0.74-0.78 s on 2026-12-13 at load 1) | FAIL (time) |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 2.58 s vs 4.78 s = 0.54 x at load 4.6 (CPU 1.69 s vs 2.93 s; 1.11 s vs 2.66 s = 0.42 x at load 1 on 2026-12-13) | FAIL at load 4.6 |
+| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 20.4 s median (10.8 s best), 11.7 s CPU, 830 MiB at load 4.6; most of it the exact area filter `auto` picks there (r = 1.87) | FAIL |
+| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.17 s vs 0.07 s: 0.10 s above (medians of 7) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.46 s; sobel 0.64, scharr 0.69, prewitt 0.65 s (2026-12-16, load 10; 0.23-0.42 s on 2026-12-13 at load 4) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 366 MiB (float EXR) and 196 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
 | bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.89 s CPU (user + system), 180 MiB; 5.68 s wall at load 9-10 on 2 cores (2026-12-16) | PASS on CPU time; wall not measured on an idle machine |
@@ -46,10 +46,11 @@ For context (from the brief, same machine): cmft converts a 4096x2048 HDR to
 six 1024 faces in 0.41 s whole process (227 MiB) but samples texel corners and
 clamps the seam; py360convert takes about 1 s (505 MiB). The convert section
 below has the whole-process table of cmft's, py360convert's and the ESO
-workload (medians of 3, each group with its load). It was measured at a load
-of 8-10 on the 2 cores, where every process waits for a core most of the
-time (`envtool convert` on the EXR workload: 6.1 s wall for 2.0 s of CPU);
-on 2026-12-13, at load 1, the same workload took 0.74-0.78 s.
+workload (medians of 3, each group with its load and CPU seconds). It was
+measured at a load of 4.6-6 on the 2 cores (the accuracy tables above it at
+8-10), where a process waits for a core much of the time: on cmft's workload
+`envtool convert` took 1.53 s wall for 1.20 s of CPU; on 2026-12-13, at load
+1, the same workload took 0.74-0.78 s.
 
 """
 
