@@ -198,18 +198,18 @@ def _polar_face(
     u_mid, du, column = u_mid.reshape(-1), du.reshape(-1), column.reshape(-1)
     keep = du > 0
     u_mid, du, column = u_mid[keep], du[keep], column[keep]
-    out_mass = np.zeros((n * n, channels))
+    out_mass = np.zeros((channels, n * n))  # channel-major: each channel's sums contiguous
     out_omega = np.zeros(n * n)
     block = max(1, _BLOCK // (2 * n + 3))
     for r0 in range(0, u_mid.size, block):
         sl = slice(r0, r0 + block)
         _polar_rays(integral, n, north, u_mid[sl], du[sl], column[sl], out_mass, out_omega)
-    return out_mass.reshape(n, n, channels), out_omega.reshape(n, n)
+    return out_mass.T.reshape(n, n, channels), out_omega.reshape(n, n)
 
 
 def _polar_rays(integral, n, north, u_mid, du, column, out_mass, out_omega):
     """Walk the rays of sub-wedges ``u_mid`` through the polar face; accumulate."""
-    channels = out_mass.shape[1]
+    channels = out_mass.shape[0]
     phi = (u_mid - 0.5) * 2 * np.pi
     # +Y: (sc, tc) = t (sin phi, cos phi); -Y: (sc, tc) = t (sin phi, -cos phi); lat = +-atan(1/t)
     ds = np.sin(phi)
@@ -238,9 +238,13 @@ def _polar_rays(integral, n, north, u_mid, du, column, out_mass, out_omega):
     m = m.reshape(-1, channels)
     omega = omega.reshape(-1)
     texel = (ii * n + jj).reshape(-1)
+    # a block of neighbouring rays touches one wedge of the face: count over the
+    # span of texels it touches, not the whole face (same sums, in the same order)
+    first, stop = int(texel.min()), int(texel.max()) + 1
+    local = texel - first
     for c in range(channels):
-        out_mass[:, c] += np.bincount(texel, weights=m[:, c], minlength=n * n)
-    out_omega += np.bincount(texel, weights=omega.reshape(-1), minlength=n * n)
+        out_mass[c, first:stop] += np.bincount(local, weights=m[:, c], minlength=stop - first)
+    out_omega[first:stop] += np.bincount(local, weights=omega.reshape(-1), minlength=stop - first)
 
 
 def latlong_to_cube_area(
