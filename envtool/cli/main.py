@@ -34,6 +34,7 @@ SUMMARIES = {
     "convert": "Convert lat-long, sphere and angular maps to cube maps, and back.",
     "check": "Check assets: cube maps, lat-long maps, normal maps and meshes.",
     "bake-normals": "Bake a tangent-space normal map from a height map.",
+    "normals": "Convert normal maps: OpenGL/DirectX green, renormalise, two channels.",
     "tangents": "Compute MikkTSpace (or Lengyel) tangents of a mesh.",
     "preview": "Render assets on the CPU and report how they look.",
 }
