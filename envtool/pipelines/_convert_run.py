@@ -12,6 +12,7 @@ from envtool.pipelines._convert_plan import CUBE_LAYOUTS
 
 #: pixels toned per block (bounds the temporaries whatever the output size)
 _TONE_BLOCK = 1 << 18
+_FLOAT32_MAX = np.finfo(np.float32).max
 #: output extensions that keep 16 bits from a 16-bit integer input
 _SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
@@ -219,10 +220,15 @@ def _tone(result: np.ndarray, alpha, exposure: float, curve, *, measure: bool):
     left alone. The clipped fraction counts texels with a colour channel above 1
     after the exposure, of an 8/16-bit output (``measure``).
     """
-    from envtool.core.colour import tonemap
-
     if not measure and not exposure:
         return None
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _tone_blocks(result, alpha, exposure, curve, measure=measure)
+
+
+def _tone_blocks(result: np.ndarray, alpha, exposure: float, curve, *, measure: bool):
+    from envtool.core.colour import tonemap
+
     flat = result.reshape(-1, result.shape[-1])
     colour = [c for c in range(flat.shape[1]) if c != alpha]
     scale = np.float32(2.0**exposure)
@@ -232,10 +238,11 @@ def _tone(result: np.ndarray, alpha, exposure: float, curve, *, measure: bool):
         values = block[:, colour]
         if alpha is not None:
             a = block[:, alpha : alpha + 1]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                values = np.where(a > 0, values / np.where(a > 0, a, 1), 0)
+            values = np.where(a > 0, values / np.where(a > 0, a, 1), 0)
         if exposure:
             values = values * scale
+            # an exposure never makes a finite texel infinite: it saturates at the float32 range
+            np.clip(values, -_FLOAT32_MAX, _FLOAT32_MAX, out=values)
         if measure:
             above += int(np.count_nonzero((values > 1).any(axis=1)))
             if curve is not None:

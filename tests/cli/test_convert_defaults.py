@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -350,3 +351,14 @@ def test_a_malformed_scheduler_address_is_one_line(tmp_path):
     r = run("convert", SAMPLE, "-o", tmp_path / "d_{face}.exr", "--scheduler", "notanaddress")
     one_line_error(r, 2, "--scheduler notanaddress")
     assert not list(tmp_path.iterdir())
+
+
+def test_a_huge_exposure_saturates_without_warnings_or_infinities(tmp_path):
+    huge = latlong(tmp_path / "huge.exr", 1e30, 8)
+    out = tmp_path / "h_{face}.exr"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy RuntimeWarning would be a line on stderr
+        r = run("convert", huge, "-o", out, "--exposure", "64", "--float", "float", "-q")
+    assert r.exit_code == 0 and "RuntimeWarning" not in r.output and r.stderr == ""
+    faces = read_image(tmp_path / "h_px.exr").pixels
+    assert np.isfinite(faces).all() and faces.max() == np.finfo(np.float32).max
