@@ -108,14 +108,13 @@ def run(input: str, output: str, o, progress=None):
     warnings: list[str] = []
     input_seam = None
     if is_cube_in and o.check:
-        report = check_cube_seams(pixels, alpha_channel=alpha)
-        input_seam = report.as_dict()
-        if not report.passed:
-            warnings.append(
-                f"{input}: the input cube fails its seam check{_blame(input_seam)}: "
-                f"{seam_summary(input_seam)}; its faces may be misnamed or misoriented "
-                "(see docs/conventions.md)"
-            )
+        from envtool.core.check.cube import rule_cube_seams
+
+        verdict = rule_cube_seams(pixels, alpha_channel=alpha)  # finite: fixed above
+        if not verdict.passed:
+            # the conversion carries a misnamed or rotated face into its output
+            input_seam = verdict.message
+            warnings.append(f"{input}: the input cube fails its seam check: {input_seam}")
 
     # ---- resample
     callback = None

@@ -69,7 +69,7 @@ class ConvertResult:
     nonfinite_fixed: int = 0
     seconds: float = 0.0
     seam_check: dict | None = None
-    input_seam_check: dict | None = None
+    input_seam_check: str | None = None
     warnings: list[str] = field(default_factory=list)
     error: str | None = None
 
@@ -95,8 +95,9 @@ class ConvertReport:
     ``filter_used`` (what ran; ``"area then bilinear"`` when a conversion goes
     through a cube), ``latlong_convention``, ``exposure``, ``tonemap``,
     ``clipped_fraction`` (8/16-bit outputs: texels above 1 before the tone
-    curve, else null), ``nonfinite_fixed``, ``seconds``, ``seam_check`` and
-    ``input_seam_check`` (``SeamReport.as_dict()`` or null) and ``warnings``; a
+    curve, else null), ``nonfinite_fixed``, ``seconds``, ``seam_check``
+    (``SeamReport.as_dict()`` or null), ``input_seam_check`` (a failed input
+    cube's seam message, naming the likely fault, or null) and ``warnings``; a
     failed input only ``input``, ``output`` and ``error``.
     """
 

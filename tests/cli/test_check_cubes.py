@@ -264,7 +264,7 @@ def test_convert_warns_when_its_input_cube_fails_the_seam_check(tmp_path):
     assert bad.exit_code == 0  # a warning: the conversion itself is right
     line = next(x for x in bad.stderr.splitlines() if "input cube" in x)
     assert "fails its seam check" in line and "likely +Z rotated 90° counter-clockwise" in line
-    assert json.loads(bad.stdout)["input_seam_check"].endswith("counter-clockwise")
+    assert json.loads(bad.stdout)["results"][0]["input_seam_check"].endswith("counter-clockwise")
 
 
 def test_cube_codes_decode_as_the_reader_does(tmp_path):

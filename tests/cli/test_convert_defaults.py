@@ -193,7 +193,8 @@ def test_input_cube_failing_its_seam_check_warns(tmp_path):
     write_image(tmp_path / "f_px.exr", np.rot90(px).copy())  # a face exported rotated
     r = run("convert", tmp_path / "f_{face}.exr", "-o", tmp_path / "ll.exr")
     assert r.exit_code == 0
-    assert "input cube fails its seam check" in r.stderr and "worst edge" in r.stderr
+    assert "input cube fails its seam check" in r.stderr
+    assert "likely +X rotated 90° counter-clockwise" in r.stderr  # np.rot90 turns it so
 
 
 def test_ultra_hdr_jpeg_is_reported_as_such_with_no_invented_alpha(tmp_path):
