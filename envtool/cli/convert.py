@@ -94,6 +94,9 @@ from envtool.pipelines._convert_plan import SOURCES, TARGETS
     help="Replace NaN by the channel's mean and +-Inf by its finite extremes instead of refusing.",
 )
 @click.option("--no-check", is_flag=True, help="Skip the seam check of cube inputs and outputs.")
+@click.option(
+    "--mips", is_flag=True, help="A full area-filtered mip chain in a .ktx2 or .dds output."
+)
 @options.batch
 @options.as_json
 @options.quiet
@@ -113,6 +116,7 @@ def convert(
     tonemap,
     fix_nonfinite,
     no_check,
+    mips,
     jobs,
     executor,
     scheduler,
@@ -129,6 +133,8 @@ def convert(
       envtool convert cube/{face}.exr -o studio_latlong.exr
 
       envtool convert sky.hdr -o sky.png --to hcross --tonemap agx
+
+      envtool convert sky.hdr -o sky.ktx2 --size 256 --mips
 
       envtool convert 'hdri/*.hdr' -o 'cubes/{stem}_{face}.exr' --jobs 2
     """
@@ -151,6 +157,7 @@ def convert(
         tonemap=tonemap,
         fix_nonfinite=fix_nonfinite,
         check=not no_check,
+        mips=mips,
         jobs=jobs,
         executor=executor,
         scheduler=scheduler,
@@ -178,9 +185,10 @@ def _printable(text: str) -> str:
 def _summary(result) -> str:
     from envtool.pipelines._convert_run import seam_summary
 
+    mips = f", {result.mip_levels} mip levels" if result.mip_levels > 1 else ""
     line = (
         f"{result.input} ({result.source}) -> {result.output} "
-        f"({result.target}, {result.width}x{result.height}, {result.filter_used})"
+        f"({result.target}, {result.width}x{result.height}, {result.filter_used}{mips})"
     )
     seam = result.seam_check
     if seam is not None:

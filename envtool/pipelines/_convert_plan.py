@@ -178,3 +178,36 @@ def check_memory(target: str, size: int, channels: int, *, input_bytes: int = 0)
             f"{need / 2**30:.1f} GiB, and {have / 2**30:.1f} GiB is available; "
             "choose a smaller --size"
         )
+
+
+#: cube map containers (KTX 2.0, DDS with the DX10 header): half or float RGBA, optional mips
+CONTAINERS = (".ktx2", ".dds")
+
+
+def is_container(output: str) -> bool:
+    """Whether ``output`` names a cube map container instead of image files."""
+    return os.path.splitext(output)[1].lower() in CONTAINERS
+
+
+def check_container_options(output: str, o) -> None:
+    """What a .ktx2/.dds output cannot take, refused before any file is read."""
+    if o.target not in (None, "faces"):
+        raise ParameterError(
+            f"-o {output}: a {os.path.splitext(output)[1]} file holds a cube map; "
+            f"--to {o.target} writes an image: use .exr, .hdr, .png, ... for it"
+        )
+    if "{face}" in output:
+        raise ParameterError(f"-o {output}: a cube map container is one file; drop {{face}}")
+    if o.tonemap is not None or o.compression is not None or o.bits not in (None, 16, 32):
+        raise ParameterError(
+            f"-o {output}: the container stores half (or with --float float, float) RGBA; "
+            "--tonemap, --compression and 8-bit output do not apply"
+        )
+
+
+def check_container_channels(output: str, channels: int) -> None:
+    if channels not in (1, 3, 4):
+        raise ParameterError(
+            f"-o {output}: a cube map container holds 1, 3 or 4 channels, the input has "
+            f"{channels}; write .exr faces instead"
+        )

@@ -24,15 +24,23 @@ def run(input: str, output: str, o, progress=None):
     from envtool.io.atomic import check_writable, refuse_overwriting_inputs
     from envtool.pipelines.convert import CLIP_WARNING_FRACTION, ConvertResult
 
+    container = plan.is_container(output)
     if o.target is not None:
         plan.check_output_template(output, o.target)
-    images.check_write_options(
-        output,
-        bits=o.bits,
-        float_type=o.float_type,
-        compression=o.compression,
-        colorspace=o.colorspace,
-    )
+    if container:
+        plan.check_container_options(output, o)
+    else:
+        if o.mips:
+            raise ParameterError(
+                f"-o {output}: --mips needs a .ktx2 or .dds output (a cube map container)"
+            )
+        images.check_write_options(
+            output,
+            bits=o.bits,
+            float_type=o.float_type,
+            compression=o.compression,
+            colorspace=o.colorspace,
+        )
     check_writable(output)
 
     # ---- read
@@ -79,18 +87,23 @@ def run(input: str, output: str, o, progress=None):
         pixels = fix_nonfinite(pixels)
 
     # ---- everything about the output, before any resampling
-    target = o.target or ("latlong" if is_cube_in else "faces")
+    target = "faces" if container else o.target or ("latlong" if is_cube_in else "faces")
     plan.check_output_template(output, target)
     if target in CUBE_LAYOUTS:
         plan.check_cube_convention(o.latlong_convention)
-    out_paths = cubes.face_spec_paths(output) if target == "faces" else [output]
+    out_paths = [output] if container else None
+    if out_paths is None:
+        out_paths = cubes.face_spec_paths(output) if target == "faces" else [output]
     write_options = dict(
         bits=_output_bits(o.bits, output, in_bits, in_float),
         float_type=o.float_type,
         compression=o.compression,
         colorspace=o.colorspace,
     )
-    for out in out_paths:
+    if container:
+        plan.check_container_channels(output, channels)
+        kind, out_bits = "container", 32
+    for out in [] if container else out_paths:
         check_writable(out)
         kind, out_bits, _ = images.check_write_options(
             out, **write_options, channels=channels, has_alpha=alpha is not None
@@ -136,7 +149,11 @@ def run(input: str, output: str, o, progress=None):
         )
 
     # ---- write
-    if target in CUBE_LAYOUTS:
+    levels = 1
+    if container:
+        levels = _write_container(output, result, o)
+        written = [output]
+    elif target in CUBE_LAYOUTS:
         written = cubes.write_cube(
             output, result, layout=target, alpha_channel=alpha, **write_options
         )
@@ -164,6 +181,7 @@ def run(input: str, output: str, o, progress=None):
         channels=int(result.shape[-1]),
         filter=o.filter,
         filter_used=filter_used,
+        mip_levels=levels,
         latlong_convention=o.latlong_convention,
         exposure=float(o.exposure),
         tonemap=o.tonemap,
@@ -173,6 +191,31 @@ def run(input: str, output: str, o, progress=None):
         input_seam_check=input_seam,
         warnings=warnings,
     )
+
+
+def _write_container(output: str, faces: np.ndarray, o) -> int:
+    """A .ktx2 or .dds cube map, with a full mip chain for ``--mips``; the level count.
+
+    Each level is the one above it at half the size through ``resize_cube``
+    with the area filter: every texel the solid-angle-weighted mean of the 2x2
+    texels above it (exact for even sizes), lookups crossing face edges, so
+    the chain has no seams.
+    """
+    from envtool.core.cube.resize import resize_cube
+
+    chain = [faces]
+    while o.mips and chain[-1].shape[1] > 1:
+        chain.append(resize_cube(chain[-1], max(1, chain[-1].shape[1] // 2), filter="area"))
+    float32 = o.float_type == "float" or o.bits == 32
+    if output.lower().endswith(".ktx2"):
+        from envtool.io.ktx2 import write_ktx2
+
+        write_ktx2(output, chain, float32=float32)
+    else:
+        from envtool.io.dds import write_dds
+
+        write_dds(output, chain, float32=float32)
+    return len(chain)
 
 
 def _resample(pixels, source: str, target: str, size: int, o, callback):

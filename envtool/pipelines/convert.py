@@ -44,6 +44,7 @@ class ConvertOptions:
     tonemap: str | None = None
     fix_nonfinite: bool = False
     check: bool = True
+    mips: bool = False
 
 
 @dataclass
@@ -62,6 +63,7 @@ class ConvertResult:
     channels: int = 0
     filter: str = "auto"
     filter_used: str = ""
+    mip_levels: int = 1
     latlong_convention: str = ""
     exposure: float = 0.0
     tonemap: str | None = None
@@ -93,7 +95,8 @@ class ConvertReport:
     ``input_format``, ``from``, ``to``, ``width`` and ``height`` (of a face for
     a cube, else of the image), ``channels``, ``filter`` (asked) and
     ``filter_used`` (what ran; ``"area then bilinear"`` when a conversion goes
-    through a cube), ``latlong_convention``, ``exposure``, ``tonemap``,
+    through a cube), ``mip_levels`` (1 unless ``--mips`` into a .ktx2/.dds file),
+    ``latlong_convention``, ``exposure``, ``tonemap``,
     ``clipped_fraction`` (8/16-bit outputs: texels above 1 before the tone
     curve, else null), ``nonfinite_fixed``, ``seconds``, ``seam_check``
     (``SeamReport.as_dict()`` or null), ``input_seam_check`` (a failed input
@@ -128,6 +131,7 @@ def convert(
     tonemap: str | None = None,
     fix_nonfinite: bool = False,
     check: bool = True,
+    mips: bool = False,
     jobs: int = 1,
     executor: str = "local",
     scheduler: str | None = None,
@@ -171,6 +175,10 @@ def convert(
         instead of refusing the input.
     check : bool
         Check the seams of a cube output (and warn about an input cube's).
+    mips : bool
+        For a ``.ktx2`` or ``.dds`` output (one file holding the cube, half or
+        float RGBA): a full mip chain, each level the area-filtered half of the
+        one above (``resize_cube``), seamless across face edges.
     jobs, executor, scheduler
         A batch's workers (:func:`envtool.batch.run_tasks`).
     progress : bool
@@ -212,6 +220,7 @@ def convert(
         tonemap=tonemap,
         fix_nonfinite=fix_nonfinite,
         check=check,
+        mips=bool(mips),
     )
     plan.check_options(
         source=source,

@@ -363,3 +363,54 @@ def test_a_huge_exposure_saturates_without_warnings_or_infinities(tmp_path):
     assert r.exit_code == 0 and "RuntimeWarning" not in r.output and r.stderr == ""
     faces = read_image(tmp_path / "h_px.exr").pixels
     assert np.isfinite(faces).all() and faces.max() == np.finfo(np.float32).max
+
+
+# ------------------------------------------------------------------ KTX2 and DDS cube maps
+
+
+@pytest.mark.parametrize("ext", ["ktx2", "dds"])
+def test_container_output_with_a_seam_aware_area_mip_chain(tmp_path, ext):
+    from envtool.core.cube.projections import latlong_to_cube
+    from envtool.core.cube.resize import resize_cube
+
+    if ext == "ktx2":
+        from envtool.io.ktx2 import read_ktx2 as read_levels
+    else:
+        from envtool.io.dds import read_dds as read_levels
+    out = tmp_path / f"sky.{ext}"
+    r = run("convert", SAMPLE, "-o", out, "--size", "32", "--mips", "--json")
+    assert r.exit_code == 0, r.output
+    result = only(r)
+    assert result["mip_levels"] == 6 and result["outputs"] == [str(out)]
+    levels = read_levels(out)
+    assert [level.shape[1] for level in levels] == [32, 16, 8, 4, 2, 1]
+    # level 0 is the conversion, each next level the area-filtered half of the one above
+    faces = latlong_to_cube(read_image(SAMPLE).pixels, 32)
+    np.testing.assert_allclose(levels[0][..., :3], faces, rtol=2e-3, atol=1e-4)
+    half = resize_cube(faces, 16, filter="area")
+    np.testing.assert_allclose(levels[1][..., :3], half, rtol=2e-3, atol=1e-4)
+    # the solid-angle-weighted mean is kept level to level (the 2x2 box is exact)
+    omega = [C.face_texel_solid_angles(n) for n in (32, 16)]
+    energy = [
+        float((lv[..., :3] * w[None, ..., None]).sum())
+        for lv, w in zip(levels[:2], omega, strict=True)
+    ]
+    assert abs(energy[1] / energy[0] - 1) < 2e-3
+    np.testing.assert_array_equal(levels[0][..., 3], 1.0)  # RGB gets alpha 1
+    one = run("convert", SAMPLE, "-o", tmp_path / f"flat.{ext}", "--size", "16", "--json")
+    assert only(one)["mip_levels"] == 1 and len(read_levels(tmp_path / f"flat.{ext}")) == 1
+
+
+@pytest.mark.parametrize(
+    "name, args, word",
+    [
+        ("x.exr", ["--mips"], "--mips needs a .ktx2 or .dds"),
+        ("x.ktx2", ["--to", "latlong"], "holds a cube map"),
+        ("x.dds", ["--tonemap", "agx"], "do not apply"),
+        ("x_{face}.ktx2", [], "drop {face}"),
+    ],
+)
+def test_container_misuse_refused_before_work(tmp_path, name, args, word):
+    r = run("convert", SAMPLE, "-o", tmp_path / name, *args)
+    one_line_error(r, 2, word)
+    assert not list(tmp_path.iterdir())
