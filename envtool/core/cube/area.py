@@ -266,7 +266,7 @@ def latlong_to_cube_area(
         Its ``to_canonical`` must be a signed permutation.
     canonical_to_world : callable
         Maps the list of six canonical faces to the six world faces (the
-        flips and transpositions of ``projections._face_in_canonical``).
+        flips and transpositions of ``latlong_tables.face_in_canonical``).
 
     Returns
     -------

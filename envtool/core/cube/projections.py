@@ -29,15 +29,28 @@ where it spans most (a cube face's centre, a lat-long map's equator):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
-from typing import Literal
 
 import numpy as np
 
 from envtool.core import conventions
 from envtool.core._shared import parallel
 from envtool.core.cube import sampling
+from envtool.core.cube.latlong_tables import (
+    canonical_to_world,
+    is_signed_permutation,
+    latlong_face_xy,
+)
+from envtool.core.cube.resolution import (
+    AREA_RATIO,
+    RESAMPLE_FILTERS,
+    ResampleFilter,
+    choose_filter,
+    default_cube_size,
+    default_projection_size,
+    power_of_two_floor,
+    source_ratio,
+)
 from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
@@ -60,98 +73,12 @@ __all__ = [
     "power_of_two_floor",
 ]
 
-ResampleFilter = Literal["auto", "nearest", "bilinear", "bicubic", "area"]
-RESAMPLE_FILTERS: tuple[str, ...] = ("auto", "nearest", "bilinear", "bicubic", "area")
 PROJECTIONS: tuple[str, ...] = ("latlong", "sphere", "angular")
 
-#: ``auto`` picks ``area`` above this many source pixels per output texel (per axis)
-AREA_RATIO = 1.5
 #: sub-texels processed at once by the area filter (bounds memory)
 _BLOCK_SAMPLES = 1 << 18
 
 Progress = Callable[[float], None] | None
-
-
-# ------------------------------------------------------------------ resolution
-
-
-def _source_angle_per_pixel(shape: tuple[int, int], projection: str) -> float:
-    """Angle in radians one source pixel spans where the map is sharpest."""
-    height, width = shape
-    if projection == "latlong":
-        return 2 * math.pi / width
-    if projection == "sphere":
-        return 4.0 / width  # at the centre: reflection angle = 2 x normal angle
-    if projection == "angular":
-        return 2 * math.pi / width
-    if projection == "cube":
-        return 2.0 / width  # a face's centre
-    raise ParameterError(f"unknown projection {projection!r}")
-
-
-def source_ratio(shape: tuple[int, int], projection: str, out_projection: str, size: int) -> float:
-    """Source pixels spanned by one output texel, along one axis, at its widest.
-
-    Parameters
-    ----------
-    shape : (H, W)
-        Source image shape (a single face for ``projection="cube"``).
-    projection : {"latlong", "sphere", "angular", "cube"}
-    out_projection : {"cube", "latlong", "sphere", "angular"}
-    size : int
-        Output face size, or lat-long height, or sphere/angular width.
-    """
-    src = _source_angle_per_pixel(shape, projection)
-    if out_projection == "latlong":
-        out = _source_angle_per_pixel((size, 2 * size), "latlong")
-    else:
-        out = _source_angle_per_pixel((size, size), out_projection)
-    return out / src
-
-
-def default_cube_size(shape: tuple[int, int], projection: str) -> int:
-    """Face size that keeps the source's angular resolution: ``W / 4`` for lat-long.
-
-    A face texel at the face centre then spans what a source pixel spans
-    where the source is sharpest, times ``pi / 4`` (no upsampling anywhere).
-    """
-    equivalent_width = 2 * math.pi / _source_angle_per_pixel(shape, projection)
-    return max(1, int(round(equivalent_width / 4)))
-
-
-def default_projection_size(face_size: int, out_projection: str) -> int:
-    """Output size matching a cube of ``face_size``: lat-long height ``2 N``."""
-    if out_projection == "latlong":
-        return 2 * face_size
-    if out_projection == "sphere":
-        return max(1, int(round(8 * face_size / math.pi)))
-    if out_projection == "angular":
-        return 4 * face_size
-    raise ParameterError(f"unknown projection {out_projection!r}")
-
-
-def power_of_two_floor(value: float) -> int:
-    """The largest power of two not above ``value`` (1 for anything below 2)."""
-    return 1 << max(0, int(math.floor(math.log2(value)))) if value >= 1 else 1
-
-
-def choose_filter(filter: str, ratio: float) -> tuple[str, int]:
-    """Resolve ``auto`` and the area filter's sub-texel count ``k``.
-
-    Returns
-    -------
-    filter : str
-        One of nearest, bilinear, bicubic, area.
-    k : int
-        Sub-texels per axis (1 unless area).
-    """
-    if filter not in RESAMPLE_FILTERS:
-        raise ParameterError(f"unknown filter {filter!r}; use one of {', '.join(RESAMPLE_FILTERS)}")
-    if filter == "auto":
-        filter = "area" if ratio > AREA_RATIO else "bilinear"
-    if filter == "area":
-        return "area", max(2, int(math.ceil(ratio - 1e-9)))
-    return filter, 1
 
 
 def _check_image(image: np.ndarray, name: str = "image") -> np.ndarray:
@@ -169,123 +96,6 @@ def _check_size(size: int | None, default: int) -> int:
     if int(size) != size or size < 1:
         raise ParameterError(f"size must be a positive integer, got {size!r}")
     return int(size)
-
-
-# -------------------------------------------------------- lat-long face tables
-
-
-def _canonical_face_uv(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Canonical lat-long ``(u, v)`` of every texel centre, per face, by symmetry.
-
-    The four side faces share ``v`` and differ in ``u`` by quarter turns; on
-    them ``u`` depends on the column only (returned as a broadcast view). -Y is
-    +Y flipped. So six faces cost two faces' worth of trigonometry, done in
-    float32 (``u W`` is then exact to 3e-4 pixel for W = 4096).
-    """
-    c = conventions.texel_centres(n).astype(np.float32)
-    two_pi = np.float32(2 * np.pi)
-    half = np.float32(0.5)
-    u_col = np.arctan(c) / two_pi + half
-    tc, sc = c[:, None], c[None, :]
-    v_side = half - np.arctan2(-tc, np.sqrt(np.float32(1.0) + sc * sc)) / np.float32(np.pi)
-    u_top = np.arctan2(sc, tc) / two_pi + half
-    v_top = half - np.arctan2(np.float32(1.0), np.hypot(sc, tc)) / np.float32(np.pi)
-    side = {0: 0.25, 1: -0.25, 4: 0.0, 5: 0.5}
-    tables = []
-    for f in range(6):
-        if f in side:
-            u = np.broadcast_to(u_col[None, :] + np.float32(side[f]), (n, n))
-            tables.append((u, v_side))
-        elif f == 2:
-            tables.append((u_top, v_top))
-        else:
-            tables.append((u_top[::-1], np.float32(1.0) - v_top[::-1]))
-    return tables
-
-
-def _face_in_canonical(matrix: np.ndarray) -> list[tuple[int, bool, bool, bool]]:
-    """For each world face: (canonical face, transpose, flip rows, flip columns).
-
-    ``matrix`` is a signed permutation (every lat-long preset is one), so it
-    maps the cube onto itself and each world face onto a canonical face up to
-    a flip or transposition of its texel grid.
-    """
-    axes = conventions.FACE_AXES
-    result = []
-    for f in range(6):
-        major, s_axis, t_axis = (matrix @ a for a in axes[f])
-        g = int(np.argmax([np.dot(major, axes[k, 0]) for k in range(6)]))
-        s_on_s = float(np.dot(s_axis, axes[g, 1]))
-        if abs(s_on_s) > 0.5:  # s stays s: (sc_g, tc_g) = (+-sc, +-tc)
-            flip_cols = s_on_s < 0
-            flip_rows = float(np.dot(t_axis, axes[g, 2])) < 0
-            result.append((g, False, flip_rows, flip_cols))
-        else:  # s becomes t: sc_g = +-tc, tc_g = +-sc
-            flip_rows = float(np.dot(t_axis, axes[g, 1])) < 0
-            flip_cols = float(np.dot(s_axis, axes[g, 2])) < 0
-            result.append((g, True, flip_rows, flip_cols))
-    return result
-
-
-def _canonical_to_world(canonical: list[np.ndarray], matrix: np.ndarray) -> np.ndarray:
-    """Six world faces ``(6, N, N, C)`` from the six faces of the canonical frame."""
-    out = []
-    for g, transpose, flip_rows, flip_cols in _face_in_canonical(matrix):
-        a = canonical[g]
-        if transpose:
-            a = a.transpose(1, 0, 2)
-        if flip_rows:
-            a = a[::-1]
-        if flip_cols:
-            a = a[:, ::-1]
-        out.append(a)
-    return np.ascontiguousarray(np.stack(out))
-
-
-def _is_signed_permutation(m: np.ndarray) -> bool:
-    return bool(
-        np.all(np.isin(np.round(m, 12), (-1.0, 0.0, 1.0))) and np.all(np.abs(m).sum(0) == 1)
-    )
-
-
-def _latlong_face_xy(
-    n: int, shape: tuple[int, int], conv: conventions.LatLongConvention
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Source pixel coordinates ``(x, y)`` of every texel centre of the six faces."""
-    height, width = shape
-    if _is_signed_permutation(conv.to_canonical):
-        canonical = _canonical_face_uv(n)
-        uv = []
-        for g, transpose, flip_rows, flip_cols in _face_in_canonical(conv.to_canonical):
-            u, v = canonical[g]
-            if transpose:
-                u, v = u.T, v.T
-            if flip_rows:
-                u, v = u[::-1], v[::-1]
-            if flip_cols:
-                u, v = u[:, ::-1], v[:, ::-1]
-            uv.append((u, v))
-    else:  # any other orthogonal matrix: direct trigonometry
-        dirs = conventions.face_directions(n, dtype=np.float64)
-        uv = [conventions.directions_to_latlong(dirs[f], conv) for f in range(6)]
-    out = []
-    y_of: dict[int, np.ndarray] = {}  # the side faces share one v table: scale it once
-    for u, v in uv:
-        rows_alike = u.strides[0] == 0  # a side face: u depends on the column only
-        if rows_alike:
-            u = u[:1]
-        if conv.edge_inclusive:
-            x = np.mod(u, np.float32(1.0)) * np.float32(width - 1)
-            y = v * np.float32(height - 1)
-        else:
-            x = u * np.float32(width) - np.float32(0.5)
-            if id(v) not in y_of:
-                y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
-            y = y_of[id(v)]
-        if rows_alike:
-            x = np.broadcast_to(x, v.shape)
-        out.append((np.asarray(x, np.float32), np.asarray(y, np.float32)))
-    return out
 
 
 # ------------------------------------------------------------------ to a cube
@@ -365,18 +175,18 @@ def projection_to_cube(
     fine = n * k
     channels = img.shape[2]
     faces = np.empty((6, n, n, channels), np.float32)
-    if projection == "latlong" and method == "area" and _is_signed_permutation(conv.to_canonical):
+    if projection == "latlong" and method == "area" and is_signed_permutation(conv.to_canonical):
         from envtool.core.cube.area import latlong_to_cube_area
 
         return latlong_to_cube_area(
             img,
             n,
             conv,
-            canonical_to_world=lambda c: _canonical_to_world(c, conv.to_canonical),
+            canonical_to_world=lambda c: canonical_to_world(c, conv.to_canonical),
             progress=progress,
         )
     if projection == "latlong":
-        tables = _latlong_face_xy(fine, img.shape[:2], conv)
+        tables = latlong_face_xy(fine, img.shape[:2], conv)
         boundary = "clamp" if conv.edge_inclusive else "latlong"
     weights = area_weights(n, k) if k > 1 else None
     rows_per_block = max(1, _BLOCK_SAMPLES // (fine * k))  # output rows per block
