@@ -18,7 +18,7 @@ from envtool.core import conventions as C
 from envtool.errors import ParameterError
 from envtool.io.images import read_image, write_image
 
-SAMPLE = ROOT / "samples" / "venice_sunset_1k.hdr"
+SAMPLE = ROOT / "samples" / "sky.hdr"
 
 
 def run(*args):
