@@ -605,8 +605,8 @@ def workloads_markdown(groups: dict, info: dict) -> str:
 
 def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> None:
     """Seconds (x) against relative RMSE (y), log axes, one panel per face size."""
-    from envtool.core.render.text import text_mask, text_width
     from envtool.io.images import write_image
+    from envtool.io.sheets import text_coverage, text_width
 
     panel_w, panel_h, margin_l, margin_b, margin_t = 520, 400, 70, 50, 40
     width = 2 * (panel_w + margin_l) + 60
@@ -622,9 +622,9 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
     }
 
     def text(x, y, string, colour=(0, 0, 0), scale=2, centre=False):
-        mask = text_mask(string, scale=scale).astype(np.float32)
+        mask = text_coverage([string], 8 * scale)
         if centre:
-            x -= text_width(string, scale=scale) // 2
+            x -= text_width(string, 8 * scale) // 2
         h, w = mask.shape
         x0, y0 = max(0, x), max(0, y)
         x1, y1 = min(width, x + w), min(height, y + h)

@@ -54,11 +54,11 @@ def main() -> None:
     parser.add_argument("--output", type=Path, default=OUTPUT)
     args = parser.parse_args()
 
-    from envtool.cli.preview import flip_error
     from envtool.core.conventions import face_directions
     from envtool.core.cube.sampling import pad_cube, sample_cube, sample_projection
     from envtool.core.render import scene as render
     from envtool.io.images import read_image
+    from envtool.io.sheets import flip_error
 
     source = read_image(HDRI).pixels[..., :3]
     faces = sample_projection(source, "latlong", face_directions(512))

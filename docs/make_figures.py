@@ -27,9 +27,8 @@ from envtool.core import conventions as C
 from envtool.core.cube import layouts, projections
 from envtool.core.render.blend import over
 from envtool.core.render.scene import display_to_srgb8, tone_map
-from envtool.core.render.sheet import contact_sheet
-from envtool.core.render.text import text_mask
 from envtool.io.images import read_image, write_image
+from envtool.io.sheets import SheetCanvas, text_coverage
 
 ROOT = Path(__file__).resolve().parents[1]
 IMG = ROOT / "docs" / "img"
@@ -52,7 +51,7 @@ def direction_colour(d: np.ndarray) -> np.ndarray:
 
 def stamp(image: np.ndarray, text: str, centre_xy, *, scale: int = 2) -> None:
     """Write ``text`` centred at pixel ``centre_xy`` (white on a dark box), in place."""
-    mask = text_mask(text, scale=scale)
+    mask = text_coverage([text], 8 * scale)
     h, w = mask.shape
     x0 = int(round(centre_xy[0] - w / 2))
     y0 = int(round(centre_xy[1] - h / 2))
@@ -66,6 +65,22 @@ def stamp(image: np.ndarray, text: str, centre_xy, *, scale: int = 2) -> None:
     ink[..., 3] = mask
     rgba[1 : 1 + h, 1 : 1 + w] = over(ink, rgba[1 : 1 + h, 1 : 1 + w])
     box[:] = rgba[..., :3]
+
+
+def contact_sheet(panels, labels, *, columns: int) -> np.ndarray:
+    """Labelled panels in a grid (envtool.io.sheets), as display-linear values."""
+    cell_h = max(p.shape[0] for p in panels)
+    cell_w = max(p.shape[1] for p in panels)
+    canvas = SheetCanvas(len(panels), cell_h, cell_w, columns=columns)
+    for index, (panel, label) in enumerate(zip(panels, labels, strict=True)):
+        canvas.place(index, panel, label)
+    return srgb8_to_display(canvas.pixels)
+
+
+def srgb8_to_display(pixels: np.ndarray) -> np.ndarray:
+    from envtool.core.colour import srgb_to_linear
+
+    return srgb_to_linear(pixels.astype(np.float32) / np.float32(255))
 
 
 def save(name: str, display: np.ndarray) -> None:
@@ -89,7 +104,7 @@ def latlong_presets() -> None:
             stamp(img, label, (x, y))
         panels.append(img)
         labels.append(f"{name}")
-    save("conventions_latlong_presets.png", contact_sheet(panels, labels, columns=2, label_scale=2))
+    save("conventions_latlong_presets.png", contact_sheet(panels, labels, columns=2))
 
 
 def sphere_and_angular() -> None:
@@ -108,8 +123,8 @@ def sphere_and_angular() -> None:
                 label = f"{label} = rim"
             stamp(img, label, (x, y))
         panels.append(img)
-    labels = ["SPHERE MAP: CENTRE +Z", "ANGULAR MAP: CENTRE -Z"]
-    save("conventions_sphere_angular.png", contact_sheet(panels, labels, columns=2, label_scale=2))
+    labels = ["sphere map: centre +Z", "angular map: centre -Z"]
+    save("conventions_sphere_angular.png", contact_sheet(panels, labels, columns=2))
 
 
 def cube_faces() -> None:

@@ -27,6 +27,8 @@ The Python API works on arrays (channels last, float32 images):
 - ``sky_latlong``, ``height_field``, ``height_field_normals``, ``mirrored_panel``
   (``envtool.core.samples``) and ``write_samples`` (``envtool.io.samples``): the
   generated sample assets of ``samples/``
+- ``preview_cube``, ``preview_normals``, ``preview_tangents``
+  (``envtool.pipelines.preview``: the ``preview`` command on paths)
 
 Files are read and written by ``envtool.io``; conventions live in
 ``envtool.core.conventions``. Names are imported on first use, so
@@ -76,6 +78,9 @@ _API = {
     "height_field_normals": "envtool.core.samples",
     "mirrored_panel": "envtool.core.samples",
     "write_samples": "envtool.io.samples",
+    "preview_cube": "envtool.pipelines.preview",
+    "preview_normals": "envtool.pipelines.preview",
+    "preview_tangents": "envtool.pipelines.preview",
 }
 
 __all__ = sorted(_API)

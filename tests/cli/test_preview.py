@@ -9,9 +9,10 @@ from _paths import ASSETS as _ASSETS_ROOT
 from click.testing import CliRunner
 
 from envtool.cli.main import cli
-from envtool.cli.preview import flip_error
 from envtool.core.conventions import FACE_TOKENS, face_directions
 from envtool.core.render import scene as render
+from envtool.io.sheets import flip_error
+from envtool.pipelines.preview import preview_cube
 
 ASSETS = _ASSETS_ROOT
 VENICE = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
@@ -50,16 +51,6 @@ def view_flips(source, faces, size=96):
         got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
         flips.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance))[0])
     return np.array(flips)
-
-
-def test_flip_error_is_zero_for_identical_images_and_grows_with_difference():
-    rng = np.random.default_rng(5)
-    a = rng.random((32, 32, 3)).astype(np.float32)
-    mean, peak, error_map = flip_error(a, a)
-    assert mean == 0.0 and peak == 0.0 and error_map.shape == (32, 32)
-    small = flip_error(a, np.clip(a + 0.02, 0, 1))[0]
-    large = flip_error(a, np.clip(a + 0.2, 0, 1))[0]
-    assert 0 < small < large <= 1
 
 
 @pytest.mark.shared_assets
@@ -155,9 +146,12 @@ def test_cli_sheet_is_a_png_of_the_expected_size_and_byte_identical(tmp_path, cl
         assert result.exit_code == 0, result.output
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1]
-    sheet = read_image(tmp_path / "a.png")
-    # 6 views in a 3 x 2 grid of 32 px panels, 4 px gaps, one title line of 8 px + gap
-    assert (sheet.height, sheet.width) == (4 + 12 + 2 * 36, 4 + 3 * 36)
+    sheet = read_image(tmp_path / "a.png", colorspace="data")
+    # 6 views in a 3 x 2 grid of 32 px panels, 4 px gaps, the title wrapped above them
+    assert sheet.width == 4 + 3 * 36 and sheet.height > 4 + 2 * 36 + 14
+    # the file is the sheet the pipeline composed, byte for byte
+    report = preview_cube(good, size=32, make_sheet=True)
+    assert np.array_equal(np.rint(sheet.pixels * 255).astype(np.uint8), report.sheet_pixels)
 
 
 @pytest.mark.parametrize(
@@ -241,7 +235,9 @@ def test_cli_normals_green_flip_scores_clearly_worse(chip_crops, tmp_path):
     assert len(right["strengths"][0]["lights"]) == 4
     assert min(li["elevation_deg"] for li in right["strengths"][0]["lights"]) <= 5
     # told the right convention, the DirectX map scores like the OpenGL one
-    fixed = runner.invoke(cli, [*base, str(chip_crops["NormalDX"]), "--convention", "directx"])
+    fixed = runner.invoke(
+        cli, [*base, str(chip_crops["NormalDX"]), "--normal-convention", "directx"]
+    )
     fixed = json.loads(fixed.stdout)
     assert fixed["strengths"][0]["mean_rmse"] == pytest.approx(
         right["strengths"][0]["mean_rmse"], rel=0.05

@@ -24,7 +24,7 @@ from envtool.core.render.raster import (
     rasterize_lines,
     sample_texture,
 )
-from envtool.core.render.scene import Camera
+from envtool.core.render.scene import Camera, camera_rays
 
 __all__ = [
     "frame_camera",
@@ -129,6 +129,7 @@ def render_normal_mapped(
     *,
     light=(0.4, 0.8, 0.45),
     ambient: float = 0.08,
+    two_sided: bool = False,
 ) -> MeshRender:
     """Rasterise a mesh and light it through its tangent frames.
 
@@ -148,6 +149,11 @@ def render_normal_mapped(
     light : array_like, shape ``(3,)``
         Direction towards the light (world space); normalised here.
     ambient : float
+    two_sided : bool
+        Light back faces too: where the interpolated normal faces away from the
+        camera, the whole frame ``(T, B, N)`` is reversed before lighting (glTF
+        2.0's ``doubleSided`` rule; three.js flips its TBN by the face direction
+        the same way).
 
     Returns
     -------
@@ -174,6 +180,10 @@ def render_normal_mapped(
     b = w * np.cross(n, t)
     nts = unit_vectors(sample_texture(normal_map, uv))
     shaded_n = unit_vectors(nts[:, :1] * t + nts[:, 1:2] * b + nts[:, 2:3] * n)
+    if two_sided:
+        rays = camera_rays(camera)[mask]
+        back = np.einsum("ij,ij->i", n, rays) > 0
+        shaded_n[back] = -shaded_n[back]
     to_light = np.asarray(light, dtype=np.float64)
     to_light = to_light / np.linalg.norm(to_light)
     shading[mask] = ambient + (1 - ambient) * np.maximum(shaded_n @ to_light, 0.0)

@@ -146,12 +146,23 @@ def displaced_shading(height, lights, *, strength: float = 1.0) -> np.ndarray:
     in the upper triangle, in ``(i-1, j)`` in the lower one. Weights: 1/8, 1/8,
     1/8, 1/8, 1/4, 1/4.
     """
-    upper, lower = triangle_normals(height, strength=strength)
-    out = np.empty((len(lights),) + upper.shape[:2], dtype=np.float32)
+    h = _as_height(height).astype(np.float32) * np.float32(strength)
+    right = np.roll(h, -1, axis=1)  # h[i, j+1]
+    down = np.roll(h, -1, axis=0)  # h[i+1, j]
+    diagonal = np.roll(right, -1, axis=0)  # h[i+1, j+1]
+    # slopes of the two triangles (see triangle_normals), kept as slopes: n . l is
+    # (-gx lx - gy ly + lz) / sqrt(1 + gx^2 + gy^2), no (H, W, 3) normals needed
+    upper_gx, upper_gy = right - h, diagonal - right
+    lower_gx, lower_gy = diagonal - down, down - h
+    del right, down, diagonal, h
+    upper_inv = 1.0 / np.sqrt(1.0 + upper_gx * upper_gx + upper_gy * upper_gy)
+    lower_inv = 1.0 / np.sqrt(1.0 + lower_gx * lower_gx + lower_gy * lower_gy)
+    out = np.empty((len(lights), *upper_gx.shape), dtype=np.float32)
     for index, light in enumerate(lights):
-        to_light = light_direction(light)
-        su = np.maximum(upper @ to_light, 0.0)
-        sl = np.maximum(lower @ to_light, 0.0)
+        lx, ly, lz = (np.float32(c) for c in light_direction(light))
+        # dz/dy = -(slope down the image): the y terms change sign
+        su = np.maximum((lz - lx * upper_gx + ly * upper_gy) * upper_inv, 0.0)
+        sl = np.maximum((lz - lx * lower_gx + ly * lower_gy) * lower_inv, 0.0)
         both = su + sl
         shade = 0.125 * (both + np.roll(both, (1, 1), axis=(0, 1)))
         shade += 0.25 * np.roll(su, 1, axis=1) + 0.25 * np.roll(sl, 1, axis=0)
@@ -174,10 +185,10 @@ def normal_map_shading(normals, lights) -> np.ndarray:
     ndarray, shape ``(len(lights), H, W)``, float32, in ``[0, 1]``
         ``max(0, n . l)``: on a flat surface the tangent frame is the identity.
     """
-    n = np.asarray(normals, dtype=np.float64)[..., :3]
+    n = np.asarray(normals, dtype=np.float32)[..., :3]
     out = np.empty((len(lights),) + n.shape[:2], dtype=np.float32)
     for index, light in enumerate(lights):
-        out[index] = np.maximum(n @ light_direction(light), 0.0)
+        np.maximum(n @ light_direction(light).astype(np.float32), 0.0, out=out[index])
     return out
 
 
@@ -217,18 +228,19 @@ def fit_strength(height, normals) -> StrengthFit:
         out.
     """
     h = _as_height(height)
-    n = np.asarray(normals, dtype=np.float64)[..., :3]
+    n = np.asarray(normals)[..., :3]
     if n.shape[:2] != h.shape:
         raise ValueError(f"fit_strength: height {h.shape} and normals {n.shape[:2]} differ")
     gx = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) / 2
     gy = (np.roll(h, 1, axis=0) - np.roll(h, -1, axis=0)) / 2
     ok = n[..., 2] > 0.05
-    nz = np.where(ok, n[..., 2], 1.0)
+    nz = np.where(ok, n[..., 2], 1.0).astype(np.float64)
     sx, sy = -n[..., 0] / nz, -n[..., 1] / nz
 
     def fit(s, g):
-        den = float(np.sum((g * g)[ok]))
-        return float(np.sum((s * g)[ok]) / den) if den > 0 else 1.0
+        g = np.where(ok, g, 0.0)
+        den = float(np.sum(g * g))
+        return float(np.sum(s * g) / den) if den > 0 else 1.0
 
     return StrengthFit(fit(sx, gx), fit(sy, gy))
 
@@ -252,12 +264,17 @@ class ShadingError(NamedTuple):
 
 def shading_error(reference, test) -> ShadingError:
     """Per-light RMSE, mean absolute error and PSNR of two ``(L, H, W)`` shadings."""
-    a = np.asarray(reference, dtype=np.float64)
-    b = np.asarray(test, dtype=np.float64)
+    a = np.asarray(reference)
+    b = np.asarray(test)
     if a.shape != b.shape:
         raise ValueError(f"shading_error: shapes differ, {a.shape} and {b.shape}")
-    d = (a - b).reshape(a.shape[0], -1)
-    rmse = np.sqrt(np.mean(d * d, axis=1))
+    squares = np.empty(a.shape[0], np.float64)
+    absolute = np.empty(a.shape[0], np.float64)
+    for index in range(a.shape[0]):  # one light at a time: no (L, H, W) float64 copies
+        d = (a[index] - b[index]).astype(np.float64).reshape(-1)
+        squares[index] = np.dot(d, d) / max(d.size, 1)
+        absolute[index] = np.mean(np.abs(d)) if d.size else 0.0
+    rmse = np.sqrt(squares)
     with np.errstate(divide="ignore"):
         psnr = np.where(rmse > 0, -20.0 * np.log10(np.where(rmse > 0, rmse, 1.0)), np.inf)
-    return ShadingError(rmse, np.mean(np.abs(d), axis=1), psnr)
+    return ShadingError(rmse, absolute, psnr)

@@ -1,27 +1,123 @@
-"""Contact sheets: labelled panels in a grid, labels composited with "over".
+"""Contact sheets as arrays: the grid, label boxes composited with "over", colour-bar ramps.
 
 Everything here works on *display-linear* RGB in ``[0, 1]`` (the output of
-:func:`envtool.core.render.scene.tone_map`); encode the sheet with
-:func:`envtool.core.render.scene.display_to_srgb8` to write it.
+:func:`envtool.core.render.scene.tone_map`). The glyphs of the labels come from
+the I/O layer (:mod:`envtool.io.sheets` renders them with OpenImageIO's
+``render_text``) as coverage masks; this module only places and composites them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from envtool.core.render.blend import over
-from envtool.core.render.text import CELL_HEIGHT, text_mask
 
-__all__ = ["label_panel", "contact_sheet", "error_heat", "downsample_to"]
+__all__ = [
+    "LABEL_BACKING",
+    "LABEL_INK",
+    "SheetLayout",
+    "sheet_layout",
+    "label_font_size",
+    "composite_label",
+    "colour_bar_ramp",
+    "downsample_to",
+    "as_panel",
+]
 
-#: straight-alpha RGBA of the strip behind a label and of the label text
-LABEL_BACKING = (0.0, 0.0, 0.0, 0.6)
+#: straight-alpha RGBA of the box behind a label, and the RGB of the label text
+LABEL_BACKING = (0.0, 0.0, 0.0, 0.65)
 LABEL_INK = (1.0, 1.0, 1.0)
 
 
-def _rgb(panel) -> np.ndarray:
+class SheetLayout(NamedTuple):
+    """Where the cells of a contact sheet go.
+
+    Attributes
+    ----------
+    height, width : int
+        Size of the whole sheet in pixels.
+    cell_height, cell_width : int
+    origins : tuple of (row, column) pairs
+        Top-left pixel of each cell, row by row.
+    header_height : int
+        Pixels reserved above the grid (for the title).
+    gap : int
+    """
+
+    height: int
+    width: int
+    cell_height: int
+    cell_width: int
+    origins: tuple[tuple[int, int], ...]
+    header_height: int
+    gap: int
+
+
+def sheet_layout(
+    count: int,
+    cell_height: int,
+    cell_width: int,
+    *,
+    columns: int,
+    gap: int = 4,
+    header_height: int = 0,
+) -> SheetLayout:
+    """Lay out ``count`` cells of one size in a grid, row by row, under a header.
+
+    Parameters
+    ----------
+    count : int, >= 1
+    cell_height, cell_width : int, >= 1
+    columns : int
+        Cells per row (fewer when there are fewer cells).
+    gap : int
+        Pixels between cells and around the sheet.
+    header_height : int
+        Pixels above the grid (the title; the gap below it is added here).
+
+    Returns
+    -------
+    SheetLayout
+        ``width = gap + columns (cell_width + gap)``, ``height = gap + header +
+        rows (cell_height + gap)`` with ``header = header_height + gap`` when
+        there is a header.
+    """
+    if count < 1:
+        raise ValueError("a contact sheet needs at least one cell")
+    if cell_height < 1 or cell_width < 1:
+        raise ValueError(f"cells must be at least 1x1 pixels, got {cell_width}x{cell_height}")
+    columns = max(1, min(int(columns), int(count)))
+    rows = -(-int(count) // columns)
+    header = header_height + gap if header_height > 0 else 0
+    origins = tuple(
+        (gap + header + r * (cell_height + gap), gap + c * (cell_width + gap))
+        for r, c in (divmod(i, columns) for i in range(count))
+    )
+    return SheetLayout(
+        height=gap + header + rows * (cell_height + gap),
+        width=gap + columns * (cell_width + gap),
+        cell_height=int(cell_height),
+        cell_width=int(cell_width),
+        origins=origins,
+        header_height=int(header_height),
+        gap=int(gap),
+    )
+
+
+def label_font_size(cell_width: int) -> int:
+    """Font size in pixels for the labels of cells ``cell_width`` wide.
+
+    One twenty-fourth of the cell width, at least 11 px (the smallest size
+    DroidSans stays legible at) and at most 28 px: a 512-pixel view gets 21 px,
+    a 256-pixel one 11 px.
+    """
+    return int(min(28, max(11, round(cell_width / 24))))
+
+
+def as_panel(panel) -> np.ndarray:
+    """A panel as ``(H, W, 3)`` float32 RGB: grey is repeated, alpha dropped."""
     p = np.asarray(panel, dtype=np.float32)
     if p.ndim == 2:
         p = p[..., None]
@@ -30,135 +126,63 @@ def _rgb(panel) -> np.ndarray:
             f"a panel must be (H, W), (H, W, 1), (H, W, 3) or (H, W, 4), got {p.shape}"
         )
     if p.shape[-1] == 1:
-        p = np.repeat(p, 3, axis=-1)
+        return np.repeat(p, 3, axis=-1)
     return p[..., :3]
 
 
-def label_panel(panel, label: str, *, scale: int = 1) -> np.ndarray:
-    """Write ``label`` into the top-left corner of a panel.
+def composite_label(panel, coverage, *, top: int = 0, left: int = 0, pad: int = 3) -> np.ndarray:
+    """Put a label's glyphs on a dark box over a panel, both with Porter-Duff "over".
 
     Parameters
     ----------
-    panel : array_like, shape ``(H, W)``, ``(H, W, 1)``, ``(H, W, 3)`` or ``(H, W, 4)``
-        Display-linear values (alpha, if any, is ignored: the panel is opaque).
-    label : str
-    scale : int
-        Font scale (7 scale pixels high).
+    panel : array_like, shape ``(H, W, 3)``, float, display-linear
+    coverage : array_like, shape ``(h, w)``, float in ``[0, 1]``
+        Glyph coverage of the label text (1 is ink).
+    top, left : int
+        Where the box starts in the panel.
+    pad : int
+        Box margin around the text.
 
     Returns
     -------
     ndarray, shape ``(H, W, 3)``, float32
-        The panel with a translucent dark strip (``LABEL_BACKING``) and white
-        text, each composited with :func:`envtool.core.render.blend.over` (strip
-        first, text on top: back to front). Text that does not fit is cut off.
+        ``LABEL_BACKING`` over the panel in a box ``h + 2 pad`` by ``w + 2 pad``,
+        then ``LABEL_INK`` at alpha ``coverage`` over that (back to front; Porter
+        and Duff 1984). Whatever does not fit in the panel is not drawn (the
+        callers size and wrap the text to fit).
     """
-    rgb = _rgb(panel)
-    height, width = rgb.shape[:2]
-    rgba = np.concatenate([rgb, np.ones((height, width, 1), np.float32)], axis=-1)
-    if not label:
-        return rgb.copy()
-    mask = text_mask(label, scale=scale)
-    pad = scale
-    strip_h = min(CELL_HEIGHT * scale + pad, height)
-    strip_w = min(mask.shape[1] + 2 * pad, width)
-    rgba[:strip_h, :strip_w] = over(np.asarray(LABEL_BACKING, np.float32), rgba[:strip_h, :strip_w])
-    mh = min(mask.shape[0], height - pad)
-    mw = min(mask.shape[1], width - pad)
-    if mh > 0 and mw > 0:
+    out = as_panel(panel).copy()
+    mask = np.asarray(coverage, dtype=np.float32)
+    height, width = out.shape[:2]
+    box_bottom = min(height, top + mask.shape[0] + 2 * pad)
+    box_right = min(width, left + mask.shape[1] + 2 * pad)
+    if box_bottom <= top or box_right <= left:
+        return out
+    rgba = np.concatenate([out, np.ones((height, width, 1), np.float32)], axis=-1)
+    box = rgba[top:box_bottom, left:box_right]
+    box[:] = over(np.asarray(LABEL_BACKING, np.float32), box)
+    y0, x0 = top + pad, left + pad
+    mh, mw = max(0, min(mask.shape[0], height - y0)), max(0, min(mask.shape[1], width - x0))
+    if mh and mw:
         ink = np.empty((mh, mw, 4), np.float32)
         ink[..., :3] = LABEL_INK
-        ink[..., 3] = mask[:mh, :mw]
-        region = rgba[pad : pad + mh, pad : pad + mw]
-        rgba[pad : pad + mh, pad : pad + mw] = over(ink, region)
-    return rgba[..., :3]
+        ink[..., 3] = np.clip(mask[:mh, :mw], 0.0, 1.0)
+        region = rgba[y0 : y0 + mh, x0 : x0 + mw]
+        region[:] = over(ink, region)
+    return rgba[..., :3].copy()
 
 
-def contact_sheet(
-    panels: Sequence[np.ndarray],
-    labels: Sequence[str] | None = None,
-    *,
-    columns: int = 4,
-    gap: int = 4,
-    background: float = 0.18,
-    label_scale: int = 1,
-    title: str = "",
-) -> np.ndarray:
-    """Arrange labelled panels in a grid, row by row.
-
-    Parameters
-    ----------
-    panels : sequence of arrays, each ``(H_k, W_k[, C])``, float
-        Display-linear panels; smaller panels are placed top-left in a cell
-        the size of the largest.
-    labels : sequence of str, optional
-        One label per panel.
-    columns : int
-        Panels per row (fewer when there are fewer panels).
-    gap : int
-        Pixels between cells and around the sheet.
-    background : float
-        Display-linear grey between the panels.
-    label_scale : int
-        Font scale of the labels (and of the title).
-    title : str
-        A line of text above the grid.
+def colour_bar_ramp(width: int, height: int = 1) -> np.ndarray:
+    """The values of a horizontal colour bar: ``0`` at the left pixel centre to ``1`` at the right.
 
     Returns
     -------
-    ndarray, shape ``(H, W, 3)``, float32, display-linear
+    ndarray, shape ``(height, width)``, float32
+        Column ``i`` holds ``i / (width - 1)`` (0 everywhere when ``width`` is 1).
     """
-    if not panels:
-        raise ValueError("contact_sheet needs at least one panel")
-    labels = list(labels) if labels is not None else [""] * len(panels)
-    if len(labels) != len(panels):
-        raise ValueError(f"{len(panels)} panels but {len(labels)} labels")
-    cells = [label_panel(p, lab, scale=label_scale) for p, lab in zip(panels, labels, strict=True)]
-    cell_h = max(c.shape[0] for c in cells)
-    cell_w = max(c.shape[1] for c in cells)
-    columns = max(1, min(int(columns), len(cells)))
-    rows = -(-len(cells) // columns)
-    title_h = (CELL_HEIGHT * label_scale + gap) if title else 0
-    sheet = np.full(
-        (gap + title_h + rows * (cell_h + gap), gap + columns * (cell_w + gap), 3),
-        background,
-        dtype=np.float32,
-    )
-    if title:
-        mask = text_mask(title, scale=label_scale)[:, : sheet.shape[1] - gap]
-        region = sheet[gap : gap + mask.shape[0], gap : gap + mask.shape[1]]
-        region[:] = region * (1 - mask[..., None]) + mask[..., None] * np.float32(1.0)
-    for index, cell in enumerate(cells):
-        r, c = divmod(index, columns)
-        y = gap + title_h + r * (cell_h + gap)
-        x = gap + c * (cell_w + gap)
-        sheet[y : y + cell.shape[0], x : x + cell.shape[1]] = cell
-    return sheet
-
-
-def error_heat(error, *, vmax: float = 1.0) -> np.ndarray:
-    """Colour an error map black -> red -> yellow -> white.
-
-    Parameters
-    ----------
-    error : array_like, shape ``(H, W)``, float, >= 0
-    vmax : float
-        The error shown as white.
-
-    Returns
-    -------
-    ndarray, shape ``(H, W, 3)``, float32, display-linear
-        With ``e = clip(error / vmax, 0, 1)``: red ``min(3 e, 1)``, green
-        ``clip(3 e - 1, 0, 1)``, blue ``clip(3 e - 2, 0, 1)``. NaN is shown
-        as magenta.
-    """
-    e = np.asarray(error, dtype=np.float32)
-    nan = np.isnan(e)
-    e = np.clip(np.nan_to_num(e, nan=0.0) / np.float32(vmax), 0.0, 1.0)
-    rgb = np.stack(
-        [np.minimum(3 * e, 1), np.clip(3 * e - 1, 0, 1), np.clip(3 * e - 2, 0, 1)], axis=-1
-    )
-    rgb[nan] = (1.0, 0.0, 1.0)
-    return rgb.astype(np.float32)
+    width, height = int(width), int(height)
+    ramp = np.linspace(0.0, 1.0, width, dtype=np.float32) if width > 1 else np.zeros(1, np.float32)
+    return np.broadcast_to(ramp, (height, width)).copy()
 
 
 def downsample_to(panel, size: int) -> np.ndarray:

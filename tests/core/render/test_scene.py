@@ -1,4 +1,4 @@
-"""Tests of the software renderer: camera, mirror sphere, tone mapping, sheets, text."""
+"""Tests of the software renderer: camera, mirror sphere, tone mapping, sheet layout."""
 
 import sys
 
@@ -11,8 +11,13 @@ from envtool.core.render import mesh as rm
 from envtool.core.render import normals as rn
 from envtool.core.render import raster as rr
 from envtool.core.render import scene as render
-from envtool.core.render.sheet import contact_sheet, downsample_to, error_heat, label_panel
-from envtool.core.render.text import CELL_WIDTH, text_mask, text_width
+from envtool.core.render.sheet import (
+    colour_bar_ramp,
+    composite_label,
+    downsample_to,
+    label_font_size,
+    sheet_layout,
+)
 
 ASSETS = _ASSETS_ROOT
 
@@ -180,42 +185,47 @@ def test_psnr_db_analytic():
 # ------------------------------------------------------------- sheets, text
 
 
-def test_text_mask_sizes_and_glyphs():
-    assert text_width("AB") == 2 * CELL_WIDTH - 1
-    m = text_mask("1", scale=2)
-    assert m.shape == (14, 10)
-    assert m[:, 4:6].sum() == 7 * 4  # the stem of "1" is one font column, all 7 rows
-    assert np.array_equal(text_mask("a"), text_mask("A"))
-    assert text_mask("~").sum() == 5 + 5 + 2 * 5  # missing glyph: hollow box
-    assert text_mask("").shape == (7, 0)
-
-
-def test_label_is_composited_with_over():
+def test_label_box_and_ink_are_composited_with_over():
     panel = np.full((40, 80, 3), 0.5, np.float32)
-    out = label_panel(panel, "I")
-    # behind the label: black at alpha 0.6 over grey 0.5 = 0.4 * 0.5
-    assert out[0, 0] == pytest.approx([0.2, 0.2, 0.2])
-    # ink: white at alpha 1 over the strip
-    assert out[1, 2].tolist() == [1.0, 1.0, 1.0]
-    assert out[30, 50].tolist() == [0.5, 0.5, 0.5]  # untouched
-    assert label_panel(np.zeros((1, 1)), "TOO LONG").shape == (1, 1, 3)  # 1x1 panel
+    coverage = np.zeros((6, 10), np.float32)
+    coverage[2, 3] = 1.0
+    coverage[4, 5] = 0.5
+    out = composite_label(panel, coverage, top=1, left=2, pad=2)
+    # the box: black at alpha 0.65 over grey 0.5 = 0.35 * 0.5
+    assert out[1, 2] == pytest.approx([0.175] * 3)
+    assert out[1 + 6 + 3, 2 + 10 + 3] == pytest.approx([0.175] * 3)  # last box pixel
+    assert out[1 + 6 + 4, 2] == pytest.approx([0.5] * 3)  # below the box: untouched
+    assert out[0, 0] == pytest.approx([0.5] * 3)
+    # full ink: white; half ink: white at 0.5 over the box
+    assert out[1 + 2 + 2, 2 + 2 + 3].tolist() == [1.0, 1.0, 1.0]
+    assert out[1 + 2 + 4, 2 + 2 + 5] == pytest.approx([0.5 * 1.0 + 0.5 * 0.175] * 3)
+    # a box larger than the panel is cut at the panel's edge, never wraps around
+    tiny = composite_label(np.zeros((3, 3)), np.ones((8, 8), np.float32))
+    assert tiny.shape == (3, 3, 3)
 
 
-def test_contact_sheet_layout():
-    panels = [np.full((10, 20, 3), v, np.float32) for v in (0.1, 0.2, 0.3)]
-    sheet = contact_sheet(panels, columns=2, gap=2)
-    assert sheet.shape == (2 + 2 * 12, 2 + 2 * 22, 3)
-    assert sheet[2, 2].tolist() == pytest.approx([0.1] * 3)
-    assert sheet[14, 24].tolist() == pytest.approx([0.18] * 3)  # empty fourth cell
+def test_sheet_layout_places_cells_row_by_row_under_the_header():
+    layout = sheet_layout(3, 10, 20, columns=2, gap=2)
+    assert (layout.height, layout.width) == (2 + 2 * 12, 2 + 2 * 22)
+    assert layout.origins == ((2, 2), (2, 24), (14, 2))
+    titled = sheet_layout(3, 10, 20, columns=2, gap=2, header_height=7)
+    assert titled.height == layout.height + 7 + 2
+    assert titled.origins[0] == (2 + 7 + 2, 2)
+    assert sheet_layout(2, 5, 5, columns=9).width == 4 + 2 * 9  # never more columns than cells
     with pytest.raises(ValueError):
-        contact_sheet([])
+        sheet_layout(0, 10, 10, columns=1)
 
 
-def test_error_heat_ramp_and_nan():
-    out = error_heat(np.array([[0.0, 1 / 3, 2 / 3, 1.0, 5.0, np.nan]]))
-    np.testing.assert_allclose(
-        out[0], [[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 1, 1], [1, 0, 1]], atol=1e-6
-    )
+def test_label_font_size_grows_with_the_cell_and_stays_legible():
+    assert label_font_size(64) == 11 and label_font_size(256) == 11
+    assert label_font_size(512) == 21 and label_font_size(4096) == 28
+
+
+def test_colour_bar_ramp_runs_from_zero_to_one():
+    ramp = colour_bar_ramp(5, 2)
+    assert ramp.shape == (2, 5)
+    np.testing.assert_allclose(ramp[1], [0, 0.25, 0.5, 0.75, 1.0])
+    assert colour_bar_ramp(1).tolist() == [[0.0]]
 
 
 def test_core_render_does_not_import_click():
@@ -225,8 +235,7 @@ def test_core_render_does_not_import_click():
     code = (
         "import sys, envtool.core.render.scene, envtool.core.render.sheet,"
         " envtool.core.render.blend,"
-        " envtool.core.render.normals, envtool.core.render.raster, envtool.core.render.mesh,"
-        " envtool.core.render.text;"
+        " envtool.core.render.normals, envtool.core.render.raster, envtool.core.render.mesh;"
         "print('click' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -438,6 +447,26 @@ def test_normal_mapping_through_frames_flat_map_equals_plain_lambert_and_flipped
         *args, frames.tangents.reshape(-1, 3, 4), mesh.uvs[mesh.faces], bumps, cam
     )
     assert a.shading.tobytes() == good.shading.tobytes()  # deterministic
+
+
+def test_two_sided_lighting_lights_the_back_of_a_quad_as_the_front():
+    # a unit quad in z = 0 facing +z, a flat normal map, seen from both sides
+    positions = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], np.float64)
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    normals = np.broadcast_to([0.0, 0.0, 1.0], (2, 3, 3))
+    tangents = np.broadcast_to([1.0, 0.0, 0.0, 1.0], (2, 3, 4))
+    uvs = (positions[faces][..., :2] + 1) / 2
+    flat_map = np.broadcast_to([0.0, 0.0, 1.0], (4, 4, 3))
+    front = render.Camera(eye=(0.0, 0.0, 4.0), width=32, height=32)
+    back = render.Camera(eye=(0.0, 0.0, -4.0), width=32, height=32)
+    args = (positions, faces, normals, tangents, uvs, flat_map)
+    seen_front = rm.render_normal_mapped(*args, front, light=(0, 0, 1), ambient=0.0)
+    seen_back = rm.render_normal_mapped(*args, back, light=(0, 0, -1), ambient=0.0)
+    lit_back = rm.render_normal_mapped(*args, back, light=(0, 0, -1), ambient=0.0, two_sided=True)
+    assert seen_front.shading[seen_front.mask] == pytest.approx(1.0)  # n . l = 1
+    assert seen_back.mask.sum() == seen_front.mask.sum() > 50
+    assert seen_back.shading[seen_back.mask].max() == 0.0  # one-sided: the back is black
+    assert lit_back.shading[lit_back.mask] == pytest.approx(1.0)  # reversed frame: n . l = 1
 
 
 def test_frame_lines_are_composited_over_the_picture():
