@@ -62,7 +62,9 @@ def flip_error(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, n
     -----
     ``ImageBufAlgo.FLIP_diff(ref, test, hdr=0)`` with OpenImageIO's default
     viewing condition (pixels per degree) and no tone mapping (the inputs are
-    already tone mapped).
+    already tone mapped). Images over two megapixels are compared in bands of
+    512 rows with 48 rows of context on each side, so memory stays bounded;
+    the map is the one of the whole image.
 
     References
     ----------
@@ -70,15 +72,38 @@ def flip_error(reference: np.ndarray, test: np.ndarray) -> tuple[float, float, n
     M. D. Fairchild, "FLIP: A Difference Evaluator for Alternating Images",
     Proc. ACM Comput. Graph. Interact. Tech. 3(2), 2020.
     """
+    reference = np.ascontiguousarray(reference, dtype=np.float32)
+    test = np.ascontiguousarray(test, dtype=np.float32)
+    height, width = reference.shape[:2]
+    if height * width <= _FLIP_BAND_PIXELS or height <= _FLIP_BAND_ROWS + 2 * _FLIP_MARGIN:
+        error_map = _flip_map(reference, test)
+    else:
+        error_map = np.empty((height, width), np.float32)
+        for start in range(0, height, _FLIP_BAND_ROWS):
+            stop = min(height, start + _FLIP_BAND_ROWS)
+            low, high = max(0, start - _FLIP_MARGIN), min(height, stop + _FLIP_MARGIN)
+            band = _flip_map(reference[low:high], test[low:high])
+            error_map[start:stop] = band[start - low : stop - low]
+    return float(error_map.mean(dtype=np.float64)), float(error_map.max()), error_map
+
+
+#: images above this many pixels are compared in bands of rows: OpenImageIO's FLIP
+#: holds about 140 bytes per pixel while it runs
+_FLIP_BAND_PIXELS = 1 << 21
+_FLIP_BAND_ROWS = 512
+#: rows of context above and below each band: more than the radius of FLIP's widest
+#: filter at OpenImageIO's default 67 pixels per degree (about 10 pixels), so every
+#: band row sees what it would see in the whole image
+_FLIP_MARGIN = 48
+
+
+def _flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     import OpenImageIO as oiio
 
-    ref_buf = oiio.ImageBuf(np.ascontiguousarray(reference, dtype=np.float32))
-    test_buf = oiio.ImageBuf(np.ascontiguousarray(test, dtype=np.float32))
-    result = oiio.ImageBufAlgo.FLIP_diff(ref_buf, test_buf, hdr=0)
+    result = oiio.ImageBufAlgo.FLIP_diff(oiio.ImageBuf(reference), oiio.ImageBuf(test), hdr=0)
     if result.has_error:  # pragma: no cover - OpenImageIO failure
         raise InvalidInputError(f"FLIP failed: {result.geterror()}")
-    error_map = np.asarray(result.get_pixels(oiio.FLOAT))[..., 0].astype(np.float32)
-    return float(error_map.mean()), float(error_map.max()), error_map
+    return np.asarray(result.get_pixels(oiio.FLOAT))[..., 0].astype(np.float32)
 
 
 def magma(values, *, vmax: float = 1.0) -> np.ndarray:

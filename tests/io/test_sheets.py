@@ -89,3 +89,19 @@ def test_canvas_places_labelled_panels_and_writes_the_same_bytes(tmp_path):
     assert paths[0].read_bytes() == paths[1].read_bytes()
     back = read_image(paths[0], colorspace="data").pixels
     assert np.array_equal(np.rint(back * 255).astype(np.uint8), canvas.pixels)
+
+
+def test_flip_in_bands_of_rows_gives_the_map_of_the_whole_image(monkeypatch):
+    import envtool.io.sheets as sheets
+
+    rng = np.random.default_rng(2)
+    a = rng.random((600, 300, 3), dtype=np.float32)
+    b = np.clip(a + 0.05 * rng.standard_normal(a.shape).astype(np.float32), 0, 1)
+    whole = sheets.flip_error(a, b)
+    monkeypatch.setattr(sheets, "_FLIP_BAND_PIXELS", 1)
+    monkeypatch.setattr(sheets, "_FLIP_BAND_ROWS", 100)
+    banded = sheets.flip_error(a, b)
+    assert np.array_equal(banded[2], whole[2])  # 48 rows of context: exactly the same
+    assert banded[0] == pytest.approx(whole[0], rel=1e-6) and banded[1] == whole[1]
+    monkeypatch.setattr(sheets, "_FLIP_MARGIN", 2)  # too little context shows at the seams
+    assert np.abs(sheets.flip_error(a, b)[2] - whole[2]).max() > 1e-3

@@ -125,7 +125,7 @@ def camera_rays(camera: Camera) -> np.ndarray:
     Returns
     -------
     ndarray, shape ``(height, width, 3)``, float32, read-only
-        Cached per camera (the last few cameras are kept).
+        Cached per camera (the last few cameras of up to a megapixel are kept).
 
     Notes
     -----
@@ -134,10 +134,20 @@ def camera_rays(camera: Camera) -> np.ndarray:
     ``(a h (2 (j + 1/2) / width - 1), h (1 - 2 (i + 1/2) / height), -1)``,
     normalised and rotated by :attr:`Camera.rotation`.
     """
+    if camera.width * camera.height > _CACHED_RAY_PIXELS:
+        return _camera_rays(camera)  # a large view's rays are not kept after it is drawn
     try:
         return _cached_camera_rays(camera)
     except TypeError:  # a camera built with lists is not hashable: no caching
         return _camera_rays(camera)
+
+
+#: pixels per band of rows in :func:`render_mirror_sphere`
+_BAND_PIXELS = 1 << 18
+
+#: cameras with more pixels than this are not cached (8 cached 4096-pixel views
+#: would hold 1.6 GB of rays)
+_CACHED_RAY_PIXELS = 1 << 20
 
 
 @functools.lru_cache(maxsize=8)
@@ -265,15 +275,25 @@ def render_mirror_sphere(
     ``r = 2 (n . v) n - v``, ``v = -d``. The sphere reflects no other object.
     """
     dirs = camera_rays(camera)
-    t, hit = intersect_sphere(camera.eye, dirs, centre, radius)
-    env_dirs = dirs.copy()
-    if hit.any():
-        # only the pixels on the sphere need the reflection (in float64)
-        d = dirs[hit].astype(np.float64)
-        points = np.asarray(camera.eye, dtype=np.float64) + t[hit][:, None] * d
-        normals = unit_vectors(points - np.asarray(centre, dtype=np.float64))
-        env_dirs[hit] = unit_vectors(reflect(d, normals))
-    radiance = np.asarray(lookup(env_dirs), dtype=np.float32)
+    height, width = dirs.shape[:2]
+    env_dirs = np.array(dirs, dtype=np.float32)
+    hit = np.zeros((height, width), dtype=bool)
+    radiance = None
+    rows = max(1, _BAND_PIXELS // max(width, 1))
+    for start in range(0, height, rows):
+        band = slice(start, start + rows)
+        t, band_hit = intersect_sphere(camera.eye, dirs[band], centre, radius)
+        hit[band] = band_hit
+        if band_hit.any():
+            # only the pixels on the sphere need the reflection (in float64)
+            d = dirs[band][band_hit].astype(np.float64)
+            points = np.asarray(camera.eye, dtype=np.float64) + t[band_hit][:, None] * d
+            normals = unit_vectors(points - np.asarray(centre, dtype=np.float64))
+            env_dirs[band][band_hit] = unit_vectors(reflect(d, normals))
+        values = np.asarray(lookup(env_dirs[band]), dtype=np.float32)
+        if radiance is None:
+            radiance = np.empty((height, width, values.shape[-1]), dtype=np.float32)
+        radiance[band] = values
     return MirrorSphereRender(radiance, hit, env_dirs)
 
 

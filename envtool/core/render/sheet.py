@@ -158,18 +158,20 @@ def composite_label(panel, coverage, *, top: int = 0, left: int = 0, pad: int = 
     box_right = min(width, left + mask.shape[1] + 2 * pad)
     if box_bottom <= top or box_right <= left:
         return out
-    rgba = np.concatenate([out, np.ones((height, width, 1), np.float32)], axis=-1)
-    box = rgba[top:box_bottom, left:box_right]
-    box[:] = over(np.asarray(LABEL_BACKING, np.float32), box)
-    y0, x0 = top + pad, left + pad
-    mh, mw = max(0, min(mask.shape[0], height - y0)), max(0, min(mask.shape[1], width - x0))
+    # only the box is composited (opaque panel: alpha 1 under it)
+    box = out[top:box_bottom, left:box_right]
+    rgba = np.concatenate([box, np.ones((*box.shape[:2], 1), np.float32)], axis=-1)
+    rgba = over(np.asarray(LABEL_BACKING, np.float32), rgba)
+    y0, x0 = pad, pad
+    mh = max(0, min(mask.shape[0], rgba.shape[0] - y0))
+    mw = max(0, min(mask.shape[1], rgba.shape[1] - x0))
     if mh and mw:
         ink = np.empty((mh, mw, 4), np.float32)
         ink[..., :3] = LABEL_INK
         ink[..., 3] = np.clip(mask[:mh, :mw], 0.0, 1.0)
-        region = rgba[y0 : y0 + mh, x0 : x0 + mw]
-        region[:] = over(ink, region)
-    return rgba[..., :3].copy()
+        rgba[y0 : y0 + mh, x0 : x0 + mw] = over(ink, rgba[y0 : y0 + mh, x0 : x0 + mw])
+    box[:] = rgba[..., :3]
+    return out
 
 
 def colour_bar_ramp(width: int, height: int = 1) -> np.ndarray:
