@@ -11,6 +11,11 @@ Measured per view at 512 x 512 (best of ``--repeat`` runs, wall clock, one proce
 * a 20,000-triangle torus through the z-buffer rasteriser, normal-mapped
   through envtool's MikkTSpace frames, with and without the frame lines
   (target <= 2 s per view).
+
+Then whole ``envtool preview`` processes (wall time and peak RSS from
+``os.wait4``, median of ``--repeat`` runs): ``preview normals`` of the 2K
+Metal08 pair (target <= 6 s and 700 MiB), and ``preview cube`` and ``preview
+tangents`` beside the renders they show (target: at most 2x their sum).
 """
 
 from __future__ import annotations
@@ -19,6 +24,10 @@ import argparse
 import datetime
 import os
 import platform
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,7 +35,8 @@ import numpy as np
 from _machine import cpu_model  # benchmarks/ is on sys.path when run as a script
 
 ROOT = Path(__file__).resolve().parents[1]
-ASSETS = ROOT / ".." / "shared" / "assets"
+ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS") or ROOT / ".." / "shared" / "assets")
+METAL = ASSETS / "height_normal" / "cc0textures_Metal08_2K"
 HDRI = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
 OUTPUT = ROOT / "docs" / "_perf_preview.md"
 
@@ -38,6 +48,28 @@ def best_of(function, repeat: int) -> float:
         function()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+def whole_process(args: list[str], repeat: int) -> tuple[float, float]:
+    """Median wall seconds and median peak RSS (MiB) of ``python -m envtool ARGS``."""
+    times, peaks = [], []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        child = subprocess.Popen(
+            [sys.executable, "-m", "envtool", *args],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        _, status, usage = os.wait4(child.pid, 0)
+        times.append(time.perf_counter() - start)
+        if status != 0:
+            raise SystemExit(f"envtool {' '.join(args)} failed ({status})")
+        peaks.append(usage.ru_maxrss / 1024)
+    return statistics.median(times), statistics.median(peaks)
+
+
+def load() -> str:
+    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def machine() -> str:
@@ -164,12 +196,84 @@ def main() -> None:
         )
     )
 
+    render_load = load()
+    process_rows = []
+    with tempfile.TemporaryDirectory() as folder:
+        from envtool.core.conventions import FACE_TOKENS
+        from envtool.io.images import write_image
+
+        for token, face in zip(FACE_TOKENS, faces, strict=True):
+            write_image(Path(folder) / f"c_{token}.exr", face, float_type="float")
+        cube = str(Path(folder) / "c_{face}.exr")
+        sheet = str(Path(folder) / "sheet.png")
+        # the renders the sheet shows, in one process: six cube views at 512
+        shown = sum(
+            best_of(
+                lambda view=view: render.display_to_srgb8(
+                    render.tone_map(
+                        render.render_mirror_sphere(
+                            lambda d: sample_cube(faces, d, padded=padded),
+                            render.view_camera(view, size=args.size),
+                        ).radiance
+                    )
+                ),
+                args.repeat,
+            )
+            for view in render.PREVIEW_VIEWS
+        )
+        seconds, mib = whole_process(
+            ["preview", "cube", cube, "--size", str(args.size), "-o", sheet], args.repeat
+        )
+        process_rows.append(
+            (f"preview cube, 512 cube, six {args.size} views, sheet", seconds, mib, shown)
+        )
+        obj = Path(folder) / "torus.obj"
+        lines_obj = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
+        lines_obj += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
+        lines_obj += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
+        lines_obj += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in f) for f in mesh.faces]
+        obj.write_text("\n".join(lines_obj) + "\n")
+        shown = 3 * best_of(lambda: torus_view(True), args.repeat) + best_of(
+            lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
+            args.repeat,
+        )
+        seconds, mib = whole_process(
+            ["preview", "tangents", str(obj), "--size", str(args.size), "-o", sheet], args.repeat
+        )
+        process_rows.append(
+            (
+                f"preview tangents, torus OBJ ({triangles} triangles), three views",
+                seconds,
+                mib,
+                shown,
+            )
+        )
+        if (METAL / "Metal08_nrm.jpg").exists():
+            seconds, mib = whole_process(
+                [
+                    "preview",
+                    "normals",
+                    str(METAL / "Metal08_nrm.jpg"),
+                    "--height",
+                    str(METAL / "Metal08_disp.jpg"),
+                    "--normal-convention",
+                    "directx",
+                    "-o",
+                    sheet,
+                ],
+                args.repeat,
+            )
+            process_rows.append(
+                ("preview normals, Metal08 2K pair (2048x2048)", seconds, mib, None)
+            )
+
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",
         f"### `envtool preview` renderer ({args.size} x {args.size} per view)",
         "",
-        f"Machine: {machine()}. Date: {datetime.date.today().isoformat()}. "
-        f"Best of {args.repeat} runs, wall clock, one process.",
+        f"Machine: {machine()}, 24 GiB. Date: {datetime.date.today().isoformat()}. "
+        f"Load average (1, 5, 15 min) {render_load}. Best of {args.repeat} runs, wall clock, "
+        "one process.",
         "",
         "| render | seconds per view | target | met |",
         "|---|---:|---:|:---:|",
@@ -178,6 +282,29 @@ def main() -> None:
         met = "" if target is None else ("yes" if seconds <= target else "**no**")
         target_text = "" if target is None else f"<= {target:g}"
         lines.append(f"| {name} | {seconds:.3f} | {target_text} | {met} |")
+    lines += [
+        "",
+        "#### Whole `envtool preview` processes",
+        "",
+        f"Median of {args.repeat} runs of `python -m envtool ...` (wall time; peak RSS from "
+        f"`os.wait4`). Load average after the runs: {load()}. Renders shown: the best-of "
+        "time of the renders on the sheet in one process (six cube views; three torus views "
+        "with frame lines plus the MikkTSpace frames). Targets: at most 2x the renders shown; "
+        "`preview normals` of a 2K pair at most 6 s and 700 MiB.",
+        "",
+        "| preview | seconds | peak MiB | renders shown (s) | ratio | met |",
+        "|---|---:|---:|---:|---:|:---:|",
+    ]
+    for name, seconds, mib, shown in process_rows:
+        if shown is None:
+            met = "yes" if seconds <= 6.0 and mib <= 700 else "**no**"
+            lines.append(f"| {name} | {seconds:.2f} | {mib:.0f} |  |  | {met} |")
+        else:
+            ratio = seconds / shown
+            met = "yes" if ratio <= 2.0 else "**no**"
+            lines.append(
+                f"| {name} | {seconds:.2f} | {mib:.0f} | {shown:.2f} | {ratio:.2f} | {met} |"
+            )
     text = "\n".join(lines) + "\n"
     args.output.write_text(text)
     print(text)

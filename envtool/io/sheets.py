@@ -22,8 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from envtool.core.render import sheet as core_sheet
-from envtool.core.render.scene import display_to_srgb8
-from envtool.errors import InvalidInputError, ParameterError
+from envtool.errors import ImageIOError, InvalidInputError, ParameterError
 
 __all__ = [
     "FONT",
@@ -34,7 +33,12 @@ __all__ = [
     "text_coverage",
     "SheetCanvas",
     "check_sheet_path",
+    "encode_srgb8",
 ]
+
+#: zlib level of sheet PNGs: 3 writes a 1.5-megapixel sheet in a third of the time
+#: level 6 takes, 10% larger
+PNG_COMPRESSION = 3
 
 #: the font OpenImageIO's wheel bundles (share/fonts/OpenImageIO/DroidSans.ttf)
 FONT = "DroidSans"
@@ -137,6 +141,36 @@ def magma(values, *, vmax: float = 1.0) -> np.ndarray:
     rgb = np.asarray(mapped.get_pixels(oiio.FLOAT), dtype=np.float32).reshape(*v.shape, 3)
     rgb[nan] = NAN_COLOUR
     return rgb
+
+
+def encode_srgb8(display) -> np.ndarray:
+    """Display-linear values to 8-bit sRGB by OpenImageIO's ``colorconvert``.
+
+    Parameters
+    ----------
+    display : array_like, shape ``(H, W, 3)`` (or a scalar), float in ``[0, 1]``
+
+    Returns
+    -------
+    ndarray of uint8, same shape
+        The sRGB curve (IEC 61966-2-1) of OpenImageIO's built-in colour
+        configuration, rounded to 8 bits: within one code value of
+        :func:`envtool.core.render.scene.display_to_srgb8` (equal for all but
+        about 0.05% of values), without importing colour-science (a second).
+    """
+    import OpenImageIO as oiio
+
+    values = np.asarray(display, dtype=np.float32)
+    shape = values.shape
+    block = np.ascontiguousarray(np.clip(np.nan_to_num(values, nan=0.0), 0.0, 1.0))
+    if block.ndim < 3:
+        block = block.reshape(1, -1, 1)
+    converted = oiio.ImageBufAlgo.colorconvert(
+        oiio.ImageBuf(block), "lin_rec709_scene", "srgb_rec709_scene"
+    )
+    if converted.has_error:  # pragma: no cover - OpenImageIO failure
+        raise InvalidInputError(f"sRGB encoding failed: {converted.geterror()}")
+    return np.asarray(converted.get_pixels(oiio.UINT8), dtype=np.uint8).reshape(shape)
 
 
 @functools.lru_cache(maxsize=32)
@@ -273,7 +307,7 @@ class SheetCanvas:
         self.layout = core_sheet.sheet_layout(
             count, cell_height, cell_width, columns=columns, gap=gap, header_height=header
         )
-        grey = display_to_srgb8(np.float32(background))
+        grey = encode_srgb8(np.float32(background))
         self.pixels = np.full((self.layout.height, self.layout.width, 3), grey, dtype=np.uint8)
         if lines:
             mask = text_coverage(lines, self.title_fontsize)
@@ -282,7 +316,7 @@ class SheetCanvas:
             mask = mask[: region.shape[0], : region.shape[1], None]
             ink = np.float32(self.TITLE_INK)
             under = np.float32(background)
-            region[:] = display_to_srgb8(ink * mask + under * (1 - mask))
+            region[:] = encode_srgb8(ink * mask + under * (1 - mask))
 
     @staticmethod
     def estimate_bytes(count: int, cell_height: int, cell_width: int) -> int:
@@ -310,7 +344,7 @@ class SheetCanvas:
         if scale_bar is not None:
             rgb = self._scale_bar(rgb, *scale_bar, pad=pad)
         top, left = self.layout.origins[index]
-        self.pixels[top : top + height, left : left + width] = display_to_srgb8(rgb)
+        self.pixels[top : top + height, left : left + width] = encode_srgb8(rgb)
 
     def _scale_bar(self, rgb: np.ndarray, vmax: float, name: str, *, pad: int) -> np.ndarray:
         height, width = rgb.shape[:2]
@@ -355,19 +389,25 @@ class SheetCanvas:
 
     def write(self, path: str | os.PathLike) -> None:
         """Write the sheet as an 8-bit sRGB PNG (atomically, no timestamp)."""
-        from envtool.io.images import _write_with_oiio
+        import OpenImageIO as oiio
+
+        from envtool.io.atomic import atomic_path
 
         target = check_sheet_path(path)
-        _write_with_oiio(
-            target,
-            self.pixels,
-            "uint8",
-            kind="png",
-            compression=None,
-            colorspace="srgb",
-            alpha_channel=None,
-            float_output=False,
-        )
+        height, width = self.pixels.shape[:2]
+        spec = oiio.ImageSpec(width, height, 3, "uint8")
+        spec.attribute("DateTime", "")  # no timestamp: byte-identical rewrites
+        spec.attribute("oiio:ColorSpace", "srgb_rec709_scene")
+        spec.attribute("png:compressionLevel", PNG_COMPRESSION)
+        with atomic_path(target) as temporary:
+            output = oiio.ImageOutput.create(temporary)
+            ok = output is not None and output.open(temporary, spec)
+            ok = ok and output.write_image(self.pixels)
+            message = "" if ok or output is None else output.geterror()
+            closed = output is not None and output.close()
+            if not (ok and closed):
+                first = (message or oiio.geterror() or "unknown error").splitlines()[0]
+                raise ImageIOError(f"writing the sheet failed: {first}", path=str(target))
 
 
 def _ink(rgb: np.ndarray, mask: np.ndarray, top: int) -> np.ndarray:

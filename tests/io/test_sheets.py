@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 
 from envtool.core.render.scene import display_to_srgb8
-from envtool.io.sheets import SheetCanvas, flip_error, magma, text_coverage, text_width, wrap_text
+from envtool.io.sheets import (
+    SheetCanvas,
+    encode_srgb8,
+    flip_error,
+    magma,
+    text_coverage,
+    text_width,
+    wrap_text,
+)
 
 
 def test_flip_error_is_zero_for_identical_images_and_grows_with_difference():
@@ -43,6 +51,14 @@ def test_magma_shows_the_published_colours_once_encoded_to_srgb():
     assert np.all(np.diff(luminance[0]) > 0)  # magma's lightness rises monotonically
 
 
+def test_srgb8_encoding_by_openimageio_agrees_with_the_iec_curve():
+    x = np.linspace(0, 1, 4096, dtype=np.float32).reshape(64, 64, 1).repeat(3, axis=-1)
+    got = encode_srgb8(x).astype(int)
+    reference = display_to_srgb8(x).astype(int)  # colour-science's IEC 61966-2-1
+    assert np.abs(got - reference).max() <= 1 and np.mean(got != reference) < 0.005
+    assert encode_srgb8(np.float32([0.0, 0.18, 1.0, 2.0])).tolist() == [0, 118, 255, 255]
+
+
 def test_text_is_rendered_by_openimageio_in_proportional_glyphs():
     assert text_width("WWWW", 20) > 2 * text_width("iiii", 20) > 0  # DroidSans, not a fixed cell
     assert text_width("envtool", 24) > text_width("envtool", 12)
@@ -74,11 +90,11 @@ def test_canvas_places_labelled_panels_and_writes_the_same_bytes(tmp_path):
     canvas.place(2, magma(np.full((64, 96), 0.5, np.float32)), "error", scale_bar=(1.0, "FLIP"))
     top, left = canvas.layout.origins[0]
     grey = display_to_srgb8(np.float32(0.25))
-    assert canvas.pixels[top + 40, left + 50].tolist() == [grey] * 3  # below the label
-    assert canvas.pixels[top + 2, left + 2].tolist() != [grey] * 3  # the label's box
+    assert np.abs(canvas.pixels[top + 40, left + 50].astype(int) - grey).max() <= 1  # no label
+    assert canvas.pixels[top + 2, left + 2].max() < grey - 20  # the label's dark box
     empty = canvas.layout.origins[1]
     background = display_to_srgb8(np.float32(0.18))
-    assert canvas.pixels[empty[0] + 30, empty[1] + 30].tolist() == [background] * 3
+    assert np.abs(canvas.pixels[empty[0] + 30, empty[1] + 30].astype(int) - background).max() <= 1
     # the scale bar runs dark to light along the bottom of the error panel
     top, left = canvas.layout.origins[2]
     bar_row = canvas.pixels[top + 64 - 20 : top + 64, left : left + 96].astype(int).sum(axis=-1)

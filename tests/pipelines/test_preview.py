@@ -63,7 +63,7 @@ def test_auto_exposure_puts_the_median_on_middle_grey_and_exposure_overrides(con
     top, left = (4 + report.sheet_pixels.shape[0] - 4 - 2 * 36, 4)  # first cell, first row
     centre = report.sheet_pixels[top + 30, left + 16]  # below the label
     expected = display_to_srgb8(np.float32(2.0 * 2**report.exposure_ev))
-    assert centre.tolist() == [expected] * 3  # 2.0 shown as 0.18 (to 1/100 stop)
+    assert np.abs(centre.astype(int) - expected).max() <= 1  # 2.0 shown as 0.18 (1/100 stop)
     given = envtool.preview_cube(constant_cube, size=32, exposure=1.0, make_sheet=True)
     assert given.exposure_rule == "given" and given.exposure_ev == 1.0
     assert given.sheet_pixels[top + 30, left + 16].tolist() == [255] * 3  # 4.0 clips
