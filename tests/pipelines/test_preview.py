@@ -131,3 +131,22 @@ def test_memory_estimates_above_the_limit_are_refused_before_any_work(
     assert not sheet.exists()
     monkeypatch.setattr(common, "MEMORY_LIMIT_BYTES", 6 * 2**30)
     assert common.MEMORY_LIMIT_BYTES > 4096 * 4096 * 160 + 18 * 4100 * 4100 * 3  # the CLI's max
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "[1, 2]",  # a top-level list
+        '{"asset": {"version": "2.0"}, "scene": 5, "scenes": [{"nodes": []}]}',  # no scene 5
+        '{"asset": {"version": "2.0"}, "buffers": [{"uri": "data:;base64,@@", "byteLength": 4}]}',
+        "{not json",
+    ],
+)
+def test_malformed_gltf_gives_one_line_and_no_sheet(tmp_path, text):
+    mesh = tmp_path / "bad.gltf"
+    mesh.write_text(text)
+    sheet = tmp_path / "sheet.png"
+    result = CliRunner().invoke(cli, ["preview", "tangents", str(mesh), "-o", str(sheet)])
+    assert result.exit_code == 1, result.output
+    assert len(result.stderr.strip().splitlines()) == 1 and "bad.gltf" in result.stderr
+    assert "Traceback" not in result.output and not sheet.exists()
