@@ -263,8 +263,35 @@ def main() -> None:
                 ],
                 args.repeat,
             )
+            from envtool.core.normals.height import height_to_normals
+            from envtool.core.render import normals as rn
+            from envtool.pipelines.preview.common import read_normal_map
+
+            normals = read_normal_map(METAL / "Metal08_nrm.jpg", "directx")
+            heights = read_image(METAL / "Metal08_disp.jpg", colorspace="data").pixels[..., 0]
+            k = rn.fit_strength(heights, normals).kx
+            torus_camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=256)
+
+            def torus_wearing(texture):
+                return render_mesh.render_normal_mapped(
+                    mesh.positions,
+                    mesh.faces,
+                    frames.normals.reshape(-1, 3, 3),
+                    frames.tangents.reshape(-1, 3, 4),
+                    mesh.uvs[mesh.faces],
+                    texture,
+                    torus_camera,
+                )
+
+            shown = (
+                best_of(lambda: rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k), 1)
+                + best_of(lambda: rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS), 1)
+                + best_of(lambda: torus_wearing(normals), 1)
+                + best_of(lambda: torus_wearing(height_to_normals(heights, strength=k)), 1)
+            )
+            del normals, heights
             process_rows.append(
-                ("preview normals, Metal08 2K pair (2048x2048)", seconds, mib, None)
+                ("preview normals, Metal08 2K pair (2048x2048)", seconds, mib, shown)
             )
 
     lines = [
@@ -289,22 +316,22 @@ def main() -> None:
         f"Median of {args.repeat} runs of `python -m envtool ...` (wall time; peak RSS from "
         f"`os.wait4`). Load average after the runs: {load()}. Renders shown: the best-of "
         "time of the renders on the sheet in one process (six cube views; three torus views "
-        "with frame lines plus the MikkTSpace frames). Targets: at most 2x the renders shown; "
+        "with frame lines plus the MikkTSpace frames; the displaced and the normal-mapped "
+        "shadings under four lights plus the two tori). Targets: at most 2x the renders shown; "
         "`preview normals` of a 2K pair at most 6 s and 700 MiB.",
         "",
         "| preview | seconds | peak MiB | renders shown (s) | ratio | met |",
         "|---|---:|---:|---:|---:|:---:|",
     ]
     for name, seconds, mib, shown in process_rows:
-        if shown is None:
-            met = "yes" if seconds <= 6.0 and mib <= 700 else "**no**"
-            lines.append(f"| {name} | {seconds:.2f} | {mib:.0f} |  |  | {met} |")
-        else:
-            ratio = seconds / shown
-            met = "yes" if ratio <= 2.0 else "**no**"
-            lines.append(
-                f"| {name} | {seconds:.2f} | {mib:.0f} | {shown:.2f} | {ratio:.2f} | {met} |"
-            )
+        ratio = seconds / shown
+        met = ratio <= 2.0
+        if name.startswith("preview normals"):
+            met = met and seconds <= 6.0 and mib <= 700
+        met_text = "yes" if met else "**no**"
+        lines.append(
+            f"| {name} | {seconds:.2f} | {mib:.0f} | {shown:.2f} | {ratio:.2f} | {met_text} |"
+        )
     text = "\n".join(lines) + "\n"
     args.output.write_text(text)
     print(text)
