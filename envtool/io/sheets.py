@@ -36,9 +36,9 @@ __all__ = [
     "encode_srgb8",
 ]
 
-#: zlib level of sheet PNGs: 3 writes a 1.5-megapixel sheet in a third of the time
-#: level 6 takes, 10% larger
-PNG_COMPRESSION = 3
+#: zlib level of sheet PNGs: 1 writes a 1.7-megapixel sheet in a quarter of the
+#: time level 6 takes, 17% larger
+PNG_COMPRESSION = 1
 
 #: the font OpenImageIO's wheel bundles (share/fonts/OpenImageIO/DroidSans.ttf)
 FONT = "DroidSans"

@@ -227,20 +227,21 @@ def fit_strength(height, normals) -> StrengthFit:
         1.0 where the height has no slope. Texels with ``n_z <= 0.05`` are left
         out.
     """
-    h = _as_height(height)
-    n = np.asarray(normals)[..., :3]
+    h = _as_height(height).astype(np.float32)
+    n = np.asarray(normals, dtype=np.float32)[..., :3]
     if n.shape[:2] != h.shape:
         raise ValueError(f"fit_strength: height {h.shape} and normals {n.shape[:2]} differ")
-    gx = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) / 2
-    gy = (np.roll(h, 1, axis=0) - np.roll(h, -1, axis=0)) / 2
+    # float32 arrays, float64 sums (numpy's pairwise summation)
+    gx = (np.roll(h, -1, axis=1) - np.roll(h, 1, axis=1)) * np.float32(0.5)
+    gy = (np.roll(h, 1, axis=0) - np.roll(h, -1, axis=0)) * np.float32(0.5)
     ok = n[..., 2] > 0.05
-    nz = np.where(ok, n[..., 2], 1.0).astype(np.float64)
+    nz = np.where(ok, n[..., 2], np.float32(1.0))
     sx, sy = -n[..., 0] / nz, -n[..., 1] / nz
 
     def fit(s, g):
-        g = np.where(ok, g, 0.0)
-        den = float(np.sum(g * g))
-        return float(np.sum(s * g) / den) if den > 0 else 1.0
+        g = np.where(ok, g, np.float32(0.0))
+        den = float(np.sum(g * g, dtype=np.float64))
+        return float(np.sum(s * g, dtype=np.float64) / den) if den > 0 else 1.0
 
     return StrengthFit(fit(sx, gx), fit(sy, gy))
 
@@ -270,10 +271,11 @@ def shading_error(reference, test) -> ShadingError:
         raise ValueError(f"shading_error: shapes differ, {a.shape} and {b.shape}")
     squares = np.empty(a.shape[0], np.float64)
     absolute = np.empty(a.shape[0], np.float64)
-    for index in range(a.shape[0]):  # one light at a time: no (L, H, W) float64 copies
-        d = (a[index] - b[index]).astype(np.float64).reshape(-1)
-        squares[index] = np.dot(d, d) / max(d.size, 1)
-        absolute[index] = np.mean(np.abs(d)) if d.size else 0.0
+    for index in range(a.shape[0]):  # one light at a time, float64 sums of float32 terms
+        d = np.subtract(a[index], b[index], dtype=np.float32).reshape(-1)
+        count = max(d.size, 1)
+        squares[index] = np.sum(d * d, dtype=np.float64) / count
+        absolute[index] = np.sum(np.abs(d), dtype=np.float64) / count
     rmse = np.sqrt(squares)
     with np.errstate(divide="ignore"):
         psnr = np.where(rmse > 0, -20.0 * np.log10(np.where(rmse > 0, rmse, 1.0)), np.inf)

@@ -199,8 +199,9 @@ def downsample_to(panel, size: int) -> np.ndarray:
     -------
     ndarray, float32
         The mean of each ``f x f`` block with ``f = ceil(max(H, W) / size)``
-        (rows and columns beyond a multiple of ``f`` are dropped); the panel
-        itself (as float32) when it already fits.
+        (rows and columns beyond a multiple of ``f`` are dropped; float32 sums of
+        at most a few hundred terms); the panel itself (as float32) when it
+        already fits.
     """
     p = np.asarray(panel, dtype=np.float32)
     f = max(1, -(-max(p.shape[0], p.shape[1]) // int(size)))
@@ -208,8 +209,5 @@ def downsample_to(panel, size: int) -> np.ndarray:
         return p
     h, w = (p.shape[0] // f) * f, (p.shape[1] // f) * f
     p = p[:h, :w]
-    return (
-        p.reshape(h // f, f, w // f, f, *p.shape[2:])
-        .mean(axis=(1, 3), dtype=np.float64)
-        .astype(np.float32)
-    )
+    blocks = p.reshape(h // f, f, w // f, f, *p.shape[2:])
+    return blocks.sum(axis=(1, 3), dtype=np.float32) * np.float32(1.0 / (f * f))

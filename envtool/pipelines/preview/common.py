@@ -55,15 +55,16 @@ def auto_exposure_ev(radiance: np.ndarray) -> float:
     -------
     float
         ``log2(0.18 / median(Y))`` in stops, with ``Y`` the Rec. 709 luminance of
-        the finite texels (every texel counts once), rounded to 1/100 stop; 0 when
+        the finite texels (every texel counts once; a regular subsample of at
+        most 2^18 texels of larger sources), rounded to 1/100 stop; 0 when
         the median is not positive (a black or empty source). The rule of a
         camera's averaging meter (and of Reinhard et al. 2002's key value):
         the typical texel lands on the 18% grey card, highlights above it clip
         or roll off with the tone curve.
     """
     values = np.asarray(radiance, dtype=np.float32).reshape(-1, radiance.shape[-1])[:, :3]
-    # a regular subsample of at most 4M texels keeps it fast; the median barely moves
-    step = max(1, values.shape[0] // 4_000_000)
+    # a regular subsample of at most 2^18 texels keeps it fast; the median barely moves
+    step = max(1, values.shape[0] // (1 << 18))
     luminance = values[::step] @ _LUMA
     luminance = luminance[np.isfinite(luminance)]
     if luminance.size == 0:

@@ -16,8 +16,9 @@ from envtool.pipelines.report import json_number
 __all__ = ["PreviewNormalsReport", "preview_normals", "FLIP_MAX_SIDE"]
 
 #: FLIP is computed on the shadings box-filtered to at most this many pixels a
-#: side (OpenImageIO's FLIP costs about 0.5 s per megapixel on two cores)
-FLIP_MAX_SIDE = 1024
+#: side: what a 512-pixel view of the map shows (OpenImageIO's FLIP costs about
+#: half a second per megapixel on two cores; four lights at 2K would take 8 s)
+FLIP_MAX_SIDE = 512
 
 #: bytes per texel of the maps while they are compared (measured on a 2K pair,
 #: rounded up), and per panel pixel of the sheet
@@ -202,10 +203,17 @@ def preview_normals(
         strengths = (fit.kx,)
     lights = rn.DEFAULT_LIGHTS
     flat = rn.normal_map_shading(normals, lights)
-    flat_small = [core_sheet.downsample_to(flat[i], size) for i in range(len(lights))]
-    flat_flip = [
-        _grey(core_sheet.downsample_to(flat[i], FLIP_MAX_SIDE)) for i in range(len(lights))
-    ]
+
+    def shrink(shading):
+        """The shading at FLIP's resolution, and at the panel's (from the first when they nest)."""
+        for_flip = core_sheet.downsample_to(shading, FLIP_MAX_SIDE)
+        nested = size <= FLIP_MAX_SIDE and shading.shape[0] % for_flip.shape[0] == 0
+        panel = core_sheet.downsample_to(for_flip if nested else shading, size)
+        return for_flip, panel
+
+    shrunk = [shrink(shading) for shading in flat]
+    flat_flip = [_grey(for_flip) for for_flip, _ in shrunk]
+    flat_small = [panel for _, panel in shrunk]
     flip_resolution = [int(flat_flip[0].shape[1]), int(flat_flip[0].shape[0])]
     records, geometry_panels, flip_panels = [], [], []
     total = len(strengths) + 1
@@ -214,8 +222,8 @@ def preview_normals(
         err = rn.shading_error(geometry, flat)
         per_light, panels, maps = [], [], []
         for index, light in enumerate(lights):
-            reference = _grey(core_sheet.downsample_to(geometry[index], FLIP_MAX_SIDE))
-            flip_mean, _, flip_map = flip_error(reference, flat_flip[index])
+            geometry_flip, geometry_panel = shrink(geometry[index])
+            flip_mean, _, flip_map = flip_error(_grey(geometry_flip), flat_flip[index])
             per_light.append(
                 {
                     "light": light.name,
@@ -227,7 +235,7 @@ def preview_normals(
                 }
             )
             if make_sheet:
-                panels.append(core_sheet.downsample_to(geometry[index], size))
+                panels.append(geometry_panel)
                 maps.append(core_sheet.downsample_to(flip_map, size))
         records.append(
             {
