@@ -83,29 +83,51 @@ def camera_light(camera) -> np.ndarray:
 
 
 def _mesh_with_tangents(path: str):
-    """Positions, faces, per-vertex normals and UVs, and the file's TANGENT (or None)."""
+    """Positions, faces, per-vertex normals and UVs (v up), and the file's TANGENT (or None).
+
+    A glTF file is read once through :func:`envtool.io.gltf.read_triangles` (the one
+    flattener, hardened against malformed files); other formats by
+    :func:`envtool.io.meshes.load_mesh`.
+    """
     from envtool.core.tangents.mikktspace import angle_weighted_normals
     from envtool.errors import MeshIOError
-    from envtool.io.meshes import GLTF_EXTENSIONS, load_mesh, read_gltf
+    from envtool.io.gltf import GLTF_EXTENSIONS, read_triangles
+    from envtool.io.meshes import load_mesh
 
-    mesh = load_mesh(path)
     file_tangents = None
     if str(path).lower().endswith(GLTF_EXTENSIONS):
-        prims = read_gltf(path)
-        if all("TANGENT" in p.attributes for p in prims):
+        prims = read_triangles(path)
+        if not prims:
+            raise MeshIOError("the file has no triangle primitives", path=str(path))
+        counts = [len(p.attributes["POSITION"]) for p in prims]
+        offsets = np.cumsum([0, *counts[:-1]])
+        positions = np.concatenate([p.attributes["POSITION"] for p in prims])
+        faces = np.concatenate([p.faces + o for p, o in zip(prims, offsets, strict=True)])
+        has = {
+            name: all(name in p.attributes for p in prims)
+            for name in ("NORMAL", "TEXCOORD_0", "TANGENT")
+        }
+        normals = np.concatenate([p.attributes["NORMAL"] for p in prims]) if has["NORMAL"] else None
+        uvs = None
+        if has["TEXCOORD_0"]:
+            uvs = np.concatenate([p.attributes["TEXCOORD_0"] for p in prims])
+            uvs = np.stack([uvs[:, 0], 1.0 - uvs[:, 1]], axis=1)  # glTF v down -> v up
+        if has["TANGENT"]:
             file_tangents = np.concatenate([p.attributes["TANGENT"] for p in prims])
-    if mesh.uvs is None:
+    else:
+        mesh = load_mesh(path)
+        positions, faces, normals, uvs = mesh.positions, mesh.faces, mesh.normals, mesh.uvs
+    if uvs is None:
         raise MeshIOError(
             "the mesh has no UVs, so it cannot wear a normal map; give it UVs "
             "(envtool tangents can unwrap it)",
             path=str(path),
         )
-    if mesh.faces.shape[0] == 0:
+    if faces.shape[0] == 0:
         raise MeshIOError("the mesh has no triangles", path=str(path))
-    normals = mesh.normals
     if normals is None:
-        normals = angle_weighted_normals(mesh.positions, mesh.faces)
-    return mesh.positions, mesh.faces, normals, mesh.uvs, file_tangents
+        normals = angle_weighted_normals(positions, faces)
+    return positions, faces, normals, uvs, file_tangents
 
 
 def preview_tangents(
