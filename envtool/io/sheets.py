@@ -143,34 +143,48 @@ def magma(values, *, vmax: float = 1.0) -> np.ndarray:
     return rgb
 
 
+#: levels of the sRGB encoding table: quantising to 1/65535 first moves a code
+#: value by at most 0.03 (the curve's steepest slope is 12.92 near black)
+_SRGB_LEVELS = 65536
+
+
+@functools.lru_cache(maxsize=1)
+def _srgb_table() -> np.ndarray:
+    """8-bit sRGB codes of ``i / 65535``, by OpenImageIO's ``colorconvert``."""
+    import OpenImageIO as oiio
+
+    levels = np.linspace(0.0, 1.0, _SRGB_LEVELS, dtype=np.float32).reshape(1, -1, 1)
+    converted = oiio.ImageBufAlgo.colorconvert(
+        oiio.ImageBuf(np.ascontiguousarray(levels)), "lin_rec709_scene", "srgb_rec709_scene"
+    )
+    if converted.has_error:  # pragma: no cover - OpenImageIO failure
+        raise InvalidInputError(f"sRGB encoding failed: {converted.geterror()}")
+    table = np.asarray(converted.get_pixels(oiio.UINT8), dtype=np.uint8).reshape(-1)
+    table.setflags(write=False)
+    return table
+
+
 def encode_srgb8(display) -> np.ndarray:
-    """Display-linear values to 8-bit sRGB by OpenImageIO's ``colorconvert``.
+    """Display-linear values to 8-bit sRGB with OpenImageIO's sRGB curve.
 
     Parameters
     ----------
-    display : array_like, shape ``(H, W, 3)`` (or a scalar), float in ``[0, 1]``
+    display : array_like, any shape, float in ``[0, 1]``
+        (clipped; NaN is 0)
 
     Returns
     -------
     ndarray of uint8, same shape
-        The sRGB curve (IEC 61966-2-1) of OpenImageIO's built-in colour
-        configuration, rounded to 8 bits: within one code value of
-        :func:`envtool.core.render.scene.display_to_srgb8` (equal for all but
-        about 0.05% of values), without importing colour-science (a second).
+        The code OpenImageIO's ``colorconvert`` (its built-in colour
+        configuration, IEC 61966-2-1) gives ``round(65535 x) / 65535``, looked up
+        in a table: within one code value of
+        :func:`envtool.core.render.scene.display_to_srgb8` (equal for all but about
+        0.1% of values), without importing colour-science (a second of start-up)
+        and ten times faster than converting each panel.
     """
-    import OpenImageIO as oiio
-
     values = np.asarray(display, dtype=np.float32)
-    shape = values.shape
-    block = np.ascontiguousarray(np.clip(np.nan_to_num(values, nan=0.0), 0.0, 1.0))
-    if block.ndim < 3:
-        block = block.reshape(1, -1, 1)
-    converted = oiio.ImageBufAlgo.colorconvert(
-        oiio.ImageBuf(block), "lin_rec709_scene", "srgb_rec709_scene"
-    )
-    if converted.has_error:  # pragma: no cover - OpenImageIO failure
-        raise InvalidInputError(f"sRGB encoding failed: {converted.geterror()}")
-    return np.asarray(converted.get_pixels(oiio.UINT8), dtype=np.uint8).reshape(shape)
+    index = np.clip(np.nan_to_num(values, nan=0.0), 0.0, 1.0) * np.float32(_SRGB_LEVELS - 1)
+    return _srgb_table()[np.rint(index).astype(np.uint16)]
 
 
 @functools.lru_cache(maxsize=32)
