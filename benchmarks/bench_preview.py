@@ -41,18 +41,33 @@ HDRI = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
 OUTPUT = ROOT / "docs" / "_perf_preview.md"
 
 
-def best_of(function, repeat: int) -> float:
+def best_of(function, repeat: int, clock=time.perf_counter) -> float:
     times = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         function()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return min(times)
 
 
-def whole_process(args: list[str], repeat: int) -> tuple[float, float]:
-    """Median wall seconds and median peak RSS (MiB) of ``python -m envtool ARGS``."""
-    times, peaks = [], []
+def wall_and_cpu(function, repeat: int) -> tuple[float, float]:
+    """Best-of wall seconds and best-of CPU seconds (this process) of ``function()``."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        function()
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - start_cpu)
+    return min(walls), min(cpus)
+
+
+def add(*pairs: tuple[float, float]) -> tuple[float, float]:
+    return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
+
+
+def whole_process(args: list[str], repeat: int) -> tuple[float, float, float]:
+    """Median wall seconds, CPU seconds (user + system) and peak RSS (MiB) of ``envtool ARGS``."""
+    times, cpus, peaks = [], [], []
     for _ in range(repeat):
         start = time.perf_counter()
         child = subprocess.Popen(
@@ -65,7 +80,8 @@ def whole_process(args: list[str], repeat: int) -> tuple[float, float]:
         if status != 0:
             raise SystemExit(f"envtool {' '.join(args)} failed ({status})")
         peaks.append(usage.ru_maxrss / 1024)
-    return statistics.median(times), statistics.median(peaks)
+        cpus.append(usage.ru_utime + usage.ru_stime)
+    return statistics.median(times), statistics.median(cpus), statistics.median(peaks)
 
 
 def load() -> str:
@@ -206,50 +222,49 @@ def main() -> None:
             write_image(Path(folder) / f"c_{token}.exr", face, float_type="float")
         cube = str(Path(folder) / "c_{face}.exr")
         sheet = str(Path(folder) / "sheet.png")
+
         # the renders the sheet shows, in one process: six cube views at 512
-        shown = sum(
-            best_of(
-                lambda view=view: render.display_to_srgb8(
-                    render.tone_map(
-                        render.render_mirror_sphere(
-                            lambda d: sample_cube(faces, d, padded=padded),
-                            render.view_camera(view, size=args.size),
-                        ).radiance
-                    )
-                ),
-                args.repeat,
+        def cube_render(view):
+            camera = render.view_camera(view, size=args.size)
+            out = render.render_mirror_sphere(
+                lambda d: sample_cube(faces, d, padded=padded), camera
             )
-            for view in render.PREVIEW_VIEWS
+            return render.display_to_srgb8(render.tone_map(out.radiance))
+
+        shown = add(
+            *(
+                wall_and_cpu(lambda view=view: cube_render(view), args.repeat)
+                for view in render.PREVIEW_VIEWS
+            )
         )
-        seconds, mib = whole_process(
+        process = whole_process(
             ["preview", "cube", cube, "--size", str(args.size), "-o", sheet], args.repeat
         )
-        process_rows.append(
-            (f"preview cube, 512 cube, six {args.size} views, sheet", seconds, mib, shown)
-        )
+        process_rows.append((f"preview cube, 512 cube, six {args.size} views", process, shown))
         obj = Path(folder) / "torus.obj"
         lines_obj = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
         lines_obj += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
         lines_obj += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
         lines_obj += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in f) for f in mesh.faces]
         obj.write_text("\n".join(lines_obj) + "\n")
-        shown = 3 * best_of(lambda: torus_view(True), args.repeat) + best_of(
-            lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
-            args.repeat,
+        view = wall_and_cpu(lambda: torus_view(True), args.repeat)
+        shown = add(
+            view,
+            view,
+            view,
+            wall_and_cpu(
+                lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
+                args.repeat,
+            ),
         )
-        seconds, mib = whole_process(
+        process = whole_process(
             ["preview", "tangents", str(obj), "--size", str(args.size), "-o", sheet], args.repeat
         )
         process_rows.append(
-            (
-                f"preview tangents, torus OBJ ({triangles} triangles), three views",
-                seconds,
-                mib,
-                shown,
-            )
+            (f"preview tangents, torus OBJ ({triangles} triangles), three views", process, shown)
         )
         if (METAL / "Metal08_nrm.jpg").exists():
-            seconds, mib = whole_process(
+            process = whole_process(
                 [
                     "preview",
                     "normals",
@@ -283,16 +298,16 @@ def main() -> None:
                     torus_camera,
                 )
 
-            shown = (
-                best_of(lambda: rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k), 1)
-                + best_of(lambda: rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS), 1)
-                + best_of(lambda: torus_wearing(normals), 1)
-                + best_of(lambda: torus_wearing(height_to_normals(heights, strength=k)), 1)
+            shown = add(
+                wall_and_cpu(
+                    lambda: rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k), 1
+                ),
+                wall_and_cpu(lambda: rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS), 1),
+                wall_and_cpu(lambda: torus_wearing(normals), 1),
+                wall_and_cpu(lambda: torus_wearing(height_to_normals(heights, strength=k)), 1),
             )
             del normals, heights
-            process_rows.append(
-                ("preview normals, Metal08 2K pair (2048x2048)", seconds, mib, shown)
-            )
+            process_rows.append(("preview normals, Metal08 2K pair (2048x2048)", process, shown))
 
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",
@@ -313,24 +328,27 @@ def main() -> None:
         "",
         "#### Whole `envtool preview` processes",
         "",
-        f"Median of {args.repeat} runs of `python -m envtool ...` (wall time; peak RSS from "
-        f"`os.wait4`). Load average after the runs: {load()}. Renders shown: the best-of "
+        f"Median of {args.repeat} runs of `python -m envtool ...` (wall time; CPU time, user + "
+        f"system, and peak RSS from `os.wait4`; the CPU time is what the load on the shared "
+        f"machine changes least). Load average after the runs: {load()}. Renders shown: the best-of "
         "time of the renders on the sheet in one process (six cube views; three torus views "
         "with frame lines plus the MikkTSpace frames; the displaced and the normal-mapped "
         "shadings under four lights plus the two tori). Targets: at most 2x the renders shown; "
         "`preview normals` of a 2K pair at most 6 s and 700 MiB.",
         "",
-        "| preview | seconds | peak MiB | renders shown (s) | ratio | met |",
-        "|---|---:|---:|---:|---:|:---:|",
+        "| preview | wall s | CPU s | peak MiB | renders shown: wall s | CPU s "
+        "| ratio: wall | CPU | met |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|:---:|",
     ]
-    for name, seconds, mib, shown in process_rows:
-        ratio = seconds / shown
-        met = ratio <= 2.0
+    for name, (seconds, cpu, mib), (shown_wall, shown_cpu) in process_rows:
+        ratio_wall, ratio_cpu = seconds / shown_wall, cpu / shown_cpu
+        met_text = "2x: " + ("yes" if ratio_wall <= 2.0 else "**no**")
         if name.startswith("preview normals"):
-            met = met and seconds <= 6.0 and mib <= 700
-        met_text = "yes" if met else "**no**"
+            budget = seconds <= 6.0 and mib <= 700
+            met_text += "; 6 s, 700 MiB: " + ("yes" if budget else "**no**")
         lines.append(
-            f"| {name} | {seconds:.2f} | {mib:.0f} | {shown:.2f} | {ratio:.2f} | {met_text} |"
+            f"| {name} | {seconds:.2f} | {cpu:.2f} | {mib:.0f} | {shown_wall:.2f} | "
+            f"{shown_cpu:.2f} | {ratio_wall:.2f} | {ratio_cpu:.2f} | {met_text} |"
         )
     text = "\n".join(lines) + "\n"
     args.output.write_text(text)
