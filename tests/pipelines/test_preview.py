@@ -150,3 +150,28 @@ def test_malformed_gltf_gives_one_line_and_no_sheet(tmp_path, text):
     assert result.exit_code == 1, result.output
     assert len(result.stderr.strip().splitlines()) == 1 and "bad.gltf" in result.stderr
     assert "Traceback" not in result.output and not sheet.exists()
+
+
+def test_the_progress_bar_waits_a_second_and_quiet_keeps_it_off(monkeypatch):
+    import io
+
+    from envtool.cli import preview as cli_preview
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    quiet = cli_preview._Progress(True, "preview cube")
+    quiet.start -= 5
+    quiet(1, 6)
+    assert quiet.bar is None
+    progress = cli_preview._Progress(False, "preview cube")
+    progress(1, 6)  # within the first second: nothing drawn
+    assert progress.bar is None and terminal.getvalue() == ""
+    progress.start -= 2
+    progress(3, 6)
+    progress(6, 6)
+    progress.close()
+    assert "preview cube" in terminal.getvalue() and "6/6" in terminal.getvalue()
