@@ -32,6 +32,9 @@ __all__ = ["preview"]
 
 _SIZE = click.IntRange(16, 4096)
 
+#: a warning names the clipped share of the views above this (0.1%, as convert does)
+CLIP_WARNING_FRACTION = 0.001
+
 
 def _exposure_option(command):
     return click.option(
@@ -183,6 +186,13 @@ def preview_cube(
                 f"{v['view']:<16}  PSNR {psnr:>6} dB  FLIP mean {v['flip_mean']:.4f}  "
                 f"max {v['flip_max']:.4f}"
             )
+    if report.clipped_fraction > CLIP_WARNING_FRACTION:
+        click.echo(
+            f"envtool: warning: {cube}: {100 * report.clipped_fraction:.1f}% of the views' "
+            f"pixels are white at {report.exposure_ev:+.2f} EV ({report.tonemap}); "
+            "--tonemap aces rolls highlights off, a lower --exposure keeps them",
+            err=True,
+        )
     if not report.passed:
         click.echo(
             f"envtool: error: {cube}: mean FLIP {report.worst_flip_mean:.4f} is above --max-flip "

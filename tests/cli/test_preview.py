@@ -128,7 +128,8 @@ def test_cli_gate_passes_a_correct_cube_and_fails_a_rotated_face(tmp_path, venic
     sheet = tmp_path / "bad.png"
     fail = runner.invoke(cli, [*args, bad, "--max-flip", "0.05", "-o", str(sheet)])
     assert fail.exit_code == 1
-    assert "above --max-flip" in fail.stderr and len(fail.stderr.splitlines()) == 1
+    errors = [line for line in fail.stderr.splitlines() if line.startswith("envtool: error")]
+    assert len(errors) == 1 and "above --max-flip" in errors[0]
     report = json.loads(fail.stdout)
     assert not report["passed"] and report["worst_flip_mean"] > 0.2
     assert sheet.exists()  # the sheet is written so that the failure can be looked at

@@ -175,3 +175,18 @@ def test_the_progress_bar_waits_a_second_and_quiet_keeps_it_off(monkeypatch):
     progress(6, 6)
     progress.close()
     assert "preview cube" in terminal.getvalue() and "6/6" in terminal.getvalue()
+
+
+def test_the_clipped_share_is_reported_and_warned_about(constant_cube):
+    assert envtool.preview_cube(constant_cube, size=16).clipped_fraction == 0.0  # 2.0 -> 0.18
+    assert envtool.preview_cube(constant_cube, size=16, exposure=1).clipped_fraction == 1.0
+    # Narkowicz's ACES fit reaches white only at 7.24: 4.0 still has a tone
+    rolled = envtool.preview_cube(constant_cube, size=16, exposure=1, tonemap="aces")
+    assert rolled.clipped_fraction == 0.0
+    white = envtool.preview_cube(constant_cube, size=16, exposure=2, tonemap="aces")
+    assert white.clipped_fraction == 1.0  # 8.0
+    runner = CliRunner()
+    loud = runner.invoke(cli, ["preview", "cube", constant_cube, "--size", "16", "--exposure", "1"])
+    assert loud.exit_code == 0 and "100.0% of the views' pixels are white" in loud.stderr
+    calm = runner.invoke(cli, ["preview", "cube", constant_cube, "--size", "16"])
+    assert calm.exit_code == 0 and calm.stderr == ""

@@ -38,6 +38,10 @@ class PreviewCubeReport:
     exposure_rule : {"auto", "given"}
         ``"auto"``: from the cube's median luminance (:func:`common.auto_exposure_ev`).
     tonemap : str
+    clipped_fraction : float
+        Share of the cube views' pixels whose brightest channel passes display
+        white after the exposure (with ``clip``; with ``aces``, where the curve
+        reaches 1): what the sheet shows as flat white.
     views : list of dict
         Per view: name, forward, and with a source ``psnr_db``, ``flip_mean``, ``flip_max``.
     worst_flip_mean : float or None
@@ -55,6 +59,7 @@ class PreviewCubeReport:
     exposure_ev: float
     exposure_rule: str
     tonemap: str
+    clipped_fraction: float
     views: list[dict[str, Any]]
     worst_flip_mean: float | None
     max_flip: float | None
@@ -70,6 +75,7 @@ class PreviewCubeReport:
             "exposure_ev": self.exposure_ev,
             "exposure_rule": self.exposure_rule,
             "tonemap": self.tonemap,
+            "clipped_fraction": self.clipped_fraction,
             "views": self.views,
             "worst_flip_mean": self.worst_flip_mean,
             "max_flip": self.max_flip,
@@ -221,13 +227,13 @@ def preview_cube(
         )
 
     views = []
+    clipped = 0
     for index, view in enumerate(views_shown):
         camera = render.view_camera(view, size=size)
-        shown = render.tone_map(
-            render.render_mirror_sphere(cube_lookup, camera).radiance,
-            exposure_ev=exposure_ev,
-            operator=tonemap,
-        )
+        radiance = render.render_mirror_sphere(cube_lookup, camera).radiance
+        clipped += _clipped_pixels(radiance, exposure_ev, tonemap)
+        shown = render.tone_map(radiance, exposure_ev=exposure_ev, operator=tonemap)
+        del radiance
         record: dict[str, Any] = {"view": view.name, "forward": list(view.forward)}
         if canvas is not None:
             canvas.place(index, shown, f"{view.name}: cube")
@@ -263,6 +269,7 @@ def preview_cube(
         if progress is not None:
             progress(index + 1, len(views_shown))
 
+    clipped_fraction = round(clipped / (len(views_shown) * size * size), 6)
     worst = max(v["flip_mean"] for v in views) if compare else None
     passed = max_flip is None or (worst is not None and worst <= max_flip)
     if canvas is not None and output is not None:
@@ -274,6 +281,7 @@ def preview_cube(
         exposure_ev=exposure_ev,
         exposure_rule="auto" if given_ev is None else "given",
         tonemap=tonemap,
+        clipped_fraction=clipped_fraction,
         views=views,
         worst_flip_mean=worst,
         max_flip=max_flip,
@@ -281,6 +289,18 @@ def preview_cube(
         sheet=None if output is None else os.fspath(output),
         sheet_pixels=None if canvas is None else canvas.pixels,
     )
+
+
+#: exposed values at and above which ``tone_map(..., operator="aces")`` shows white
+#: (Narkowicz's fit passes 1 at 7.2417 and stays above it)
+_ACES_WHITE = 7.2417
+
+
+def _clipped_pixels(radiance: np.ndarray, exposure_ev: float, tonemap: str) -> int:
+    """Pixels whose brightest channel the tone curve shows as display white."""
+    white = 1.0 if tonemap == "clip" else _ACES_WHITE
+    brightest = np.max(radiance, axis=-1) * np.float32(2.0**exposure_ev)
+    return int(np.count_nonzero(brightest >= white))
 
 
 def _cube_files(spec: str) -> list[str]:
