@@ -306,8 +306,34 @@ def main() -> None:
                 wall_and_cpu(lambda: torus_wearing(normals), 1),
                 wall_and_cpu(lambda: torus_wearing(height_to_normals(heights, strength=k)), 1),
             )
+            # the FLIP maps on the sheet: four lights at FLIP_MAX_SIDE, the torus pair
+            from envtool.core.render.sheet import downsample_to
+            from envtool.pipelines.preview.normals import FLIP_MAX_SIDE
+
+            geometry = rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k)
+            flat = rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS)
+            pairs = [
+                tuple(
+                    np.repeat(downsample_to(x[i], FLIP_MAX_SIDE)[..., None], 3, axis=-1)
+                    for x in (geometry, flat)
+                )
+                for i in range(len(rn.DEFAULT_LIGHTS))
+            ]
+            torus = np.repeat(torus_wearing(normals).shading[..., None], 3, axis=-1)
+            flip_maps = add(
+                *(wall_and_cpu(lambda a=a, b=b: flip_error(a, b), 1) for a, b in pairs),
+                wall_and_cpu(lambda: flip_error(torus, torus), 1),
+            )
+            del geometry, flat, pairs
             del normals, heights
             process_rows.append(("preview normals, Metal08 2K pair (2048x2048)", process, shown))
+            process_rows.append(
+                (
+                    "preview normals, the same, its FLIP maps counted as renders shown",
+                    process,
+                    add(shown, flip_maps),
+                )
+            )
 
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",
@@ -333,7 +359,8 @@ def main() -> None:
         f"machine changes least). Load average after the runs: {load()}. Renders shown: the best-of "
         "time of the renders on the sheet in one process (six cube views; three torus views "
         "with frame lines plus the MikkTSpace frames; the displaced and the normal-mapped "
-        "shadings under four lights plus the two tori). Targets: at most 2x the renders shown; "
+        "shadings under four lights plus the two tori; on the second normals row also the five "
+        "FLIP maps the sheet shows). Targets: at most 2x the renders shown; "
         "`preview normals` of a 2K pair at most 6 s and 700 MiB.",
         "",
         "| preview | wall s | CPU s | peak MiB | renders shown: wall s | CPU s "
