@@ -18,8 +18,8 @@ import numpy as np
 from envtool.core import conventions as C
 from envtool.core.cube.projections import cube_to_latlong
 from envtool.core.render.scene import tone_map
-from envtool.core.render.sheet import contact_sheet
 from envtool.io import images, ktx2
+from envtool.io.sheets import SheetCanvas
 from envtool.pipelines.ibl import ibl
 from envtool.pipelines.preview_ibl import preview_ibl
 
@@ -52,13 +52,16 @@ def main() -> None:
         rough = [i / (len(levels) - 1) for i in range(len(levels))]
         panels = [tone_map(cube_to_latlong(lv[..., :3], 128), exposure_ev=-3.0) for lv in levels]
         labels = [
-            f"LEVEL {i} {lv.shape[1]}PX R {r:.2f}"
+            f"level {i}, {lv.shape[1]} px, roughness {r:.2f}"
             for i, (lv, r) in enumerate(zip(levels, rough, strict=True))
         ]
-        sheet = contact_sheet(
-            panels, labels, columns=2, title="ENVTOOL IBL: GGX PREFILTERED LEVELS"
+        height, width = panels[0].shape[:2]
+        canvas = SheetCanvas(
+            len(panels), height, width, columns=2, title="envtool ibl: GGX prefiltered levels"
         )
-        images.write_image(IMG / "ibl_levels.png", sheet)
+        for index, (panel, label) in enumerate(zip(panels, labels, strict=True)):
+            canvas.place(index, panel, label)
+        canvas.write(IMG / "ibl_levels.png")
         preview_ibl(chain, IMG / "ibl_preview.png", irradiance=tmp / "irr.ktx2",
                     brdf_lut=tmp / "lut.ktx2", diameter=64)  # fmt: skip
 

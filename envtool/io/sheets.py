@@ -312,9 +312,15 @@ class SheetCanvas:
         title: str = "",
         gap: int = 4,
         background: float = 0.18,
+        caption_lines: int = 0,
     ) -> None:
         self.fontsize = core_sheet.label_font_size(cell_width)
         self.title_fontsize = int(round(self.fontsize * 1.25))
+        self.background = float(background)
+        self.panel_height = int(cell_height)
+        self.caption_lines = int(caption_lines)
+        # small panels get their labels underneath, in a strip of caption_lines lines
+        cell_height = self.panel_height + self.caption_lines * _line_height(self.fontsize)
         probe = core_sheet.sheet_layout(count, cell_height, cell_width, columns=columns, gap=gap)
         lines = wrap_text(title, self.title_fontsize, probe.width - 2 * gap) if title else []
         header = _line_height(self.title_fontsize) * len(lines)
@@ -333,6 +339,12 @@ class SheetCanvas:
             region[:] = encode_srgb8(ink * mask + under * (1 - mask))
 
     @staticmethod
+    def caption_lines_for(labels: Sequence[str], cell_width: int) -> int:
+        """Lines of caption the longest of ``labels`` needs under cells ``cell_width`` wide."""
+        fontsize = core_sheet.label_font_size(cell_width)
+        return max((len(wrap_text(label, fontsize, cell_width)) for label in labels), default=0)
+
+    @staticmethod
     def estimate_bytes(count: int, cell_height: int, cell_width: int) -> int:
         """Bytes the sheet's pixels take (8-bit RGB, grid gaps included)."""
         return int(count) * (int(cell_height) + 4) * (int(cell_width) + 4) * 3
@@ -343,12 +355,17 @@ class SheetCanvas:
         """Label a display-linear panel, encode it to sRGB and put it in cell ``index``.
 
         ``scale_bar=(vmax, name)`` adds a magma colour bar from 0 to ``vmax`` with
-        its numbers along the bottom of the panel (for error maps).
+        its numbers along the bottom of the panel (for error maps). With
+        ``caption_lines``, the label goes under the panel instead, wrapped to its
+        width, in white on the background.
         """
         rgb = core_sheet.as_panel(panel)
         height, width = rgb.shape[:2]
         pad = max(2, self.fontsize // 5)
-        if label:
+        top, left = self.layout.origins[index]
+        if label and self.caption_lines:
+            self._caption(top + self.panel_height, left, width, label)
+        elif label:
             lines = wrap_text(label, self.fontsize, width - 2 * pad)
             coverage = text_coverage(lines, self.fontsize)
             # a label that would hide more than a third of the picture is left out
@@ -357,8 +374,15 @@ class SheetCanvas:
                 rgb = core_sheet.composite_label(rgb, coverage, pad=pad)
         if scale_bar is not None:
             rgb = self._scale_bar(rgb, *scale_bar, pad=pad)
-        top, left = self.layout.origins[index]
         self.pixels[top : top + height, left : left + width] = encode_srgb8(rgb)
+
+    def _caption(self, top: int, left: int, width: int, label: str) -> None:
+        lines = wrap_text(label, self.fontsize, width)[: self.caption_lines]
+        mask = text_coverage(lines, self.fontsize)[:, :width, None]
+        region = self.pixels[top : top + mask.shape[0], left : left + mask.shape[1]]
+        mask = mask[: region.shape[0], : region.shape[1]]
+        under = np.float32(self.background)
+        region[:] = encode_srgb8(np.float32(self.TITLE_INK) * mask + under * (1 - mask))
 
     def _scale_bar(self, rgb: np.ndarray, vmax: float, name: str, *, pad: int) -> np.ndarray:
         height, width = rgb.shape[:2]

@@ -21,7 +21,6 @@ from envtool.core.ibl import brdf, diffuse
 from envtool.core.ibl.chain import CubeChain
 from envtool.core.render import ibl as render
 from envtool.core.render.scene import tone_map
-from envtool.core.render.sheet import contact_sheet, error_heat
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.io import dds, images, ktx2
 from envtool.io.atomic import check_writable, refuse_overwriting_inputs
@@ -97,6 +96,37 @@ def _flip(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     return np.asarray(result.get_pixels(oiio.FLOAT))[..., 0].astype(np.float32)
 
 
+def _write_sheet(output: str, panels: dict, name: str) -> None:
+    """Rows brute force, split sum and FLIP (magma, 0 to 1) per material; columns roughness."""
+    from envtool.io.sheets import SheetCanvas, magma
+
+    kinds = ("brute force", "split sum", "FLIP")
+    cells, labels = [], []
+    for material in ("metallic", "dielectric"):
+        for row, kind in enumerate(kinds):
+            for r in ROUGHNESS:
+                panel = panels[(material, r)][row]
+                cells.append(magma(panel) if kind == "FLIP" else panel)
+                labels.append(f"{material} r={r:g} {kind}")
+    height, width = cells[0].shape[:2]
+    canvas = SheetCanvas(
+        len(cells),
+        height,
+        width,
+        columns=len(ROUGHNESS),
+        title=f"envtool preview ibl {name}",
+        caption_lines=SheetCanvas.caption_lines_for(labels, width),
+    )
+    for index, (cell, label) in enumerate(zip(cells, labels, strict=True)):
+        canvas.place(index, cell, label)
+    if Path(output).suffix.lower() == ".png":
+        canvas.write(output)
+    else:
+        from envtool.core.colour import srgb_to_linear
+
+        images.write_image(output, srgb_to_linear(canvas.pixels / np.float32(255)))
+
+
 def _psnr(reference: np.ndarray, test: np.ndarray) -> float:
     mse = float(np.mean((reference - test) ** 2))
     return math.inf if mse == 0 else 10 * math.log10(1.0 / mse)
@@ -119,9 +149,10 @@ def preview_ibl(
     specular : path
         The ``.ktx2`` or ``.dds`` chain ``envtool ibl`` wrote.
     output : path
-        The contact sheet (``.png``, ``.exr``, ...): rows metallic brute force
-        (``REF``), split sum (``IBL``), FLIP; then the same for the dielectric;
-        columns roughness 0, 0.25, 0.5, 0.75, 1.
+        The contact sheet (``.png``, ``.exr``, ...): rows metallic brute force,
+        split sum, FLIP (magma, 0 to 1; Andersson et al. 2020); then the same for
+        the dielectric; columns roughness 0, 0.25, 0.5, 0.75, 1; each panel
+        captioned underneath (``envtool.io.sheets.SheetCanvas``).
     irradiance, brdf_lut : path, optional, keyword-only
         The files ``envtool ibl`` wrote; computed from the chain when absent.
     source : path, optional, keyword-only
@@ -181,17 +212,8 @@ def preview_ibl(
                 "flip_max": round(float(error[view.mask].max()), 6),
             }
         )
-        panels[(material, r)] = (ref_d, test_d, error_heat(error * view.mask, vmax=0.5))
-    cells, labels = [], []
-    for material in ("metallic", "dielectric"):
-        for row, name in enumerate(("REF", "IBL", "FLIP")):
-            for r in ROUGHNESS:
-                cells.append(panels[(material, r)][row])
-                labels.append(f"{material[0].upper()}{r:.2f} {name}".replace("0.", "."))
-    sheet = contact_sheet(
-        cells, labels, columns=len(ROUGHNESS), title=f"envtool preview ibl {Path(specular).name}"
-    )
-    images.write_image(output, sheet)
+        panels[(material, r)] = (ref_d, test_d, error * view.mask)
+    _write_sheet(output, panels, Path(specular).name)
     passed = max_flip is None or all(s["flip_mean"] <= max_flip for s in spheres)
     return PreviewIblReport(
         specular, output, exposure, spheres, max_flip, passed, time.perf_counter() - started
