@@ -121,3 +121,18 @@ def test_flip_in_bands_of_rows_gives_the_map_of_the_whole_image(monkeypatch):
     assert banded[0] == pytest.approx(whole[0], rel=1e-6) and banded[1] == whole[1]
     monkeypatch.setattr(sheets, "_FLIP_MARGIN", 2)  # too little context shows at the seams
     assert np.abs(sheets.flip_error(a, b)[2] - whole[2]).max() > 1e-3
+
+
+def test_small_panels_get_their_labels_underneath():
+    labels = ["metallic r=0.25 brute force", "x"]
+    lines = SheetCanvas.caption_lines_for(labels, 48)
+    assert lines >= 2 and SheetCanvas.caption_lines_for(["x"], 48) == 1
+    canvas = SheetCanvas(2, 48, 48, columns=2, caption_lines=lines)
+    panel = np.full((48, 48, 3), 0.5, np.float32)
+    canvas.place(0, panel, labels[0])
+    top, left = canvas.layout.origins[0]
+    grey = encode_srgb8(np.float32(0.5))
+    assert np.all(canvas.pixels[top : top + 48, left : left + 48] == grey)  # picture untouched
+    caption = canvas.pixels[top + 48 : top + canvas.layout.cell_height, left : left + 48]
+    assert caption.shape[0] >= 2 * 11 and caption.max() > 200  # white text under it
+    assert canvas.layout.cell_height > 48
