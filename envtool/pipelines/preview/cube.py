@@ -39,9 +39,9 @@ class PreviewCubeReport:
         ``"auto"``: from the cube's median luminance (:func:`common.auto_exposure_ev`).
     tonemap : str
     clipped_fraction : float
-        Share of the cube views' pixels whose brightest channel passes display
-        white after the exposure (with ``clip``; with ``aces``, where the curve
-        reaches 1): what the sheet shows as flat white.
+        Share of the cube views' pixels whose brightest channel the tone curve
+        takes to display white (1.0): what the sheet shows as flat white (with
+        ``clip`` every value from 1 up, with ``aces`` from 7.24 up).
     views : list of dict
         Per view: name, forward, and with a source ``psnr_db``, ``flip_mean``, ``flip_max``.
     worst_flip_mean : float or None
@@ -230,10 +230,12 @@ def preview_cube(
     clipped = 0
     for index, view in enumerate(views_shown):
         camera = render.view_camera(view, size=size)
-        radiance = render.render_mirror_sphere(cube_lookup, camera).radiance
-        clipped += _clipped_pixels(radiance, exposure_ev, tonemap)
-        shown = render.tone_map(radiance, exposure_ev=exposure_ev, operator=tonemap)
-        del radiance
+        shown = render.tone_map(
+            render.render_mirror_sphere(cube_lookup, camera).radiance,
+            exposure_ev=exposure_ev,
+            operator=tonemap,
+        )
+        clipped += int(np.count_nonzero(np.max(shown, axis=-1) >= 1.0))
         record: dict[str, Any] = {"view": view.name, "forward": list(view.forward)}
         if canvas is not None:
             canvas.place(index, shown, f"{view.name}: cube")
@@ -289,18 +291,6 @@ def preview_cube(
         sheet=None if output is None else os.fspath(output),
         sheet_pixels=None if canvas is None else canvas.pixels,
     )
-
-
-#: exposed values at and above which ``tone_map(..., operator="aces")`` shows white
-#: (Narkowicz's fit passes 1 at 7.2417 and stays above it)
-_ACES_WHITE = 7.2417
-
-
-def _clipped_pixels(radiance: np.ndarray, exposure_ev: float, tonemap: str) -> int:
-    """Pixels whose brightest channel the tone curve shows as display white."""
-    white = 1.0 if tonemap == "clip" else _ACES_WHITE
-    brightest = np.max(radiance, axis=-1) * np.float32(2.0**exposure_ev)
-    return int(np.count_nonzero(brightest >= white))
 
 
 def _cube_files(spec: str) -> list[str]:
