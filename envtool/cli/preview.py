@@ -50,10 +50,10 @@ def _exposure_option(command):
 def _tonemap_option(command):
     return click.option(
         "--tonemap",
-        type=click.Choice(["clip", "aces"]),
+        type=click.Choice(["clip", "reinhard", "aces", "agx"]),
         default="clip",
         show_default=True,
-        help="Display curve: clip, or the ACES filmic fit (Narkowicz 2016).",
+        help="Display curve, as convert's: clip, reinhard, aces (Narkowicz's fit) or agx.",
     )(command)
 
 

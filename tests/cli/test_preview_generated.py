@@ -12,9 +12,9 @@ from _paths import ROOT
 from click.testing import CliRunner
 
 from envtool.cli.main import cli
-from envtool.cli.preview import flip_error
 from envtool.core.conventions import FACE_TOKENS, face_directions
 from envtool.core.render import scene as render
+from envtool.io.sheets import flip_error
 
 SKY = ROOT / "samples" / "sky.hdr"
 
@@ -95,7 +95,8 @@ def test_cli_gate_passes_a_correct_cube_and_fails_a_rotated_face(tmp_path, sky_c
     sheet = tmp_path / "bad.png"
     fail = runner.invoke(cli, [*args, bad, "--max-flip", "0.05", "-o", str(sheet)])
     assert fail.exit_code == 1
-    assert "above --max-flip" in fail.stderr and len(fail.stderr.splitlines()) == 1
+    errors = [line for line in fail.stderr.splitlines() if line.startswith("envtool: error")]
+    assert len(errors) == 1 and "above --max-flip" in errors[0]
     report = json.loads(fail.stdout)
     assert not report["passed"] and report["worst_flip_mean"] > 0.1
     assert sheet.exists()  # the sheet is written so that the failure can be looked at
@@ -124,7 +125,7 @@ def test_cli_normals_green_flip_scores_clearly_worse(height_pair, tmp_path):
     # the fitted strength is near the one the exact maps were made for (measured 8.98 for 8:
     # the fit compares with finite differences, which flatten the rivets' steepest slopes)
     assert right["strengths"][0]["strength"] == pytest.approx(height_pair["strength"], rel=0.2)
-    fixed = preview_normals(height_pair, height_pair["directx"], "--convention", "directx")
+    fixed = preview_normals(height_pair, height_pair["directx"], "--normal-convention", "directx")
     fixed = json.loads(fixed.stdout)
     assert fixed["strengths"][0]["mean_rmse"] == pytest.approx(
         right["strengths"][0]["mean_rmse"], rel=0.05

@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from envtool.core.colour import MAX_EXPOSURE_EV, TONEMAP_CURVES
 from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
@@ -31,11 +32,8 @@ MIDDLE_GREY = 0.18
 #: a preview whose estimated peak memory passes this is refused before any work
 MEMORY_LIMIT_BYTES = 6 * 2**30
 
-#: tone curves the previews offer
-TONEMAPS = ("clip", "aces")
-
-#: exposures beyond this many stops are refused (2**64 already saturates float32 sums)
-MAX_EXPOSURE_EV = 64.0
+#: tone curves the previews offer: convert's (envtool.core.colour.tonemap)
+TONEMAPS = TONEMAP_CURVES
 
 #: ``progress(done, total)``, called after each view
 Progress = Callable[[int, int], None]

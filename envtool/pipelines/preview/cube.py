@@ -143,8 +143,10 @@ def preview_cube(
     exposure : float, "auto" or None
         Stops before tone mapping; "auto" (or None) exposes the cube's median
         luminance to middle grey (:func:`envtool.pipelines.preview.common.auto_exposure_ev`).
-    tonemap : {"clip", "aces"}
-        Display curve: clip, or Narkowicz's ACES fit (2016).
+    tonemap : {"clip", "reinhard", "aces", "agx"}
+        Display curve, the one ``envtool convert`` uses
+        (:func:`envtool.core.colour.tonemap`): clip, Reinhard et al. 2002,
+        Narkowicz's ACES fit, or Sobotka's AgX.
     size : int
         Width and height of each view, 16 to 4096.
     output : str or os.PathLike, optional
@@ -166,6 +168,7 @@ def preview_cube(
     mean of three at corners). Each view is rendered, compared and placed in the
     sheet before the next, so memory grows with one view, not six.
     """
+    from envtool.core.colour import tonemap as tone_curve
     from envtool.core.conventions import get_latlong_convention
     from envtool.core.cube.sampling import pad_cube, sample_cube, sample_projection
     from envtool.core.render import scene as render
@@ -230,20 +233,20 @@ def preview_cube(
     clipped = 0
     for index, view in enumerate(views_shown):
         camera = render.view_camera(view, size=size)
-        shown = render.tone_map(
+        shown = tone_curve(
             render.render_mirror_sphere(cube_lookup, camera).radiance,
+            curve=tonemap,
             exposure_ev=exposure_ev,
-            operator=tonemap,
         )
         clipped += int(np.count_nonzero(np.max(shown, axis=-1) >= 1.0))
         record: dict[str, Any] = {"view": view.name, "forward": list(view.forward)}
         if canvas is not None:
             canvas.place(index, shown, f"{view.name}: cube")
         if source_lookup is not None:
-            reference = render.tone_map(
+            reference = tone_curve(
                 render.render_mirror_sphere(source_lookup, camera).radiance,
+                curve=tonemap,
                 exposure_ev=exposure_ev,
-                operator=tonemap,
             )
             flip_mean, flip_max, flip_map = flip_error(reference, shown)
             psnr = render.psnr_db(reference, shown)
