@@ -58,8 +58,9 @@ def test_quick_start_sample_lands_every_marker_on_its_face(tmp_path):
     # the README's first Quick start command, on the committed sample
     result = run("convert", SKY, "-o", tmp_path / "sky_{face}.exr", "--json")
     assert result.exit_code == 0, result.output
-    report = json.loads(result.stdout)
-    assert report["size"] == 256 and report["seam_check"]["passed"] is True
+    (report,) = json.loads(result.stdout)["results"]
+    assert (report["width"], report["height"]) == (256, 256)
+    assert report["seam_check"]["passed"] is True
     faces = read_faces(tmp_path / "sky_{face}.exr")
     assert_markers_in_place(faces)
     # the sun keeps its energy: the cube integral of the sun's neighbourhood matches the source
@@ -103,8 +104,9 @@ def test_sphere_map_needs_from_and_converts(tmp_path):
     assert result.exit_code == 2 and "--from sphere" in result.stderr
     result = run("convert", path, "-o", tmp_path / "m_{face}.exr", "--from", "sphere", "--json")
     assert result.exit_code == 0, result.output
-    report = json.loads(result.stdout)
-    assert report["size"] == P.default_cube_size((size, size), "sphere")
+    (report,) = json.loads(result.stdout)["results"]
+    n = P.power_of_two_floor(P.default_cube_size((size, size), "sphere"))
+    assert (report["width"], report["height"]) == (n, n)
     faces = read_faces(tmp_path / "m_{face}.exr")
     c = faces.shape[1] // 2
     # the sphere map's centre is +Z: the blue disc comes out on the +Z face
