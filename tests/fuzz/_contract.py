@@ -34,15 +34,23 @@ def run(args: list[str], folder: Path):
     return CliRunner().invoke(cli, [str(a) for a in args], prog_name="envtool")
 
 
+#: the one stderr line of a refusal; ``check`` reports assets that fail as a verdict
+PREFIXES = ("envtool: error:", "envtool: check failed:")
+
+
 def assert_refused(args: list[str], folder: Path, *, codes=(1, 2), needle: str | None = None):
-    """Run ``envtool ARGS`` on the files in ``folder`` and assert the promise of a refusal."""
+    """Run ``envtool ARGS`` on the files in ``folder`` and assert the promise of a refusal.
+
+    ``check`` judges a broken asset rather than refusing it: exit 1 with its report
+    on stdout and one ``envtool: check failed:`` line on stderr keeps the promise too.
+    """
     before = snapshot(folder)
     result = run(args, folder)
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         raise AssertionError(f"traceback for {args}") from result.exception
     assert result.exit_code in codes, (args, result.exit_code, result.output)
     lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("envtool: error:"), (args, lines)
+    assert len(lines) == 1 and lines[0].startswith(PREFIXES), (args, lines)
     assert "Traceback" not in result.output
     if needle is not None:
         assert needle.lower() in lines[0].lower(), (args, lines[0])
@@ -65,6 +73,6 @@ def assert_ok_or_refused(args: list[str], folder: Path):
         return result
     assert result.exit_code in (1, 2), (args, result.exit_code, result.output)
     lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("envtool: error:"), (args, lines)
+    assert len(lines) == 1 and lines[0].startswith(PREFIXES), (args, lines)
     assert after == before, (args, sorted(set(after) ^ set(before)))
     return result

@@ -22,11 +22,12 @@ def _rng(seed: int = 0) -> np.random.Generator:
 
 
 def sky(n: int = 16) -> np.ndarray:
-    """A smooth lat-long (n x 2n x 3) float32 image, finite and positive."""
-    v = (np.arange(n) + 0.5) / n
-    u = (np.arange(2 * n) + 0.5) / (2 * n)
-    uu, vv = np.meshgrid(u, v)
-    return np.stack([1 + uu, 1 + vv, 2 - vv], -1).astype(np.float32)
+    """A smooth lat-long (n x 2n x 3) float32 image of a function of direction (seamless)."""
+    theta = (np.arange(n) + 0.5) / n * np.pi
+    phi = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    x, y, z = np.sin(t) * np.sin(p), np.cos(t), np.sin(t) * np.cos(p)
+    return np.stack([np.exp(0.5 * x), 1.2 + 0.5 * y, 1.0 + 0.3 * z], -1).astype(np.float32)
 
 
 def valid_images(folder: Path) -> dict[str, Path]:

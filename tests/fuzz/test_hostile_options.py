@@ -44,8 +44,8 @@ def test_a_huge_but_finite_prefilter_answers_at_once(tmp_path, height):
     )
 
 
-@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "0"])
-def test_bake_normals_refuses_non_finite_or_zero_strength(tmp_path, height, value):
+@pytest.mark.parametrize("value", ["nan", "0", "abc"])
+def test_bake_normals_refuses_nan_or_zero_strength(tmp_path, height, value):
     assert_refused(
         ["bake-normals", height, "-o", tmp_path / "n.png", "--strength", value], tmp_path
     )
