@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from envtool.core._shared.arrays import count_nonfinite
 from envtool.errors import ParameterError
 from envtool.pipelines.preview import common
 from envtool.pipelines.report import json_number
@@ -125,6 +126,13 @@ def _mesh_with_tangents(path: str):
         )
     if faces.shape[0] == 0:
         raise MeshIOError("the mesh has no triangles", path=str(path))
+    bad = count_nonfinite(positions) + (0 if normals is None else count_nonfinite(normals))
+    if bad:
+        raise MeshIOError(
+            f"{bad} position or normal value(s) are NaN or infinite; fix the mesh (envtool "
+            "tangents --fix-nonfinite replaces them) before previewing it",
+            path=str(path),
+        )
     if normals is None:
         normals = angle_weighted_normals(positions, faces)
     return positions, faces, normals, uvs, file_tangents
