@@ -148,7 +148,7 @@ def test_sphere_map_centre_rim_and_up():
     np.testing.assert_allclose(d[0, 0], (0, 0, -1), atol=1e-12)
 
 
-def test_sphere_map_formula_from_the_lecture():
+def test_sphere_map_formula_of_gl_sphere_map():
     r = unit([[0.3, -0.4, 0.5]])
     m = 2 * np.sqrt(r[0, 0] ** 2 + r[0, 1] ** 2 + (r[0, 2] + 1) ** 2)
     u, v = C.directions_to_sphere(r)

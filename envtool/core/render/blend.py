@@ -2,14 +2,14 @@
 
 Two forms of "over" live here, and they are not the same operator:
 
-* :func:`over` is the blend of the lecture (and of OpenGL's
-  ``glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA)`` applied to all four
+* :func:`over` is OpenGL's straight-alpha blend
+  (``glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA)`` applied to all four
   channels with a separate alpha rule): *straight* (non-premultiplied) colour,
-  ``C = a_s C_s + (1 - a_s) C_d`` and, exactly as the lecture writes it,
+  ``C = a_s C_s + (1 - a_s) C_d`` and the alpha rule
   ``a = a_s a_d + (1 - a_s) a_d``, which simplifies to ``a = a_d``: the
-  destination keeps its alpha. Over an opaque destination (the only case the
-  lecture draws, and every case in envtool's previews, whose background is
-  opaque) this is the correct result.
+  destination keeps its alpha. Over an opaque destination (the usual case, and
+  every case in envtool's previews, whose background is opaque) this is the
+  correct result.
 * :func:`over_premultiplied` is Porter and Duff's "over" on *premultiplied*
   (associated) colour: ``C = C_s + (1 - a_s) C_d``, ``a = a_s + (1 - a_s) a_d``.
   It is associative and correct for any destination alpha.
@@ -21,7 +21,7 @@ translucent destination they differ in alpha (``a_d`` versus
 colour too.
 
 Transparent primitives must be drawn back to front: "over" is not commutative
-(the lecture's red and green boxes give (0.25, 0.8125, 0.0625) one way and
+(a red and a green box at alpha 0.75 over white give (0.25, 0.8125, 0.0625) one way and
 (0.8125, 0.25, 0.0625) the other). :func:`back_to_front_order` gives the order,
 :func:`composite_layers` composites whole RGBA layers in that order and
 :func:`composite_fragments` composites scattered RGBA fragments (lines, points,
@@ -51,7 +51,7 @@ def _rgba(values, name: str) -> np.ndarray:
 
 
 def over(top, bottom) -> np.ndarray:
-    """Straight-alpha "over", exactly as the lecture writes it.
+    """Straight-alpha "over": OpenGL's blend, the destination keeping its alpha.
 
     Parameters
     ----------
@@ -69,14 +69,14 @@ def over(top, bottom) -> np.ndarray:
 
     Notes
     -----
-    Colour: ``C' = a_s C_s + (1 - a_s) C_d``. Alpha, as in the lecture:
+    Colour: ``C' = a_s C_s + (1 - a_s) C_d``. Alpha:
     ``a' = a_s a_d + (1 - a_s) a_d`` (which is ``a_d``). The result is exact
     only over an opaque destination; for a translucent one use
     :func:`over_premultiplied` on premultiplied colour.
 
     Examples
     --------
-    The lecture's figures: red at 0.75 over white is (1, 0.25, 0.25); green at
+    Worked example: red at 0.75 over white is (1, 0.25, 0.25); green at
     0.75 over that is (0.25, 0.8125, 0.0625).
 
     >>> red, green, white = (1, 0, 0, 0.75), (0, 1, 0, 0.75), (1, 1, 1, 1)

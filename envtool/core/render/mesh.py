@@ -1,7 +1,8 @@
 """Meshes lit through their tangent frames, and the frames drawn as lines.
 
-Built on :mod:`envtool.core.render.raster`. The shading is the lecture's normal
-mapping: the normal-map normal ``n_ts`` is taken out of tangent space with the
+Built on :mod:`envtool.core.render.raster`. The shading is tangent-space normal
+mapping (Blinn 1978's bump mapping in the TBN form of Lengyel 2001 and Mikkelsen
+2008): the normal-map normal ``n_ts`` is taken out of tangent space with the
 per-pixel frame ``(T, B, N)`` (``B = w cross(N, T)``, the MikkTSpace and glTF
 convention) and lit with a directional light. Tangent-frame lines are red (T),
 green (B) and blue (N), composited with :func:`envtool.core.render.blend.over` in

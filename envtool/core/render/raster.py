@@ -12,8 +12,8 @@ perspective-correct before they are returned, so attributes interpolated with
 Limits, by design: no clipping (a triangle with a vertex at or behind the eye
 plane ``w <= near`` is dropped whole), and a pixel centre exactly on an edge
 shared by two triangles belongs to both (the z-buffer then picks one), so there
-are no holes along shared edges. Also here: :func:`torus_mesh` (the lecture's
-"snake donut"), :func:`sample_texture` (bilinear, tiling) and
+are no holes along shared edges. Also here: :func:`torus_mesh` (the classic
+normal-mapping test shape), :func:`sample_texture` (bilinear, tiling) and
 :func:`rasterize_lines` (segments as depth-tested fragments for
 :func:`envtool.core.render.blend.composite_fragments`).
 """
@@ -280,7 +280,7 @@ def torus_mesh(
     tube_segments: int = 100,
     uv_repeat: tuple[float, float] = (4.0, 1.0),
 ) -> TorusMesh:
-    """A torus around the +Y axis, the lecture's "snake donut".
+    """A torus around the +Y axis, the classic normal-mapping test shape.
 
     Parameters
     ----------

@@ -9,7 +9,7 @@ the same bytes on every run. The pieces:
 * :func:`intersect_sphere`, :func:`reflect` and :func:`render_mirror_sphere`:
   a skybox (one environment direction per pixel) and an analytic mirror sphere
   (ray-sphere intersection per pixel, reflection ``r = 2 (n . v) n - v``
-  looked up in the same environment), the lecture's environment mapping.
+  looked up in the same environment): environment mapping (Blinn and Newell 1976).
 * :func:`tone_map` and :func:`display_to_srgb8`: exposure in EV, clipping (or an
   ACES fit) to display-linear ``[0, 1]``, then the sRGB curve for 8-bit output.
 * :func:`psnr_db`: peak signal-to-noise ratio of two display images.
@@ -220,7 +220,7 @@ def reflect(incident, normal) -> np.ndarray:
     -------
     ndarray, shape ``(..., 3)``, float64
         ``r = 2 (n . v) n - v`` with ``v = -incident`` (towards the eye), the
-        lecture's formula (GLSL ``reflect(incident, n) = i - 2 (n . i) n``).
+        mirror-reflection formula (GLSL ``reflect(incident, n) = i - 2 (n . i) n``).
     """
     i = np.asarray(incident, dtype=np.float64)
     n = np.asarray(normal, dtype=np.float64)

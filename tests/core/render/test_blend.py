@@ -1,4 +1,4 @@
-"""Tests of envtool.core.render.blend: the lecture's "over" figures, Porter-Duff, ordering."""
+"""Tests of envtool.core.render.blend: worked "over" examples, Porter-Duff, ordering."""
 
 import numpy as np
 import pytest
@@ -17,20 +17,20 @@ GREEN = (0.0, 1.0, 0.0, 0.75)
 WHITE = (1.0, 1.0, 1.0, 1.0)
 
 
-def test_lecture_red_over_white():
+def test_over_red_over_white():
     assert over(RED, WHITE).tolist() == [1.0, 0.25, 0.25, 1.0]
 
 
-def test_lecture_green_over_red_over_white():
+def test_over_green_over_red_over_white():
     assert over(GREEN, over(RED, WHITE)).tolist() == [0.25, 0.8125, 0.0625, 1.0]
 
 
-def test_lecture_reverse_order():
+def test_over_reverse_order():
     assert over(RED, over(GREEN, WHITE)).tolist() == [0.8125, 0.25, 0.0625, 1.0]
 
 
-def test_lecture_alpha_rule_keeps_destination_alpha():
-    # a' = a_s a_d + (1 - a_s) a_d = a_d, as the lecture writes it
+def test_over_alpha_rule_keeps_destination_alpha():
+    # a' = a_s a_d + (1 - a_s) a_d = a_d, OpenGL's straight-alpha rule
     out = over((0.2, 0.4, 0.6, 0.3), (0.5, 0.5, 0.5, 0.4))
     assert out[3] == pytest.approx(0.4)
     assert out[:3] == pytest.approx([0.3 * 0.2 + 0.7 * 0.5, 0.3 * 0.4 + 0.35, 0.3 * 0.6 + 0.35])
@@ -47,7 +47,7 @@ def test_straight_and_premultiplied_agree_over_opaque_destination():
 
 
 def test_straight_and_premultiplied_differ_over_translucent_destination():
-    # Porter-Duff alpha: 0.75 + 0.25 * 0.5 = 0.875; the lecture's rule keeps 0.5
+    # Porter-Duff alpha: 0.75 + 0.25 * 0.5 = 0.875; the straight-alpha rule keeps 0.5
     assert over_premultiplied(premultiply(RED, 3), (0, 0, 0.5, 0.5))[3] == pytest.approx(0.875)
     assert over(RED, (0, 0, 1, 0.5))[3] == pytest.approx(0.5)
 

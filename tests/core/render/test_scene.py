@@ -91,7 +91,7 @@ def test_intersect_sphere_hit_miss_and_inside():
     assert hit and t == pytest.approx(3.0)
 
 
-def test_reflect_is_the_lecture_formula():
+def test_reflect_is_the_mirror_formula():
     n = np.array([0.0, 1.0, 0.0])
     np.testing.assert_allclose(render.reflect([1.0, -1.0, 0.0], n), [1.0, 1.0, 0.0])
     np.testing.assert_allclose(render.reflect([0.0, -1.0, 0.0], n), [0.0, 1.0, 0.0])  # head-on
