@@ -155,7 +155,6 @@ def bake_normals(
     with {stem}, e.g. -o 'normals/{stem}_n.png'.
     """
     from envtool.pipelines.bake_normals import bake_normals as run
-    from envtool.pipelines.report import to_json
 
     if legacy_convention is not None:
         _warn("--convention is deprecated; use --normal-convention")
@@ -184,15 +183,7 @@ def bake_normals(
         on_warning=_warn,
         progress=not quiet,
     )
-    for failure in report.errors:
-        click.echo(f"envtool: error: {failure.message}", err=True)
-    if as_json:
-        click.echo(to_json(report))
-    elif not quiet:
-        for result in report.results:
-            click.echo(result.summary())
-    if report.failed:
-        click.get_current_context().exit(1)
+    options.print_file_batch(report, as_json=as_json, quiet=quiet)
 
 
 def _warn(message: str) -> None:

@@ -83,7 +83,6 @@ def normals(
     Several NORMALMAPs (or globs) need an OUTPUT with {stem}.
     """
     from envtool.pipelines.normals import convert_normals
-    from envtool.pipelines.report import to_json
 
     report = convert_normals(
         list(inputs),
@@ -99,12 +98,4 @@ def normals(
         scheduler=scheduler,
         progress=not quiet,
     )
-    for failure in report.errors:
-        click.echo(f"envtool: error: {failure['error']}", err=True)
-    if as_json:
-        click.echo(to_json(report))
-    elif not quiet:
-        for result in report.results:
-            click.echo(result.summary())
-    if report.failed:
-        click.get_current_context().exit(1)
+    options.print_file_batch(report, as_json=as_json, quiet=quiet)

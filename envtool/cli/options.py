@@ -70,3 +70,23 @@ normal_convention = click.option(
 def batch(command):
     """``--jobs``, ``--executor`` and ``--scheduler`` together: the options of a batch command."""
     return jobs(executor(scheduler(command)))
+
+
+def print_file_batch(report, *, as_json: bool, quiet: bool) -> None:
+    """Print a :class:`envtool.pipelines.files.FileBatchReport`; exit 1 when an input failed.
+
+    Each failure is one ``envtool: error:`` line on stderr; the results are the JSON
+    report (``--json``) or one summary line each on stdout (none with ``--quiet``).
+    """
+    from envtool.cli.main import one_line
+    from envtool.pipelines.report import to_json
+
+    for failure in report.errors:
+        click.echo(f"envtool: error: {one_line(failure.message)}", err=True)
+    if as_json:
+        click.echo(to_json(report))
+    elif not quiet:
+        for result in report.results:
+            click.echo(result.summary())
+    if report.failed:
+        click.get_current_context().exit(1)

@@ -19,9 +19,10 @@ from typing import Any
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.pipelines import bake_settings
 from envtool.pipelines.bake_settings import DEFAULT_PNG_LEVEL, BakeSettings
+from envtool.pipelines.files import FileBatchReport, run_file_batch, split_outcomes
 from envtool.pipelines.report import json_number
 
-__all__ = ["bake_normals", "BakeReport", "BakeResult", "BakeFailure", "BakeSettings"]
+__all__ = ["bake_normals", "BakeReport", "BakeResult", "BakeSettings"]
 
 #: warn when the mean tilt of the result is under this (degrees): a nearly flat map
 FLAT_WARNING_DEG = 2.0
@@ -108,39 +109,12 @@ class BakeResult:
         )
 
 
-@dataclass(frozen=True)
-class BakeFailure:
-    """One input of a batch that could not be baked (nothing was written for it)."""
-
-    input: str
-    output: str
-    message: str
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"input": self.input, "output": self.output, "error": self.message}
-
-
-@dataclass(frozen=True)
-class BakeReport:
+class BakeReport(FileBatchReport):
     """What :func:`bake_normals` did; ``as_dict()`` is what ``--json`` prints.
 
     One schema for one input and for a batch: ``{"results": [...], "errors":
     [...], "failed": N}``.
     """
-
-    results: list[BakeResult]
-    errors: list[BakeFailure]
-
-    @property
-    def failed(self) -> int:
-        return len(self.errors)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "results": [r.as_dict() for r in self.results],
-            "errors": [e.as_dict() for e in self.errors],
-            "failed": self.failed,
-        }
 
 
 def bake_normals(
@@ -264,7 +238,6 @@ def bake_normals(
         return BakeReport([result], [])
     pairs = batch_outputs(paths, output)
     from envtool.io.atomic import refuse_overwriting_inputs
-    from envtool.pipelines.files import run_file_batch
 
     refuse_overwriting_inputs([o for _, o in pairs], paths + ([match] if match else []))
     outcomes = run_file_batch(
@@ -277,14 +250,10 @@ def bake_normals(
         progress=progress,
         label="bake-normals",
     )
-    results, errors = [], []
-    for (height, out), (result, message) in zip(pairs, outcomes, strict=True):
-        if message is not None:
-            errors.append(BakeFailure(height, out, message))
-            continue
-        for text in result.warnings if on_warning is not None else ():
-            on_warning(f"{height}: {text}")
-        results.append(result)
+    results, errors = split_outcomes(pairs, outcomes)
+    for result in results if on_warning is not None else ():
+        for text in result.warnings:
+            on_warning(f"{result.input}: {text}")
     return BakeReport(results, errors)
 
 

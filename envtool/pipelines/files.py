@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from envtool.errors import EnvtoolError
 
-__all__ = ["run_file_batch", "FileTask"]
+__all__ = ["run_file_batch", "FileTask", "FileFailure", "FileBatchReport", "split_outcomes"]
 
 #: ``(input, output, settings)``: what crosses to a worker (paths and small options)
 FileTask = tuple[str, str, Any]
@@ -53,3 +54,51 @@ def run_file_batch(
         )
     finally:
         bar.close()
+
+
+@dataclass(frozen=True)
+class FileFailure:
+    """One input of a batch that failed (nothing was written for it)."""
+
+    input: str
+    output: str
+    message: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"input": self.input, "output": self.output, "error": self.message}
+
+
+@dataclass(frozen=True)
+class FileBatchReport:
+    """What a one-file-per-input command did; ``as_dict()`` is what ``--json`` prints.
+
+    One schema for one input and for a batch: ``{"results": [...], "errors":
+    [...], "failed": N}``; each result has ``as_dict()`` and ``summary()``.
+    """
+
+    results: list[Any]
+    errors: list[FileFailure]
+
+    @property
+    def failed(self) -> int:
+        return len(self.errors)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "results": [r.as_dict() for r in self.results],
+            "errors": [e.as_dict() for e in self.errors],
+            "failed": self.failed,
+        }
+
+
+def split_outcomes(
+    pairs: Sequence[tuple[str, str]], outcomes: Sequence[tuple[Any, str | None]]
+) -> tuple[list[Any], list[FileFailure]]:
+    """The results and the failures of :func:`run_file_batch`, in input order."""
+    results, failures = [], []
+    for (source, output), (result, message) in zip(pairs, outcomes, strict=True):
+        if message is not None:
+            failures.append(FileFailure(source, output, message))
+        else:
+            results.append(result)
+    return results, failures

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from envtool.errors import InvalidInputError, ParameterError
+from envtool.pipelines.files import FileBatchReport, run_file_batch, split_outcomes
 
 __all__ = ["convert_normals", "NormalsReport", "NormalsResult", "NormalsSettings"]
 
@@ -92,23 +93,8 @@ class NormalsResult:
         )
 
 
-@dataclass(frozen=True)
-class NormalsReport:
+class NormalsReport(FileBatchReport):
     """What :func:`convert_normals` did; ``as_dict()`` is what ``--json`` prints."""
-
-    results: list[NormalsResult]
-    errors: list[dict[str, str]]
-
-    @property
-    def failed(self) -> int:
-        return len(self.errors)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "results": [r.as_dict() for r in self.results],
-            "errors": list(self.errors),
-            "failed": self.failed,
-        }
 
 
 def _validate(output, *, source, target, renormalize, channels, bits, compression):
@@ -214,7 +200,6 @@ def convert_normals(
     """
     from envtool.batch import batch_outputs, expand_inputs
     from envtool.io.atomic import refuse_overwriting_inputs
-    from envtool.pipelines.files import run_file_batch
 
     settings = _validate(
         output,
@@ -244,13 +229,7 @@ def convert_normals(
         progress=progress,
         label="normals",
     )
-    results, errors = [], []
-    for (source_path, out), (result, message) in zip(pairs, outcomes, strict=True):
-        if message is not None:
-            errors.append({"input": source_path, "output": out, "error": message})
-        else:
-            results.append(result)
-    return NormalsReport(results, errors)
+    return NormalsReport(*split_outcomes(pairs, outcomes))
 
 
 def _convert_one(source: str, output: str, settings: NormalsSettings) -> NormalsResult:
