@@ -73,7 +73,11 @@ from envtool.pipelines._convert_plan import SOURCES, TARGETS
     show_default=True,
     help="EXR sample type.",
 )
-@click.option("--compression", default=None, help="EXR compression (zip, piz, dwab, none, ...).")
+@click.option(
+    "--compression",
+    default=None,
+    help="EXR: zips (default, as in every command), zip, piz, dwab, none, ...; PNG: zlib level 0-9.",
+)
 @click.option(
     "--exposure",
     type=float,

@@ -15,6 +15,7 @@ from envtool.errors import ImageIOError, ParameterError
 
 __all__ = [
     "COLORSPACES",
+    "DEFAULT_EXR_COMPRESSION",
     "EXR_COMPRESSIONS",
     "FLOAT_TYPES",
     "HALF_MAX",
@@ -32,6 +33,9 @@ COLORSPACES = ("auto", "srgb", "linear", "data")
 FLOAT_TYPES = ("half", "float")
 #: valid values of ``compression`` for EXR output
 EXR_COMPRESSIONS = ("none", "rle", "zip", "zips", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
+#: the EXR compression of every command unless --compression says otherwise: lossless
+#: zlib one scanline per block, the fastest of the lossless methods to write
+DEFAULT_EXR_COMPRESSION = "zips"
 #: extension -> format name; envtool reads and writes the same formats
 WRITE_EXTENSIONS = {
     ".exr": "exr",
@@ -132,7 +136,7 @@ def check_write_options(
             f"bits={bits!r} is not possible for {extension} files; use {valid}", path=str(target)
         )
     if kind == "exr":
-        compression = compression or "zip"
+        compression = compression or DEFAULT_EXR_COMPRESSION
     elif kind == "png" and compression is not None:
         from envtool.io.png import PNG_LEVELS
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from envtool.errors import InvalidInputError, ParameterError
+from envtool.io.formats import DEFAULT_EXR_COMPRESSION
 from envtool.pipelines.limits import finite_number
 
 __all__ = [
@@ -45,8 +46,6 @@ TERRACE_WARNING_DEG = 1.0
 #: zlib level of PNG output: 1 is as small as libpng's default on normal maps
 #: (with the Up filter) at a fraction of the time (docs/bake-normals.md)
 DEFAULT_PNG_LEVEL = 1
-#: EXR compression: lossless, and the fastest of the zip family to write
-DEFAULT_EXR_COMPRESSION = "zips"
 
 
 @dataclass(frozen=True)
