@@ -15,8 +15,9 @@ HEAD = """# Performance
 
 Every quality knob has a measured cost and a measured error. The figures below
 were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
-on 2026-12-13, by the scripts in `benchmarks/` (one per command, each writing
-the section below it). The machine was shared with other work while they ran;
+on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
+matters) by the scripts in `benchmarks/`, one per command, each writing the
+section below it. The machine was shared with other work while they ran;
 each section gives the load it saw, and single-run process figures vary by up
 to 2x with it. Compute timings are best of 3 in one process.
 
