@@ -55,6 +55,24 @@ measured at a load of 4.6-6 on the 2 cores (the accuracy tables above it at
 `envtool convert` took 1.53 s wall for 1.20 s of CPU; on 2026-12-13, at load
 1, the same workload took 0.74-0.78 s.
 
+## Whole processes on a quiet machine
+
+The whole-process targets again, measured when the machine was quiet
+(2026-12-16 06:44-06:46 UTC, load average 0.5-0.9 on the 2 cores), each the
+median of 3 runs of the installed `envtool` under GNU `time` (wall seconds and
+peak RSS), on the same inputs as the benchmarks: a 4096^2 16-bit PNG height
+map (sines and noise), a 4096x2048 Radiance `.hdr` lat-long, and the shared
+assets ESO 6000x3000 JPEG and Metal08 2K pair.
+
+| workload | target | measured | |
+|---|---|---|---|
+| `bake-normals` 4096^2 16-bit PNG -> 16-bit PNG | <= 3 s | 1.69 s, 181 MiB | PASS |
+| `convert` cmft's workload: 4096x2048 `.hdr` -> six 1024 `.hdr` | <= 1.0 x cmft (0.41 s, quoted), <= 300 MiB | 0.95 s (2.3 x), 287 MiB | FAIL on time |
+| `convert` ESO 6000x3000 JPEG -> six 1024 PNG | <= 4 s, 700 MiB | 6.50 s, 771 MiB | FAIL |
+| `check` of the ESO JPEG | <= 2 s, 600 MiB | 1.70 s, 360 MiB | PASS |
+| `check` of 64 small generated assets, `--jobs 2` against `--jobs 1` | >= 1.6 x | 1.52 s against 1.60 s: 1.05 x (worker start-up dominates 25 ms assets) | FAIL |
+| `preview normals` of the Metal08 2K pair | <= 6 s, 700 MiB | 3.12 s, 486 MiB | PASS |
+
 """
 
 
