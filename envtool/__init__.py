@@ -18,7 +18,7 @@ The Python API works on arrays (channels last, float32 images):
   (``envtool.pipelines.bake_normals``); ``convert_normals(inputs, output, **options)``:
   what ``envtool normals`` does (``envtool.pipelines.normals``)
 - ``vertex_tangents`` (``envtool.core.tangents.mikktspace``)
-- ``over`` (``envtool.core.render.blend``)
+- ``over``, ``over_premultiplied`` (``envtool.core.render.blend``)
 - ``tangents`` (``envtool.pipelines.tangents``): the ``envtool tangents`` command
 - ``check`` (``envtool.pipelines.check``): the ``envtool check`` command; its
   report's ``as_dict()`` is what ``--json`` prints
@@ -66,6 +66,7 @@ _API = {
     "convert_normals": "envtool.pipelines.normals",
     "vertex_tangents": "envtool.core.tangents.mikktspace",
     "over": "envtool.core.render.blend",
+    "over_premultiplied": "envtool.core.render.blend",
     "tangents": "envtool.pipelines.tangents",
     "check": "envtool.pipelines.check",
     "ibl": "envtool.pipelines.ibl",
