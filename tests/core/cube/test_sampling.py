@@ -5,7 +5,7 @@ import pytest
 
 from envtool.core import conventions as C
 from envtool.core.cube import sampling as S
-from envtool.core.cube.seams import cube_edges, edge_texels
+from envtool.core.cube.topology import cube_edges, edge_texels
 
 RNG = np.random.default_rng(11)
 

@@ -12,15 +12,8 @@ import pytest
 from _paths import ASSETS as _ASSETS_ROOT
 
 from envtool.core import conventions as cv
-from envtool.core.cube.seams import (
-    DEFAULT_SEAM_THRESHOLD,
-    SIDES,
-    check_cube_seams,
-    cube_corners,
-    cube_edges,
-    edge_texels,
-    perceptual,
-)
+from envtool.core.cube.seams import DEFAULT_SEAM_THRESHOLD, check_cube_seams, perceptual
+from envtool.core.cube.topology import SIDES, cube_corners, cube_edges, edge_texels
 from envtool.errors import InvalidInputError
 
 ASSETS = _ASSETS_ROOT
