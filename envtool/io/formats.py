@@ -23,7 +23,6 @@ __all__ = [
     "RGBE_MAX",
     "WRITE_EXTENSIONS",
     "check_write_options",
-    "max_channels",
 ]
 
 
@@ -63,12 +62,6 @@ def check_choice(name: str, value, choices) -> None:
     if value not in choices:
         valid = ", ".join(repr(c) for c in choices)
         raise ParameterError(f"{name}={value!r} is not one of {valid}")
-
-
-def max_channels(kind: str) -> int | None:
-    """The most channels a format holds (None: no limit that matters here)."""
-    allowed = _CHANNELS[kind]
-    return None if allowed is None else max(allowed)
 
 
 def check_write_options(

@@ -30,7 +30,6 @@ from typing import Literal
 
 import numpy as np
 
-from envtool.core.conventions import FACE_NAMES
 from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
@@ -209,12 +208,3 @@ def unpack_layout(image: np.ndarray, layout: LayoutName) -> np.ndarray:
         block = img[cell.row * n : (cell.row + 1) * n, cell.column * n : (cell.column + 1) * n]
         out[face] = np.rot90(block, -cell.quarter_turns, axes=(0, 1))
     return out
-
-
-def describe_layout(layout: str) -> str:
-    """A small text picture of ``layout`` (face names in their cells)."""
-    lay = get_layout(layout)
-    grid = [["." for _ in range(lay.columns)] for _ in range(lay.rows)]
-    for face, cell in enumerate(lay.cells):
-        grid[cell.row][cell.column] = FACE_NAMES[face] + ("*" if cell.quarter_turns else "")
-    return "\n".join(" ".join(f"{c:<3}" for c in row).rstrip() for row in grid)
