@@ -1,1 +1,2 @@
-"""Cube maps: projections to and from faces, sampling, the exact area filter, layouts, seams."""
+"""Cube maps: projections to and from faces, sampling, the exact area filter, layouts,
+edge/corner topology, seams."""
