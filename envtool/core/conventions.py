@@ -72,16 +72,8 @@ from typing import Final
 
 import numpy as np
 
-from envtool.core.latlong_conventions import (
-    DEFAULT_LATLONG_CONVENTION,
-    LATLONG_CONVENTIONS,
-    LatLongConvention,
-    directions_to_latlong,
-    get_latlong_convention,
-    latlong_directions,
-    latlong_grid_directions,
-    latlong_pixel_solid_angles,
-)
+from envtool.core import latlong_conventions
+from envtool.core.latlong_conventions import *  # noqa: F403 (re-exported: see __all__)
 
 __all__ = [
     "FACE_TOKENS",
@@ -93,14 +85,7 @@ __all__ = [
     "face_directions",
     "face_texel_solid_angles",
     "directions_to_cube",
-    "LatLongConvention",
-    "LATLONG_CONVENTIONS",
-    "DEFAULT_LATLONG_CONVENTION",
-    "get_latlong_convention",
-    "latlong_directions",
-    "latlong_grid_directions",
-    "directions_to_latlong",
-    "latlong_pixel_solid_angles",
+    *latlong_conventions.__all__,
     "sphere_directions",
     "sphere_disc_directions",
     "directions_to_sphere",
