@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
 from envtool.cli import options
@@ -11,20 +9,16 @@ from envtool.cli import options
 METHODS = ("mikktspace", "lengyel")
 
 
-def _shown(path) -> str:
-    """A path for the terminal: bytes that are not UTF-8 shown as ``\\xNN``."""
-    return str(path).encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-
-
 @click.command("tangents")
-@click.argument("input_path", metavar="INPUT", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, metavar="INPUT...")
 @click.option(
     "-o",
     "--output",
     "output_path",
     required=True,
-    type=click.Path(dir_okay=False, path_type=Path),
-    help="Output glTF 2.0: .glb (images embedded) or .gltf (external images kept beside it).",
+    metavar="OUTPUT",
+    help="Output glTF 2.0: .glb (images embedded) or .gltf (external images kept beside it); "
+    "with several inputs a template with {stem} (the input's name), e.g. 'out/{stem}.glb'.",
 )
 @click.option(
     "--method",
@@ -59,17 +53,23 @@ def _shown(path) -> str:
 @click.option(
     "--report", "show_report", is_flag=True, help="Print what was done to every primitive."
 )
+@options.batch
 @options.as_json
+@options.quiet
 def tangents(
-    input_path: Path,
-    output_path: Path,
+    inputs: tuple[str, ...],
+    output_path: str,
     method: str,
     all_primitives: bool,
     keep_existing: bool,
     fix_nonfinite: bool,
     unwrap: bool,
     show_report: bool,
+    jobs: int,
+    executor: str,
+    scheduler: str | None,
     as_json: bool,
+    quiet: bool,
 ):
     """Add TANGENT to a glTF scene (or OBJ/PLY/OFF) and keep everything else.
 
@@ -79,44 +79,60 @@ def tangents(
     skin, morph target and extension is written back; vertices are split only
     where the tangent frame differs. A mesh file without materials gets tangents
     everywhere. The output container follows the extension of --output.
+    Several INPUTs (or globs) need an OUTPUT with {stem}, e.g. -o 'out/{stem}.glb';
+    an input that fails is reported on one line and the others go on.
 
     Exit codes: 0 ok, 1 bad input or unreadable file, 2 usage error.
     """
     from envtool.pipelines.report import to_json
+    from envtool.pipelines.tangents import TangentsReport
     from envtool.pipelines.tangents import tangents as run
 
     report = run(
-        input_path,
+        list(inputs),
         output_path,
         method=method,
         all_primitives=all_primitives,
         keep_existing=keep_existing,
         fix_nonfinite=fix_nonfinite,
         unwrap=unwrap,
+        jobs=jobs,
+        executor=executor,
+        scheduler=scheduler,
+        progress=not quiet,
     )
-    if as_json:
-        click.echo(to_json(report))
+    if isinstance(report, TangentsReport):
+        if as_json:
+            click.echo(to_json(report))
+            return
+        if show_report:
+            _print_primitives(report, prefix="")
+        if not quiet:
+            click.echo(report.summary(hint=not show_report))
         return
+    if show_report and not as_json:
+        for result in report.results:
+            _print_primitives(result, prefix=f"{result.input}: ")
+            if not quiet:
+                click.echo(result.summary(hint=False))
+        quiet = True
+    options.print_file_batch(report, as_json=as_json, quiet=quiet)
+
+
+def _print_primitives(report, *, prefix: str) -> None:
+    """``--report``: one line per primitive, then the notes."""
     summary = report.as_dict()
-    if show_report:
-        for p in summary["primitives"]:
-            line = f"mesh {p['mesh']} primitive {p['primitive']}: {p['status']}"
-            if p["reason"]:
-                line += f" ({p['reason']})"
-            if p["status"] in ("added", "recomputed"):
-                line += (
-                    f", TEXCOORD_{p['texcoord']}, {p['triangles']} triangles, "
-                    f"{p['vertices_in']} -> {p['vertices_out']} vertices"
-                )
-                if p["changed_corners"] is not None:
-                    line += f", {p['changed_corners']} corners changed > 1 deg"
-            click.echo(line)
-        for note in summary["problems"]:
-            click.echo(f"note: {note}")
-    problems = summary["problems"]
-    click.echo(
-        f"wrote {_shown(output_path)}: tangents on {summary['primitives_with_tangents']} of "
-        f"{len(summary['primitives'])} primitive(s), {summary['triangles']} triangles, "
-        f"{method}"
-        + (f" ({len(problems)} note(s): --report)" if problems and not show_report else "")
-    )
+    for p in summary["primitives"]:
+        line = f"{prefix}mesh {p['mesh']} primitive {p['primitive']}: {p['status']}"
+        if p["reason"]:
+            line += f" ({p['reason']})"
+        if p["status"] in ("added", "recomputed"):
+            line += (
+                f", TEXCOORD_{p['texcoord']}, {p['triangles']} triangles, "
+                f"{p['vertices_in']} -> {p['vertices_out']} vertices"
+            )
+            if p["changed_corners"] is not None:
+                line += f", {p['changed_corners']} corners changed > 1 deg"
+        click.echo(line)
+    for note in summary["problems"]:
+        click.echo(f"{prefix}note: {note}")
