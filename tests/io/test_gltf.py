@@ -387,3 +387,15 @@ def test_read_triangles_says_which_primitives_need_tangents(tmp_path):
     prims = read_triangles(generated_scene(tmp_path))
     assert [p.needs_tangents for p in prims] == [True, False]
     assert [p.mesh for p in prims] == [0, 1]
+
+
+def test_a_built_scene_with_image_files_packs_into_a_glb(tmp_path):
+    import json
+    import struct
+
+    from _gltf_scene import generated_scene
+
+    glb = generated_scene(tmp_path, "scene.glb").read_bytes()
+    length = struct.unpack("<I", glb[12:16])[0]
+    doc = json.loads(glb[20 : 20 + length])
+    assert doc["images"] and all("bufferView" in i and "uri" not in i for i in doc["images"])

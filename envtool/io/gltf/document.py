@@ -352,6 +352,8 @@ def _pack(document: GltfDocument, embed_images: bool) -> tuple[dict, bytes]:
                 data = document.image_files[i].read_bytes()
             else:
                 data = resolve_uri(image["uri"], document.path.parent, document.path, "image")
+                if isinstance(data, Path):  # a file beside the model (not a data URI)
+                    data = data.read_bytes()
             mime = image.get("mimeType") or _mime_type(data)
             blob += b"\0" * (-len(blob) % 4)
             views.append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(data)})
