@@ -19,7 +19,13 @@ from typing import Any
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.pipelines import bake_settings
 from envtool.pipelines.bake_settings import DEFAULT_PNG_LEVEL, BakeSettings
-from envtool.pipelines.files import FileBatchReport, run_file_batch, split_outcomes
+from envtool.pipelines.files import (
+    FileBatchReport,
+    batch_pairs,
+    input_paths,
+    run_file_batch,
+    split_outcomes,
+)
 from envtool.pipelines.report import json_number
 
 __all__ = ["bake_normals", "BakeReport", "BakeResult", "BakeSettings"]
@@ -208,7 +214,6 @@ def bake_normals(
     .. [1] J. F. Blinn, "Simulation of wrinkled surfaces", SIGGRAPH 1978.
     .. [2] M. Mikkelsen, "Simulation of wrinkled surfaces revisited", 2008.
     """
-    from envtool.batch import batch_outputs, expand_inputs
 
     settings = bake_settings.validate(
         output,
@@ -228,18 +233,12 @@ def bake_normals(
         compression=compression,
         fix_nonfinite=fix_nonfinite,
     )
-    items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
-    if not items:
-        raise ParameterError("give at least one height map")
-    paths = expand_inputs([os.fspath(p) for p in items])
+    paths = input_paths(inputs, "height map")
     output = os.fspath(output)
     if len(paths) == 1 and "{stem}" not in output:
         result = bake_file(paths[0], output, settings, on_warning=on_warning, progress=progress)
         return BakeReport([result], [])
-    pairs = batch_outputs(paths, output)
-    from envtool.io.atomic import refuse_overwriting_inputs
-
-    refuse_overwriting_inputs([o for _, o in pairs], paths + ([match] if match else []))
+    pairs = batch_pairs(paths, output, also_inputs=[match] if match else [])
     outcomes = run_file_batch(
         _bake_one,
         pairs,

@@ -2,13 +2,52 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from envtool.errors import EnvtoolError
+from envtool.errors import EnvtoolError, ParameterError
 
-__all__ = ["run_file_batch", "FileTask", "FileFailure", "FileBatchReport", "split_outcomes"]
+__all__ = [
+    "run_file_batch",
+    "FileTask",
+    "FileFailure",
+    "FileBatchReport",
+    "split_outcomes",
+    "input_paths",
+    "batch_pairs",
+]
+
+
+def input_paths(inputs, what: str) -> list[str]:
+    """``inputs`` (a path or a sequence of paths and globs) as paths, globs expanded.
+
+    Raises :class:`~envtool.errors.ParameterError` naming ``what`` ("height map",
+    "mesh", ...) when there is none.
+    """
+    from envtool.batch import expand_inputs
+
+    items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
+    if not items:
+        raise ParameterError(f"give at least one {what}")
+    return expand_inputs([os.fspath(p) for p in items])
+
+
+def batch_pairs(
+    paths: Sequence[str], output: str, *, also_inputs: Sequence[str] = ()
+) -> list[tuple[str, str]]:
+    """``(input, output)`` of a batch from a ``{stem}`` template, none onto an input.
+
+    ``also_inputs`` are files the command reads besides ``paths`` (a reference map).
+    """
+    from envtool.batch import batch_outputs
+    from envtool.io.atomic import refuse_overwriting_inputs
+
+    pairs = batch_outputs(list(paths), output)
+    refuse_overwriting_inputs([o for _, o in pairs], [*paths, *also_inputs])
+    return pairs
+
 
 #: ``(input, output, settings)``: what crosses to a worker (paths and small options)
 FileTask = tuple[str, str, Any]

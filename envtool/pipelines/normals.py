@@ -17,7 +17,13 @@ from pathlib import Path
 from typing import Any
 
 from envtool.errors import InvalidInputError, ParameterError
-from envtool.pipelines.files import FileBatchReport, run_file_batch, split_outcomes
+from envtool.pipelines.files import (
+    FileBatchReport,
+    batch_pairs,
+    input_paths,
+    run_file_batch,
+    split_outcomes,
+)
 
 __all__ = ["convert_normals", "NormalsReport", "NormalsResult", "NormalsSettings"]
 
@@ -198,8 +204,6 @@ def convert_normals(
     same bit depth every code of every channel is exact (8-bit:
     ``g' = 255 - g``), and flipping twice gives the input back.
     """
-    from envtool.batch import batch_outputs, expand_inputs
-    from envtool.io.atomic import refuse_overwriting_inputs
 
     settings = _validate(
         output,
@@ -210,15 +214,11 @@ def convert_normals(
         bits=bits,
         compression=compression,
     )
-    items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
-    if not items:
-        raise ParameterError("give at least one normal map")
-    paths = expand_inputs([os.fspath(p) for p in items])
+    paths = input_paths(inputs, "normal map")
     output = os.fspath(output)
     if len(paths) == 1 and "{stem}" not in output:
         return NormalsReport([convert_file(paths[0], output, settings, progress=progress)], [])
-    pairs = batch_outputs(paths, output)
-    refuse_overwriting_inputs([o for _, o in pairs], paths)
+    pairs = batch_pairs(paths, output)
     outcomes = run_file_batch(
         _convert_one,
         pairs,

@@ -24,7 +24,13 @@ from envtool.pipelines._tangent_primitives import (
     edit_primitive,
     normal_texture_uv,
 )
-from envtool.pipelines.files import FileBatchReport, run_file_batch, split_outcomes
+from envtool.pipelines.files import (
+    FileBatchReport,
+    batch_pairs,
+    input_paths,
+    run_file_batch,
+    split_outcomes,
+)
 
 __all__ = ["TangentsReport", "TangentsBatchReport", "TangentSettings", "tangents"]
 
@@ -223,9 +229,7 @@ def tangents(
     .. [2] The Khronos Group, "glTF 2.0 Specification", sections 3.7 (meshes) and
        3.9.3 (normal textures), and the ``KHR_texture_transform`` extension.
     """
-    from envtool.batch import batch_outputs, expand_inputs
     from envtool.core.tangents.mikktspace import TANGENT_METHODS
-    from envtool.io.atomic import refuse_overwriting_inputs
 
     if method not in TANGENT_METHODS:
         raise ParameterError(
@@ -235,14 +239,10 @@ def tangents(
     if "{ext}" not in Path(output).suffix:
         _check_output_extension(output)
     settings = TangentSettings(method, all_primitives, keep_existing, fix_nonfinite, unwrap)
-    items = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
-    if not items:
-        raise ParameterError("give at least one mesh")
-    paths = expand_inputs([os.fspath(p) for p in items])
+    paths = input_paths(inputs, "mesh")
     if len(paths) == 1 and "{stem}" not in output:
         return tangents_file(paths[0], output, settings)
-    pairs = batch_outputs(paths, output)
-    refuse_overwriting_inputs([o for _, o in pairs], paths)
+    pairs = batch_pairs(paths, output)
     outcomes = run_file_batch(
         tangents_file,
         pairs,
