@@ -47,3 +47,24 @@ def per_vertex_tangents(p, n, uv, f):
 def normal_map(convention="opengl", n=32, seed=0):
     h = gaussian_prefilter(np.random.default_rng(seed).standard_normal((n, n)), 2.0)
     return encode_normals(height_to_normals(h, strength=8.0, convention=convention))
+
+
+def with_rotated_face(faces, face=4):
+    bad = faces.copy()
+    bad[face] = np.rot90(faces[face])
+    return bad
+
+
+def mirror_sphere_flips(source, faces, views, size=96):
+    """Per view: FLIP of the mirror sphere through ``faces`` against ``source``, and the map."""
+    from envtool.core.cube.sampling import sample_cube, sample_projection
+    from envtool.core.render import scene as render
+    from envtool.io.sheets import flip_error
+
+    out = []
+    for view in views:
+        cam = render.view_camera(view, size=size)
+        ref = render.render_mirror_sphere(lambda d: sample_projection(source, "latlong", d), cam)
+        got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
+        out.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance)))
+    return out

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _make import mirror_sphere_flips, with_rotated_face
 from _paths import ASSETS as _ASSETS_ROOT
 from click.testing import CliRunner
 
@@ -35,22 +36,9 @@ def venice_cube(venice):
     return sample_projection(venice, "latlong", face_directions(256))
 
 
-def with_rotated_face(faces, face=4):
-    bad = faces.copy()
-    bad[face] = np.rot90(faces[face])
-    return bad
-
-
 def view_flips(source, faces, size=96):
-    from envtool.core.cube.sampling import sample_cube, sample_projection
-
-    flips = []
-    for view in render.PREVIEW_VIEWS:
-        cam = render.view_camera(view, size=size)
-        ref = render.render_mirror_sphere(lambda d: sample_projection(source, "latlong", d), cam)
-        got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
-        flips.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance))[0])
-    return np.array(flips)
+    """Mean FLIP of the mirror sphere in every preview view."""
+    return np.array([f[0] for f in mirror_sphere_flips(source, faces, render.PREVIEW_VIEWS, size)])
 
 
 @pytest.mark.shared_assets

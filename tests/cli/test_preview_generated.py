@@ -8,13 +8,13 @@ import json
 
 import numpy as np
 import pytest
+from _make import mirror_sphere_flips, with_rotated_face
 from _paths import ROOT
 from click.testing import CliRunner
 
 from envtool.cli.main import cli
 from envtool.core.conventions import FACE_TOKENS, face_directions
 from envtool.core.render import scene as render
-from envtool.io.sheets import flip_error
 
 SKY = ROOT / "samples" / "sky.hdr"
 
@@ -32,25 +32,6 @@ def sky_cube(sky):
     from envtool.core.cube.sampling import sample_projection
 
     return sample_projection(sky, "latlong", face_directions(128))
-
-
-def with_rotated_face(faces, face=4):
-    bad = faces.copy()
-    bad[face] = np.rot90(faces[face])
-    return bad
-
-
-def mirror_sphere_flips(source, faces, views, size=96):
-    """Per view: FLIP of the mirror sphere through ``faces`` against ``source``, and the map."""
-    from envtool.core.cube.sampling import sample_cube, sample_projection
-
-    out = []
-    for view in views:
-        cam = render.view_camera(view, size=size)
-        ref = render.render_mirror_sphere(lambda d: sample_projection(source, "latlong", d), cam)
-        got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
-        out.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance)))
-    return out
 
 
 def test_correct_cube_scores_high_and_a_rotated_face_clearly_worse(sky, sky_cube):
