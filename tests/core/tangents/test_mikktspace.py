@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import json
-import shutil
-import struct
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +12,7 @@ from _paths import ASSETS as _ASSETS
 from _paths import TESTS as _TESTS
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from mikktspace_reference import node_reference, unindexed
 
 from envtool.core.tangents.mikktspace import (
     DEFAULT_TANGENT,
@@ -60,35 +58,6 @@ def cylinder(n_around=16, n_up=4, radius=1.0, height=2.0):
     c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
     return p, n, uv, faces
-
-
-def node_reference(p, n, uv):
-    """Reference tangents from the npm ``mikktspace`` package (per corner, float32)."""
-    if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the reference MikkTSpace")
-    if not (TESTS / "node_modules" / "mikktspace").is_dir():
-        pytest.fail("tests/node_modules/mikktspace is missing: run `npm ci --prefix tests`")
-    p, n, uv = (np.ascontiguousarray(a, dtype="<f4") for a in (p, n, uv))
-    return _run_reference(p, n, uv)
-
-
-def _run_reference(p, n, uv):
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as folder:
-        src, dst = Path(folder) / "in.bin", Path(folder) / "out.bin"
-        src.write_bytes(struct.pack("<I", len(p)) + p.tobytes() + n.tobytes() + uv.tobytes())
-        subprocess.run(
-            ["node", str(TESTS / "mikktspace_reference.cjs"), str(src), str(dst)],
-            check=True,
-            timeout=60,
-        )
-        return np.fromfile(dst, dtype="<f4").reshape(-1, 4).astype(np.float64)
-
-
-def unindexed(p, n, uv, faces):
-    c = faces.reshape(-1)
-    return p[c], n[c], uv[c]
 
 
 def random_manifold_mesh(seed):

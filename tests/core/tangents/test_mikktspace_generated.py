@@ -4,41 +4,12 @@ Each test here checks on data envtool generates a behaviour that the tests marke
 ``shared_assets`` in test_mikktspace.py check on third-party meshes.
 """
 
-import shutil
-import struct
-import subprocess
-import tempfile
-from pathlib import Path
-
 import numpy as np
 import pytest
-from _paths import TESTS
+from mikktspace_reference import node_reference, unindexed
 
 from envtool.core import samples as S
 from envtool.core.tangents.mikktspace import angle_weighted_normals, vertex_tangents
-
-
-def node_reference(p, n, uv):
-    """Reference tangents from the npm ``mikktspace`` package (per corner, float32)."""
-    if shutil.which("node") is None:
-        pytest.skip("node is not installed: cannot run the reference MikkTSpace")
-    if not (TESTS / "node_modules" / "mikktspace").is_dir():
-        pytest.fail("tests/node_modules/mikktspace is missing: run `npm ci --prefix tests`")
-    p, n, uv = (np.ascontiguousarray(a, dtype="<f4") for a in (p, n, uv))
-    with tempfile.TemporaryDirectory() as folder:
-        src, dst = Path(folder) / "in.bin", Path(folder) / "out.bin"
-        src.write_bytes(struct.pack("<I", len(p)) + p.tobytes() + n.tobytes() + uv.tobytes())
-        subprocess.run(
-            ["node", str(TESTS / "mikktspace_reference.cjs"), str(src), str(dst)],
-            check=True,
-            timeout=60,
-        )
-        return np.fromfile(dst, dtype="<f4").reshape(-1, 4).astype(np.float64)
-
-
-def unindexed(p, n, uv, faces):
-    c = faces.reshape(-1)
-    return p[c], n[c], uv[c]
 
 
 def panel():
