@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from envtool.core.conventions import FACE_TOKENS
 from envtool.core.normals.height import encode_normals, gaussian_prefilter, height_to_normals
 from envtool.core.tangents.mikktspace import vertex_tangents
 
@@ -68,3 +69,22 @@ def mirror_sphere_flips(source, faces, views, size=96):
         got = render.render_mirror_sphere(lambda d, faces=faces: sample_cube(faces, d), cam)
         out.append(flip_error(render.tone_map(ref.radiance), render.tone_map(got.radiance)))
     return out
+
+
+def broken_variants(cube):
+    """Every single-face rotation and mirror, and swaps of face pairs."""
+    for f in range(6):
+        for k in (1, 2, 3):
+            b = cube.copy()
+            b[f] = np.rot90(cube[f], k)
+            yield f"{FACE_TOKENS[f]} rotated {90 * k}", b
+        b = cube.copy()
+        b[f] = cube[f][:, ::-1]
+        yield f"{FACE_TOKENS[f]} mirrored left-right", b
+        b = cube.copy()
+        b[f] = cube[f][::-1]
+        yield f"{FACE_TOKENS[f]} mirrored up-down", b
+    for f, g in [(0, 1), (2, 3), (4, 5), (0, 4), (2, 4), (1, 5), (0, 2), (3, 5)]:
+        b = cube.copy()
+        b[f], b[g] = cube[g], cube[f]
+        yield f"{FACE_TOKENS[f]} swapped with {FACE_TOKENS[g]}", b

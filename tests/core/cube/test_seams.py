@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _make import broken_variants
 from _paths import ASSETS as _ASSETS_ROOT
 
 from envtool.core import conventions as cv
@@ -67,25 +68,6 @@ def latlong_lookup(image: np.ndarray, n: int, mode: str) -> np.ndarray:
     top = image[i0, j0] * (1 - fx) + image[i0, j1] * fx
     bottom = image[i1, j0] * (1 - fx) + image[i1, j1] * fx
     return (top * (1 - fy) + bottom * fy).astype(np.float32)
-
-
-def broken_variants(cube: np.ndarray):
-    """Every single-face rotation and mirror, and swaps of face pairs."""
-    for f in range(6):
-        for k in (1, 2, 3):
-            b = cube.copy()
-            b[f] = np.rot90(cube[f], k)
-            yield f"{cv.FACE_TOKENS[f]} rotated {90 * k}", b
-        b = cube.copy()
-        b[f] = cube[f][:, ::-1]
-        yield f"{cv.FACE_TOKENS[f]} mirrored left-right", b
-        b = cube.copy()
-        b[f] = cube[f][::-1]
-        yield f"{cv.FACE_TOKENS[f]} mirrored up-down", b
-    for f, g in [(0, 1), (2, 3), (4, 5), (0, 4), (2, 4), (1, 5), (0, 2), (3, 5)]:
-        b = cube.copy()
-        b[f], b[g] = cube[g], cube[f]
-        yield f"{cv.FACE_TOKENS[f]} swapped with {cv.FACE_TOKENS[g]}", b
 
 
 def assert_all_broken_fail(cube: np.ndarray, *, threshold=DEFAULT_SEAM_THRESHOLD):

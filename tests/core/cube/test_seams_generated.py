@@ -6,31 +6,13 @@ Each test here checks on data envtool generates a behaviour that the tests marke
 
 import numpy as np
 import pytest
+from _make import broken_variants
 from _paths import ROOT
 
 from envtool.core import conventions as cv
 from envtool.core import samples as S
 from envtool.core.cube.projections import latlong_to_cube
 from envtool.core.cube.seams import DEFAULT_SEAM_THRESHOLD, check_cube_seams
-
-
-def broken_variants(cube):
-    """Every single-face rotation and mirror, and swaps of face pairs."""
-    for f in range(6):
-        for k in (1, 2, 3):
-            b = cube.copy()
-            b[f] = np.rot90(cube[f], k)
-            yield f"{cv.FACE_TOKENS[f]} rotated {90 * k}", b
-        b = cube.copy()
-        b[f] = cube[f][:, ::-1]
-        yield f"{cv.FACE_TOKENS[f]} mirrored left-right", b
-        b = cube.copy()
-        b[f] = cube[f][::-1]
-        yield f"{cv.FACE_TOKENS[f]} mirrored up-down", b
-    for f, g in [(0, 1), (2, 3), (4, 5), (0, 4), (2, 4), (1, 5), (0, 2), (3, 5)]:
-        b = cube.copy()
-        b[f], b[g] = cube[g], cube[f]
-        yield f"{cv.FACE_TOKENS[f]} swapped with {cv.FACE_TOKENS[g]}", b
 
 
 def failing_variants(cube):
