@@ -82,6 +82,33 @@ def _int_lut(bits: int, decode_srgb: bool) -> np.ndarray:
     return lut
 
 
+#: codes per lookup block: numpy turns the indices of one ``take`` into a
+#: temporary intp array (8 bytes per code), so the blocks keep it in cache
+_LOOKUP_BLOCK = 1 << 18
+
+
+def _look_up(lut: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """``lut[codes]`` as float32, in row blocks on the resampler threads.
+
+    One fancy index over a whole 6000 x 3000 RGB JPEG allocates a 432 MB intp
+    copy of the codes and takes 0.75 s; blocks of a few hundred kB take 0.15 s
+    on one thread, and run on two.
+    """
+    from envtool.core._shared import parallel
+
+    out = np.empty(codes.shape, np.float32)
+    flat_codes = codes.reshape(codes.shape[0], -1)
+    flat_out = out.reshape(flat_codes.shape)
+    rows = max(1, _LOOKUP_BLOCK // max(1, flat_codes.shape[1]))
+    starts = range(0, flat_codes.shape[0], rows)
+
+    def block(start: int) -> None:
+        np.take(lut, flat_codes[start : start + rows], out=flat_out[start : start + rows])
+
+    parallel.run_parallel(block, [(start,) for start in starts])
+    return out
+
+
 def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> Image:
     """Read an image file into a float32 ``(H, W, C)`` array.
 
@@ -245,12 +272,12 @@ def _decode(stored, *, native: bool, bits: int, decode: str, alpha, unassociated
     straight = unassociated and alpha is not None
     if native and (not srgb or alpha is None or unassociated):
         # one table lookup: codes -> (decoded) float32
-        values = _int_lut(bits, srgb)[stored]
+        values = _look_up(_int_lut(bits, srgb), stored)
         if srgb and alpha is not None:
             values[..., alpha] = _int_lut(bits, False)[stored[..., alpha]]
     else:
         # OpenImageIO hands over a fresh float array: use it in place, no copy
-        values = _int_lut(bits, False)[stored] if native else np.asarray(stored, np.float32)
+        values = _look_up(_int_lut(bits, False), stored) if native else np.asarray(stored, np.float32)
         if srgb:
             if alpha is not None and not unassociated:
                 # associated alpha in an sRGB-encoded file stores encode(c) * a

@@ -148,25 +148,27 @@ def run(input: str, output: str, o, progress=None):
             "or agx (or --tonemap clip to accept the clipping)"
         )
 
-    # ---- write
-    levels = 1
-    if container:
-        levels = _write_container(output, result, o)
-        written = [output]
-    elif target in CUBE_LAYOUTS:
-        written = cubes.write_cube(
-            output, result, layout=target, alpha_channel=alpha, **write_options
-        )
-    else:
-        images.write_image(output, result, alpha_channel=alpha, **write_options)
-        written = [output]
+    # ---- write, and check what is written meanwhile (the encoders release the GIL)
+    from concurrent.futures import ThreadPoolExecutor
 
-    # ---- check what was written
-    seam = None
-    if target in CUBE_LAYOUTS and o.check:
-        seam = check_cube_seams(result, alpha_channel=alpha).as_dict()
-        if not seam["passed"]:
-            warnings.append(f"{output}: seam check failed{_blame(seam)}: {seam_summary(seam)}")
+    levels = 1
+    with ThreadPoolExecutor(max_workers=1) as checker:
+        pending_seam = None
+        if target in CUBE_LAYOUTS and o.check:
+            pending_seam = checker.submit(check_cube_seams, result, alpha_channel=alpha)
+        if container:
+            levels = _write_container(output, result, o)
+            written = [output]
+        elif target in CUBE_LAYOUTS:
+            written = cubes.write_cube(
+                output, result, layout=target, alpha_channel=alpha, **write_options
+            )
+        else:
+            images.write_image(output, result, alpha_channel=alpha, **write_options)
+            written = [output]
+        seam = None if pending_seam is None else pending_seam.result().as_dict()
+    if seam is not None and not seam["passed"]:
+        warnings.append(f"{output}: seam check failed{_blame(seam)}: {seam_summary(seam)}")
     is_cube_out = target in CUBE_LAYOUTS
     return ConvertResult(
         input=input,
