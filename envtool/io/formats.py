@@ -35,6 +35,10 @@ EXR_COMPRESSIONS = ("none", "rle", "zip", "zips", "piz", "pxr24", "b44", "b44a",
 #: the EXR compression of every command unless --compression says otherwise: lossless
 #: zlib one scanline per block, the fastest of the lossless methods to write
 DEFAULT_EXR_COMPRESSION = "zips"
+#: the PNG deflate level of every command unless --compression says otherwise:
+#: ISA-L's level 1 with the Up filter (envtool/io/png.py), 4x faster than
+#: libpng's default and 0-20% larger (docs/convert.md, "Output files")
+DEFAULT_PNG_LEVEL = 1
 #: extension -> format name; envtool reads and writes the same formats
 WRITE_EXTENSIONS = {
     ".exr": "exr",
@@ -96,7 +100,8 @@ def check_write_options(
     bits : int
         The bits per sample that will be written.
     compression : str or None
-        The EXR compression that will be used (None for other formats).
+        The EXR compression or the PNG deflate level that will be used (None
+        for other formats).
 
     Raises
     ------
@@ -130,9 +135,10 @@ def check_write_options(
         )
     if kind == "exr":
         compression = compression or DEFAULT_EXR_COMPRESSION
-    elif kind == "png" and compression is not None:
+    elif kind == "png":
         from envtool.io.png import PNG_LEVELS
 
+        compression = DEFAULT_PNG_LEVEL if compression is None else compression
         if str(compression) not in {str(level) for level in PNG_LEVELS}:
             raise ParameterError(
                 f"compression={compression!r} is not a PNG zlib level; use 0 to 9",

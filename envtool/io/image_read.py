@@ -277,7 +277,9 @@ def _decode(stored, *, native: bool, bits: int, decode: str, alpha, unassociated
             values[..., alpha] = _int_lut(bits, False)[stored[..., alpha]]
     else:
         # OpenImageIO hands over a fresh float array: use it in place, no copy
-        values = _look_up(_int_lut(bits, False), stored) if native else np.asarray(stored, np.float32)
+        values = (
+            _look_up(_int_lut(bits, False), stored) if native else np.asarray(stored, np.float32)
+        )
         if srgb:
             if alpha is not None and not unassociated:
                 # associated alpha in an sRGB-encoded file stores encode(c) * a

@@ -54,10 +54,9 @@ def write_image(
         EXR only: one of ``none, rle, zip, zips, piz, pxr24, b44, b44a, dwaa,
         dwab`` (default ``zips``, lossless, the same in every command). ``pxr24``, ``b44(a)`` and
         ``dwaa``/``dwab`` are lossy.
-        PNG: a zlib level ``"0"``-``"9"``; then the file is written by
-        :func:`envtool.io.png.write_png` (the Up filter and ISA-L's deflate,
-        several times faster than libpng); unset, by OpenImageIO (libpng's
-        default).
+        PNG: a deflate level ``"0"``-``"9"`` (default
+        ``formats.DEFAULT_PNG_LEVEL``, 1) for :func:`envtool.io.png.write_png`:
+        the Up filter and ISA-L's deflate, several times faster than libpng.
     colorspace : {"auto", "srgb", "linear", "data"}, keyword-only
         For 8/16-bit output: ``"auto"`` and ``"srgb"`` unpremultiply (if there
         is alpha) and sRGB-encode the colour channels; ``"linear"`` stores the

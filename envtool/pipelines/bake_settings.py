@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from envtool.errors import InvalidInputError, ParameterError
-from envtool.io.formats import DEFAULT_EXR_COMPRESSION
+from envtool.io.formats import DEFAULT_EXR_COMPRESSION, DEFAULT_PNG_LEVEL
 from envtool.pipelines.limits import finite_number
 
 __all__ = [
@@ -43,9 +43,6 @@ CHANNELS = ("r", "g", "b", "a", "luma")
 LUMA = (0.2126, 0.7152, 0.0722)
 #: warn about terracing when one quantisation step tilts a normal by more than this
 TERRACE_WARNING_DEG = 1.0
-#: zlib level of PNG output: 1 is as small as libpng's default on normal maps
-#: (with the Up filter) at a fraction of the time (docs/bake-normals.md)
-DEFAULT_PNG_LEVEL = 1
 
 
 @dataclass(frozen=True)

@@ -246,26 +246,39 @@ def test_five_channels_to_png_refused_before_resampling(tmp_path):
 # ------------------------------------------------------------------ faults and file names
 
 
-def test_truncated_write_keeps_the_previous_file(tmp_path, monkeypatch):
+@pytest.mark.parametrize("name", ["c.png", "c.jpg"])
+def test_truncated_write_keeps_the_previous_file(tmp_path, monkeypatch, name):
     import OpenImageIO as oiio
 
-    out = tmp_path / "c.png"
+    from envtool.io import png
+
+    out = tmp_path / name
     assert run("convert", SAMPLE, "-o", out, "--to", "hcross", "--size", "8").exit_code == 0
     good = out.read_bytes()
-    real_close = oiio.ImageOutput.close
 
-    def close_on_a_full_disk(self):  # what libpng does: report success, leave a short file
-        ok = real_close(self)
+    def truncate_temporaries():  # a full disk under libpng: success reported, a short file left
         for temporary in tmp_path.glob(".c.tmp-*"):
             with open(temporary, "r+b") as f:
                 f.truncate(os.path.getsize(temporary) // 2)
+
+    real_close = oiio.ImageOutput.close
+    real_write_blocks = png._write_blocks
+
+    def close_on_a_full_disk(self):  # JPEG: OpenImageIO and libjpeg
+        ok = real_close(self)
+        truncate_temporaries()
         return ok
 
+    def write_blocks_on_a_full_disk(*args, **kwargs):  # PNG: envtool's encoder
+        real_write_blocks(*args, **kwargs)
+        truncate_temporaries()
+
     monkeypatch.setattr(oiio.ImageOutput, "close", close_on_a_full_disk)
+    monkeypatch.setattr(png, "_write_blocks", write_blocks_on_a_full_disk)
     r = run("convert", SAMPLE, "-o", out, "--to", "hcross", "--size", "16")
-    one_line_error(r, 1, "c.png", "incomplete")
+    one_line_error(r, 1, name, "incomplete")
     assert out.read_bytes() == good
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name]
 
 
 @pytest.fixture

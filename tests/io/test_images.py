@@ -774,10 +774,21 @@ def test_failed_write_into_a_missing_folder_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+class _FullDisk:
+    """A deflate stream whose output never reaches the disk (ENOSPC)."""
+
+    def compress(self, data):
+        raise OSError(28, "No space left on device")
+
+    flush = compress
+
+
 @pytest.mark.parametrize("name", ["out.png", "out.exr", "out.tif"])
 def test_failed_write_leaves_no_temporary_and_keeps_the_old_file(tmp_path, monkeypatch, name):
     target = tmp_path / name
     target.write_bytes(b"previous")
+    # PNG goes through envtool's own encoder, the others through OpenImageIO
+    monkeypatch.setattr("envtool.io.png._compressor", lambda level: _FullDisk())
     monkeypatch.setattr(oiio.ImageOutput, "write_image", lambda self, *a, **k: False)
     with pytest.raises(ImageIOError, match="writing failed"):
         write_image(target, np.zeros((4, 4, 3), np.float32))
