@@ -1,11 +1,12 @@
-"""Contact sheets finished with OpenImageIO: label text, FLIP's colour map, FLIP itself, the PNG.
+"""Contact sheets finished with OpenImageIO: label text, FLIP's colour map, FLIP itself.
 
 The grid and the compositing are pure arrays (:mod:`envtool.core.render.sheet`);
 this module adds what needs OpenImageIO: glyphs rendered by
 ``ImageBufAlgo.render_text`` in the DroidSans font that OpenImageIO's wheel
 bundles, the "magma" colour map of ``ImageBufAlgo.color_map`` (the map NVIDIA's
 FLIP shows its error maps in; Andersson et al. 2020), the FLIP metric
-(``ImageBufAlgo.FLIP_diff``), and writing the sheet as an 8-bit sRGB PNG.
+(``ImageBufAlgo.FLIP_diff``); the sheet is written as an 8-bit sRGB PNG by the
+project's PNG writer (:mod:`envtool.io.png`).
 
 A :class:`SheetCanvas` holds the sheet as 8-bit sRGB and takes one panel at a
 time, so a sheet of many large views costs one byte per sample plus one panel
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from envtool.core.render import sheet as core_sheet
-from envtool.errors import ImageIOError, InvalidInputError, ParameterError
+from envtool.errors import InvalidInputError, ParameterError
 
 __all__ = [
     "FONT",
@@ -36,8 +37,8 @@ __all__ = [
     "encode_srgb8",
 ]
 
-#: zlib level of sheet PNGs: 1 writes a 1.7-megapixel sheet in a quarter of the
-#: time level 6 takes, 17% larger
+#: deflate level of sheet PNGs (:mod:`envtool.io.png`: 1 is ISA-L's fastest
+#: level, the default of the project's PNG writer)
 PNG_COMPRESSION = 1
 
 #: the font OpenImageIO's wheel bundles (share/fonts/OpenImageIO/DroidSans.ttf)
@@ -150,22 +151,24 @@ _SRGB_LEVELS = 65536
 
 @functools.lru_cache(maxsize=1)
 def _srgb_table() -> np.ndarray:
-    """8-bit sRGB codes of ``i / 65535``, by OpenImageIO's ``colorconvert``."""
-    import OpenImageIO as oiio
+    """8-bit sRGB codes of ``i / 65535``: ``round(255 V)`` of the IEC 61966-2-1 curve.
 
-    levels = np.linspace(0.0, 1.0, _SRGB_LEVELS, dtype=np.float32).reshape(1, -1, 1)
-    converted = oiio.ImageBufAlgo.colorconvert(
-        oiio.ImageBuf(np.ascontiguousarray(levels)), "lin_rec709_scene", "srgb_rec709_scene"
+    ``V = 12.92 L`` up to ``L = 0.0031308``, ``1.055 L^(1/2.4) - 0.055`` above
+    (float64, as :func:`envtool.core.colour.linear_to_srgb`), computed here in
+    numpy: OpenImageIO's ``colorconvert`` of the same levels takes 30 to 70 ms
+    and differs only where ``255 V`` is within 0.0005 of a half (35 levels).
+    """
+    levels = np.arange(_SRGB_LEVELS, dtype=np.float64) / (_SRGB_LEVELS - 1)
+    encoded = np.where(
+        levels <= 0.0031308, 12.92 * levels, 1.055 * np.power(levels, 1 / 2.4) - 0.055
     )
-    if converted.has_error:  # pragma: no cover - OpenImageIO failure
-        raise InvalidInputError(f"sRGB encoding failed: {converted.geterror()}")
-    table = np.asarray(converted.get_pixels(oiio.UINT8), dtype=np.uint8).reshape(-1)
+    table = np.rint(encoded.astype(np.float32) * np.float32(255)).astype(np.uint8)
     table.setflags(write=False)
     return table
 
 
 def encode_srgb8(display) -> np.ndarray:
-    """Display-linear values to 8-bit sRGB with OpenImageIO's sRGB curve.
+    """Display-linear values to 8-bit sRGB (IEC 61966-2-1), through a table.
 
     Parameters
     ----------
@@ -175,16 +178,17 @@ def encode_srgb8(display) -> np.ndarray:
     Returns
     -------
     ndarray of uint8, same shape
-        The code OpenImageIO's ``colorconvert`` (its built-in colour
-        configuration, IEC 61966-2-1) gives ``round(65535 x) / 65535``, looked up
-        in a table: within one code value of
+        The code of ``round(65535 x) / 65535`` looked up in a table of the sRGB
+        curve: within one code value of
         :func:`envtool.core.render.scene.display_to_srgb8` (equal for all but about
         0.1% of values), without importing colour-science (a second of start-up)
-        and ten times faster than converting each panel.
+        and ten times faster than encoding each panel.
     """
-    values = np.asarray(display, dtype=np.float32)
-    index = np.clip(np.nan_to_num(values, nan=0.0), 0.0, 1.0) * np.float32(_SRGB_LEVELS - 1)
-    return _srgb_table()[np.rint(index).astype(np.uint16)]
+    top = np.float32(_SRGB_LEVELS - 1)
+    # fmax takes NaN to 0; the product clips the same as clipping first
+    index = np.fmax(np.asarray(display, dtype=np.float32) * top, np.float32(0.0))
+    index = np.rint(np.minimum(index, top))
+    return _srgb_table()[index.astype(np.uint16)]
 
 
 @functools.lru_cache(maxsize=32)
@@ -426,26 +430,24 @@ class SheetCanvas:
         return _ink(out, mask, text_top)
 
     def write(self, path: str | os.PathLike) -> None:
-        """Write the sheet as an 8-bit sRGB PNG (atomically, no timestamp)."""
-        import OpenImageIO as oiio
+        """Write the sheet as an 8-bit sRGB PNG (atomically, no timestamp).
 
+        Through :func:`envtool.io.png.write_png` at :data:`PNG_COMPRESSION` (the
+        Up filter, ISA-L's deflate): a 1.7-megapixel sheet in about 20 ms, where
+        libpng through OpenImageIO took 100 ms at zlib level 1.
+        """
         from envtool.io.atomic import atomic_path
+        from envtool.io.png import write_png
 
         target = check_sheet_path(path)
-        height, width = self.pixels.shape[:2]
-        spec = oiio.ImageSpec(width, height, 3, "uint8")
-        spec.attribute("DateTime", "")  # no timestamp: byte-identical rewrites
-        spec.attribute("oiio:ColorSpace", "srgb_rec709_scene")
-        spec.attribute("png:compressionLevel", PNG_COMPRESSION)
         with atomic_path(target) as temporary:
-            output = oiio.ImageOutput.create(temporary)
-            ok = output is not None and output.open(temporary, spec)
-            ok = ok and output.write_image(self.pixels)
-            message = "" if ok or output is None else output.geterror()
-            closed = output is not None and output.close()
-            if not (ok and closed):
-                first = (message or oiio.geterror() or "unknown error").splitlines()[0]
-                raise ImageIOError(f"writing the sheet failed: {first}", path=str(target))
+            write_png(
+                temporary,
+                self.pixels,
+                level=PNG_COMPRESSION,
+                colorspace="srgb",
+                name=str(target),
+            )
 
 
 def _ink(rgb: np.ndarray, mask: np.ndarray, top: int) -> np.ndarray:

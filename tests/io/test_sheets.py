@@ -51,12 +51,25 @@ def test_magma_shows_the_published_colours_once_encoded_to_srgb():
     assert np.all(np.diff(luminance[0]) > 0)  # magma's lightness rises monotonically
 
 
-def test_srgb8_encoding_by_openimageio_agrees_with_the_iec_curve():
+def test_srgb8_encoding_agrees_with_the_iec_curve_and_openimageio():
     x = np.linspace(0, 1, 4096, dtype=np.float32).reshape(64, 64, 1).repeat(3, axis=-1)
     got = encode_srgb8(x).astype(int)
     reference = display_to_srgb8(x).astype(int)  # colour-science's IEC 61966-2-1
     assert np.abs(got - reference).max() <= 1 and np.mean(got != reference) < 0.005
+    # on the table's own levels the codes are colour-science's exactly
+    levels = (np.arange(65536) / 65535).astype(np.float32)
+    assert np.array_equal(encode_srgb8(levels), display_to_srgb8(levels))
     assert encode_srgb8(np.float32([0.0, 0.18, 1.0, 2.0])).tolist() == [0, 118, 255, 255]
+    special = np.float32([np.nan, -np.inf, np.inf, -1.0])
+    assert encode_srgb8(special).tolist() == [0, 0, 255, 0]
+    # and OpenImageIO's colorconvert differs by at most one code, at halves only
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(np.ascontiguousarray(levels.reshape(1, -1, 1)))
+    converted = oiio.ImageBufAlgo.colorconvert(buf, "lin_rec709_scene", "srgb_rec709_scene")
+    theirs = np.asarray(converted.get_pixels(oiio.UINT8)).reshape(-1).astype(int)
+    ours = encode_srgb8(levels).astype(int)
+    assert np.abs(theirs - ours).max() <= 1 and np.count_nonzero(theirs != ours) < 100
 
 
 def test_text_is_rendered_by_openimageio_in_proportional_glyphs():
