@@ -2,7 +2,8 @@
 
 The reference's ``BuildNeighborsFast`` and ``Build4RuleGroups`` (Mikkelsen 2008,
 ``mikktspace.c``), vectorised: sorting edges by their welded end points, and
-connected components (``scipy.sparse.csgraph``) of corners linked across edges.
+connected components of corners linked across edges (:func:`connected_components`,
+hooking and pointer jumping in numpy, after Shiloach and Vishkin 1982).
 Linear in the number of triangles (plus a sort), whatever the duplication.
 """
 
@@ -10,7 +11,52 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["neighbours", "corner_groups"]
+__all__ = ["neighbours", "corner_groups", "connected_components"]
+
+
+def connected_components(count: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Component of every node of an undirected graph: its smallest node index.
+
+    Parameters
+    ----------
+    count : int
+        Nodes ``0 .. count - 1``.
+    a, b : ndarray of int
+        Edge ``i`` joins ``a[i]`` and ``b[i]``.
+
+    Returns
+    -------
+    ndarray of int64, shape ``(count,)``
+        ``label[x]`` is the smallest node of the component of ``x``.
+
+    Notes
+    -----
+    Every node points at a node no larger than itself; roots point at
+    themselves. Each round hooks the larger of two roots joined by an edge
+    under the smaller one (the smallest such, by ``np.minimum.at``), then
+    jumps pointers (``label = label[label]``) until every node points at its
+    root (Shiloach and Vishkin 1982). A component's smallest node can never
+    be hooked, so it is the root. The rounds are few for the short paths and
+    cycles of corners around a vertex; the graphs of scipy's
+    ``connected_components`` give the same partition (the tests compare), without
+    its import (a quarter of a second).
+    """
+    label = np.arange(int(count), dtype=np.int64)
+    a = np.asarray(a, dtype=np.int64).reshape(-1)
+    b = np.asarray(b, dtype=np.int64).reshape(-1)
+    while a.size:
+        la, lb = label[a], label[b]
+        apart = la != lb
+        if not apart.any():
+            break
+        a, b, la, lb = a[apart], b[apart], la[apart], lb[apart]
+        np.minimum.at(label, np.maximum(la, lb), np.minimum(la, lb))
+        while True:
+            jumped = label[label]
+            if np.array_equal(jumped, label):
+                break
+            label = jumped
+    return label
 
 
 def neighbours(weld: np.ndarray, good: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -78,9 +124,6 @@ def corner_groups(weld, healthy, good, orient, nb_tri, nb_edge):
     Returns ``corner_group`` ``(F, 3)`` int64 (-1: no group) and the orientation
     of every group (bool).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     n_tri = weld.shape[0]
     n_corner = 3 * n_tri
     # links: edge e of f (corners e -> e+1) against edge j of t (corners j -> j+1,
@@ -95,11 +138,7 @@ def corner_groups(weld, healthy, good, orient, nb_tri, nb_edge):
     ta, tb = ca // 3, cb // 3
     both_healthy = healthy[ta] & healthy[tb]
     strong = both_healthy & (orient[ta] == orient[tb])
-    graph = coo_matrix(
-        (np.ones(int(strong.sum()), dtype=np.int8), (ca[strong], cb[strong])),
-        shape=(n_corner, n_corner),
-    ).tocsr()
-    _, label = connected_components(graph, directed=False)
+    label = connected_components(n_corner, ca[strong], cb[strong])
     healthy_corner = np.repeat(healthy, 3)
     # components of healthy corners, numbered 0..C-1 in order of their first corner
     comp_of_label = np.full(label.max() + 1, -1, dtype=np.int64)

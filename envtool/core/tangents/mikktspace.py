@@ -33,8 +33,8 @@ Every array of results is *per corner*: row ``3 f + i`` is corner ``i`` of
 triangle ``f``. With ``faces=None`` the input is unindexed (every three rows of
 ``positions`` are one triangle) and per corner is the same as per vertex.
 
-Nothing here reads or writes files, and nothing imports click; scipy's
-``scipy.sparse.csgraph`` finds the groups (connected components).
+Nothing here reads or writes files, and nothing imports click; the groups are
+connected components found in numpy (:func:`envtool.core.tangents.groups.connected_components`).
 """
 
 from __future__ import annotations

@@ -55,3 +55,44 @@ def test_twenty_thousand_copies_of_a_triangle_and_its_flip():
         np.tile(p, (n, 1)), np.tile([0, 0, 1.0], (3 * n, 1)), np.tile(p[:, :2], (n, 1))
     )
     np.testing.assert_allclose(result.tangents, np.tile([1, 0, 0, 1.0], (3 * n, 1)))
+
+
+def _components_by_search(count: int, a, b) -> list[int]:
+    """Smallest node of each node's component, by breadth-first search (the definition)."""
+    adjacent: list[list[int]] = [[] for _ in range(count)]
+    for x, y in zip(a.tolist(), b.tolist(), strict=True):
+        adjacent[x].append(y)
+        adjacent[y].append(x)
+    label = [-1] * count
+    for start in range(count):  # in increasing order: the first node reached is the smallest
+        if label[start] >= 0:
+            continue
+        label[start] = start
+        frontier = [start]
+        while frontier:
+            frontier = [y for x in frontier for y in adjacent[x] if label[y] < 0]
+            for y in frontier:
+                label[y] = start
+    return label
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_connected_components_label_each_node_with_the_smallest_of_its_component(seed):
+    from envtool.core.tangents.groups import connected_components
+
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(1, 400))
+    edges = int(rng.integers(0, 2 * count))
+    a, b = rng.integers(0, count, edges), rng.integers(0, count, edges)
+    assert connected_components(count, a, b).tolist() == _components_by_search(count, a, b)
+
+
+def test_connected_components_of_paths_cycles_and_isolated_nodes():
+    from envtool.core.tangents.groups import connected_components
+
+    # a path 9-8-...-0 given from its far end, a cycle 10..14, node 15 alone, a self-loop
+    a = np.array([9, 8, 7, 6, 5, 4, 3, 2, 1, 10, 11, 12, 13, 14, 16])
+    b = np.array([8, 7, 6, 5, 4, 3, 2, 1, 0, 11, 12, 13, 14, 10, 16])
+    expected = [0] * 10 + [10] * 5 + [15, 16]
+    assert connected_components(17, a, b).tolist() == expected
+    assert connected_components(3, np.zeros(0, int), np.zeros(0, int)).tolist() == [0, 1, 2]
