@@ -238,7 +238,8 @@ def preview_cube(
             curve=tonemap,
             exposure_ev=exposure_ev,
         )
-        clipped += int(np.count_nonzero(np.max(shown, axis=-1) >= 1.0))
+        brightest = np.maximum(np.maximum(shown[..., 0], shown[..., 1]), shown[..., 2])
+        clipped += int(np.count_nonzero(brightest >= 1.0))
         record: dict[str, Any] = {"view": view.name, "forward": list(view.forward)}
         if canvas is not None:
             canvas.place(index, shown, f"{view.name}: cube")
