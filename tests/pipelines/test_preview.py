@@ -190,3 +190,30 @@ def test_the_clipped_share_is_reported_and_warned_about(constant_cube):
     assert loud.exit_code == 0 and "100.0% of the views' pixels are white" in loud.stderr
     calm = runner.invoke(cli, ["preview", "cube", constant_cube, "--size", "16"])
     assert calm.exit_code == 0 and calm.stderr == ""
+
+
+def test_read_normal_map_decodes_unit_vectors_zero_as_up_and_counts_bad_texels(tmp_path):
+    from envtool.errors import InvalidInputError
+
+    codes = np.float32(
+        [[[0.5, 0.5, 0.5], [1.0, 0.5, 0.5]], [[0.5, 1.0, 0.5], [0.0, 0.5, 0.5]]]
+    )  # zero, +X, +Y, -X
+    path = tmp_path / "codes.exr"
+    write_image(path, codes, float_type="float")
+    opengl = common.read_normal_map(path, "opengl")
+    assert opengl.dtype == np.float32
+    assert opengl[0].tolist() == [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]
+    assert opengl[1].tolist() == [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
+    assert common.read_normal_map(path, "directx")[1, 0].tolist() == [0.0, -1.0, 0.0]
+    rng = np.random.default_rng(4)
+    random_codes = rng.random((16, 16, 3), dtype=np.float32)
+    write_image(path, random_codes, float_type="float")
+    decoded = common.read_normal_map(path, "opengl")
+    expected = 2.0 * random_codes.astype(np.float64) - 1.0
+    expected /= np.linalg.norm(expected, axis=-1, keepdims=True)
+    np.testing.assert_allclose(decoded, expected, atol=1e-6)
+    random_codes[3, 4, :2] = np.nan  # one texel, two bad channels
+    random_codes[5, 6, 2] = np.inf
+    write_image(path, random_codes, float_type="float")
+    with pytest.raises(InvalidInputError, match="2 texels of the normal map are NaN"):
+        common.read_normal_map(path, "opengl")

@@ -350,7 +350,9 @@ def sample_texture(texture, uv) -> np.ndarray:
     pixel coordinates ``x = u W - 1/2``, ``y = (1 - v) H - 1/2``, neighbours
     taken modulo the size.
     """
-    tex = np.asarray(texture, dtype=np.float64)
+    tex = np.asarray(texture)
+    if not np.issubdtype(tex.dtype, np.floating):
+        tex = tex.astype(np.float64)
     height, width = tex.shape[:2]
     uv = np.asarray(uv, dtype=np.float64)
     x = uv[..., 0] * width - 0.5
@@ -363,8 +365,13 @@ def sample_texture(texture, uv) -> np.ndarray:
     y0 = y0.astype(np.int64) % height
     x1 = (x0 + 1) % width
     y1 = (y0 + 1) % height
-    top = tex[y0, x0] * (1 - fx) + tex[y0, x1] * fx
-    bottom = tex[y1, x0] * (1 - fx) + tex[y1, x1] * fx
+    # only the four taps become float64 (exactly), not the whole texture
+
+    def tap(rows, cols):
+        return tex[rows, cols].astype(np.float64, copy=False)
+
+    top = tap(y0, x0) * (1 - fx) + tap(y0, x1) * fx
+    bottom = tap(y1, x0) * (1 - fx) + tap(y1, x1) * fx
     return top * (1 - fy) + bottom * fy
 
 

@@ -143,6 +143,7 @@ def as_rgb(pixels: np.ndarray) -> np.ndarray:
 
 def read_normal_map(path: str | os.PathLike, convention: str) -> np.ndarray:
     """A tangent-space normal map as unit float32 vectors, OpenGL convention (green up)."""
+    from envtool.core._shared.arrays import count_nonfinite
     from envtool.core.conventions import NORMAL_MAP_CONVENTIONS
     from envtool.io.images import read_image
 
@@ -157,17 +158,22 @@ def read_normal_map(path: str | os.PathLike, convention: str) -> np.ndarray:
             path=os.fspath(path),
         )
     rgb = encoded[..., :3]
-    bad = int(np.count_nonzero(~np.isfinite(rgb).all(axis=-1)))
-    if bad:
+    if count_nonfinite(rgb):
+        bad = int(np.count_nonzero(~np.isfinite(rgb).all(axis=-1)))
         raise InvalidInputError(
             f"{bad} texels of the normal map are NaN or infinite", path=os.fspath(path)
         )
-    from envtool.core._shared.arrays import unit_vectors
-
     # decode_normals' rule, normalize(2 c - 1) with zero read as +Z, kept in float32
-    # (its float64 result costs 200 MiB for a 2K map)
-    normals = unit_vectors(np.asarray(rgb, np.float32) * np.float32(2.0) - np.float32(1.0))
-    normals[~normals.any(axis=-1)] = (0.0, 0.0, 1.0)
+    # (its float64 result costs 200 MiB for a 2K map); unit_vectors' arithmetic in place
+    normals = np.asarray(rgb, np.float32) * np.float32(2.0) - np.float32(1.0)
+    length = np.sqrt(np.einsum("...k,...k->...", normals, normals))
+    short = length == 0
+    length[short] = 1
+    normals /= length[..., None]
+    if short.any():
+        flat = normals.reshape(-1, 3)
+        candidates = np.flatnonzero(short)
+        flat[candidates[~flat[candidates].any(axis=-1)]] = (0.0, 0.0, 1.0)
     normals[..., 1] *= np.float32(NORMAL_MAP_CONVENTIONS[convention])
     return normals
 

@@ -321,6 +321,23 @@ def test_downsample_to_box_filters_by_an_integer_factor():
     assert downsample_to(p, 8) is not None and downsample_to(p, 8).shape == (4, 4)
 
 
+@pytest.mark.parametrize("shape, size", [((61, 47), 8), ((96, 64, 3), 16), ((300, 90, 1), 25)])
+def test_downsample_to_is_the_mean_of_each_block(shape, size):
+    rng = np.random.default_rng(len(shape) + size)
+    p = rng.random(shape, dtype=np.float32)
+    f = -(-max(shape[:2]) // size)
+    got = downsample_to(p, size)
+    rows, cols = shape[0] // f, shape[1] // f
+    assert got.shape == (rows, cols, *shape[2:]) and got.dtype == np.float32
+    mean = np.array(
+        [
+            [p[i * f : (i + 1) * f, j * f : (j + 1) * f].mean(axis=(0, 1)) for j in range(cols)]
+            for i in range(rows)
+        ]
+    )  # float64 means, block by block
+    np.testing.assert_allclose(got, mean.reshape(got.shape), rtol=0, atol=2e-6)
+
+
 # ------------------------------------------------------------- rasteriser
 
 
@@ -395,6 +412,15 @@ def test_torus_mesh_is_closed_outward_and_20k_triangles():
     n = rr.interpolate(mesh.normals[mesh.faces], buf)[buf.triangle >= 0]
     assert np.all(np.linalg.norm(n, axis=1) > 0.99)  # smooth normals barely shrink
     assert 0.3 < (buf.triangle >= 0).mean() < 0.8
+
+
+def test_sample_texture_of_float32_is_that_of_its_float64_copy():
+    rng = np.random.default_rng(8)
+    tex = rng.random((37, 53, 3), dtype=np.float32)
+    uv = rng.uniform(-2, 3, (500, 2))
+    got = rr.sample_texture(tex, uv)
+    assert got.dtype == np.float64
+    assert np.array_equal(got, rr.sample_texture(tex.astype(np.float64), uv))
 
 
 def test_sample_texture_is_bilinear_and_tiles():
