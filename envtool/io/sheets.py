@@ -185,10 +185,14 @@ def encode_srgb8(display) -> np.ndarray:
         and ten times faster than encoding each panel.
     """
     top = np.float32(_SRGB_LEVELS - 1)
-    # fmax takes NaN to 0; the product clips the same as clipping first
-    index = np.fmax(np.asarray(display, dtype=np.float32) * top, np.float32(0.0))
-    index = np.rint(np.minimum(index, top))
-    return _srgb_table()[index.astype(np.uint16)]
+    # in place on one float32 buffer; fmax takes NaN to 0, and clipping the
+    # product is clipping the value
+    index = np.atleast_1d(np.multiply(np.asarray(display, dtype=np.float32), top))
+    np.fmax(index, np.float32(0.0), out=index)
+    np.minimum(index, top, out=index)
+    np.rint(index, out=index)
+    codes = _srgb_table().take(index.astype(np.uint16))
+    return codes.reshape(np.shape(display))
 
 
 @functools.lru_cache(maxsize=32)

@@ -371,11 +371,12 @@ def psnr_db(reference, test, *, peak: float = 1.0) -> float:
     float
         ``10 log10(peak^2 / MSE)``; ``inf`` when the images are equal.
     """
-    a = np.asarray(reference, dtype=np.float64)
-    b = np.asarray(test, dtype=np.float64)
+    a, b = np.asarray(reference), np.asarray(test)
     if a.shape != b.shape:
         raise ValueError(f"psnr_db: shapes differ, {a.shape} and {b.shape}")
-    mse = float(np.mean((a - b) ** 2)) if a.size else 0.0
+    # the float64 difference straight from the inputs, squared in place (no float64 copies)
+    difference = np.subtract(a, b, dtype=np.float64)
+    mse = float(np.mean(np.square(difference, out=difference))) if a.size else 0.0
     if mse == 0.0:
         return float("inf")
     return 10.0 * float(np.log10(peak * peak / mse))
