@@ -12,16 +12,23 @@ Measured per view at 512 x 512 (best of ``--repeat`` runs, wall clock, one proce
   through envtool's MikkTSpace frames, with and without the frame lines
   (target <= 2 s per view).
 
-Then whole ``envtool preview`` processes (wall time and peak RSS from
-``os.wait4``, median of ``--repeat`` runs): ``preview normals`` of the 2K
-Metal08 pair (target <= 6 s and 700 MiB), and ``preview cube`` and ``preview
-tangents`` beside the renders they show (target: at most 2x their sum).
+Then every whole ``envtool preview`` process (cube, cube --against, tangents of an
+OBJ torus and of samples/panel.gltf, normals of the samples and of the Metal08 2K
+pair, ibl of samples/sky.hdr; wall and CPU time and peak RSS from ``os.wait4``,
+median of ``--repeat`` runs) against the renders its sheet shows: the same
+pipeline called in this process with each function that draws a view or a FLIP
+map timed where the pipeline calls it (wall and CPU, median of ``--repeat``
+calls after a warm-up). Targets: at most 2x the renders shown; ``preview
+normals`` of a 2K pair at most 6 s and 700 MiB. Without the shared assets the
+cube rows use samples/sky.hdr and the Metal08 row is left out.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
+import functools
 import os
 import platform
 import statistics
@@ -31,13 +38,21 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-from _machine import cpu_model  # benchmarks/ is on sys.path when run as a script
+# the renders are timed here under the one OpenBLAS thread `envtool preview` sets
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from _machine import cpu_model  # noqa: E402  # benchmarks/ is on sys.path when run as a script
 
 ROOT = Path(__file__).resolve().parents[1]
 ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS") or ROOT / ".." / "shared" / "assets")
 METAL = ASSETS / "height_normal" / "cc0textures_Metal08_2K"
 HDRI = ASSETS / "equirect_hdr" / "venice_sunset_1k.hdr"
+SAMPLES = ROOT / "samples"
+#: the lat-long the cube rows use: venice_sunset_1k where the shared assets are, else
+#: the project's own sky
+environment = HDRI if HDRI.exists() else SAMPLES / "sky.hdr"
+environment_name = environment.name
 OUTPUT = ROOT / "docs" / "_perf_preview.md"
 
 
@@ -108,7 +123,7 @@ def main() -> None:
     from envtool.io.images import read_image
     from envtool.io.sheets import flip_error
 
-    source = read_image(HDRI).pixels[..., :3]
+    source = read_image(environment).pixels[..., :3]
     faces = sample_projection(source, "latlong", face_directions(512))
     padded = pad_cube(faces, 2)
     rows = []
@@ -215,125 +230,8 @@ def main() -> None:
     render_load = load()
     process_rows = []
     with tempfile.TemporaryDirectory() as folder:
-        from envtool.core.conventions import FACE_TOKENS
-        from envtool.io.images import write_image
-
-        for token, face in zip(FACE_TOKENS, faces, strict=True):
-            write_image(Path(folder) / f"c_{token}.exr", face, float_type="float")
-        cube = str(Path(folder) / "c_{face}.exr")
-        sheet = str(Path(folder) / "sheet.png")
-
-        # the renders the sheet shows, in one process: six cube views at 512
-        def cube_render(view):
-            camera = render.view_camera(view, size=args.size)
-            out = render.render_mirror_sphere(
-                lambda d: sample_cube(faces, d, padded=padded), camera
-            )
-            return render.display_to_srgb8(render.tone_map(out.radiance))
-
-        shown = add(
-            *(
-                wall_and_cpu(lambda view=view: cube_render(view), args.repeat)
-                for view in render.PREVIEW_VIEWS
-            )
-        )
-        process = whole_process(
-            ["preview", "cube", cube, "--size", str(args.size), "-o", sheet], args.repeat
-        )
-        process_rows.append((f"preview cube, 512 cube, six {args.size} views", process, shown))
-        obj = Path(folder) / "torus.obj"
-        lines_obj = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
-        lines_obj += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
-        lines_obj += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
-        lines_obj += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in f) for f in mesh.faces]
-        obj.write_text("\n".join(lines_obj) + "\n")
-        view = wall_and_cpu(lambda: torus_view(True), args.repeat)
-        shown = add(
-            view,
-            view,
-            view,
-            wall_and_cpu(
-                lambda: vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
-                args.repeat,
-            ),
-        )
-        process = whole_process(
-            ["preview", "tangents", str(obj), "--size", str(args.size), "-o", sheet], args.repeat
-        )
-        process_rows.append(
-            (f"preview tangents, torus OBJ ({triangles} triangles), three views", process, shown)
-        )
-        if (METAL / "Metal08_nrm.jpg").exists():
-            process = whole_process(
-                [
-                    "preview",
-                    "normals",
-                    str(METAL / "Metal08_nrm.jpg"),
-                    "--height",
-                    str(METAL / "Metal08_disp.jpg"),
-                    "--normal-convention",
-                    "directx",
-                    "-o",
-                    sheet,
-                ],
-                args.repeat,
-            )
-            from envtool.core.normals.height import height_to_normals
-            from envtool.core.render import normals as rn
-            from envtool.pipelines.preview.common import read_normal_map
-
-            normals = read_normal_map(METAL / "Metal08_nrm.jpg", "directx")
-            heights = read_image(METAL / "Metal08_disp.jpg", colorspace="data").pixels[..., 0]
-            k = rn.fit_strength(heights, normals).kx
-            torus_camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=256)
-
-            def torus_wearing(texture):
-                return render_mesh.render_normal_mapped(
-                    mesh.positions,
-                    mesh.faces,
-                    frames.normals.reshape(-1, 3, 3),
-                    frames.tangents.reshape(-1, 3, 4),
-                    mesh.uvs[mesh.faces],
-                    texture,
-                    torus_camera,
-                )
-
-            shown = add(
-                wall_and_cpu(
-                    lambda: rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k), 1
-                ),
-                wall_and_cpu(lambda: rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS), 1),
-                wall_and_cpu(lambda: torus_wearing(normals), 1),
-                wall_and_cpu(lambda: torus_wearing(height_to_normals(heights, strength=k)), 1),
-            )
-            # the FLIP maps on the sheet: four lights at FLIP_MAX_SIDE, the torus pair
-            from envtool.core.render.sheet import downsample_to
-            from envtool.pipelines.preview.normals import FLIP_MAX_SIDE
-
-            geometry = rn.displaced_shading(heights, rn.DEFAULT_LIGHTS, strength=k)
-            flat = rn.normal_map_shading(normals, rn.DEFAULT_LIGHTS)
-            pairs = [
-                tuple(
-                    np.repeat(downsample_to(x[i], FLIP_MAX_SIDE)[..., None], 3, axis=-1)
-                    for x in (geometry, flat)
-                )
-                for i in range(len(rn.DEFAULT_LIGHTS))
-            ]
-            torus = np.repeat(torus_wearing(normals).shading[..., None], 3, axis=-1)
-            flip_maps = add(
-                *(wall_and_cpu(lambda a=a, b=b: flip_error(a, b), 1) for a, b in pairs),
-                wall_and_cpu(lambda: flip_error(torus, torus), 1),
-            )
-            del geometry, flat, pairs
-            del normals, heights
-            process_rows.append(("preview normals, Metal08 2K pair (2048x2048)", process, shown))
-            process_rows.append(
-                (
-                    "preview normals, the same, its FLIP maps counted as renders shown",
-                    process,
-                    add(shown, flip_maps),
-                )
-            )
+        process_rows = whole_previews(Path(folder), mesh, faces, args.repeat)
+    after_load = load()
 
     lines = [
         "<!-- written by benchmarks/bench_preview.py; do not edit by hand -->",
@@ -341,7 +239,7 @@ def main() -> None:
         "",
         f"Machine: {machine()}, 24 GiB. Date: {datetime.date.today().isoformat()}. "
         f"Load average (1, 5, 15 min) {render_load}. Best of {args.repeat} runs, wall clock, "
-        "one process.",
+        f"one process. Environment: {environment_name}.",
         "",
         "| render | seconds per view | target | met |",
         "|---|---:|---:|:---:|",
@@ -352,34 +250,248 @@ def main() -> None:
         lines.append(f"| {name} | {seconds:.3f} | {target_text} | {met} |")
     lines += [
         "",
-        "#### Whole `envtool preview` processes",
+        "#### Whole `envtool preview` processes against the renders they show",
         "",
-        f"Median of {args.repeat} runs of `python -m envtool ...` (wall time; CPU time, user + "
-        f"system, and peak RSS from `os.wait4`; the CPU time is what the load on the shared "
-        f"machine changes least). Load average after the runs: {load()}. Renders shown: the best-of "
-        "time of the renders on the sheet in one process (six cube views; three torus views "
-        "with frame lines plus the MikkTSpace frames; the displaced and the normal-mapped "
-        "shadings under four lights plus the two tori; on the second normals row also the five "
-        "FLIP maps the sheet shows). Targets: at most 2x the renders shown; "
-        "`preview normals` of a 2K pair at most 6 s and 700 MiB.",
+        f"Date {datetime.date.today().isoformat()}; load average {render_load} before and "
+        f"{after_load} after these rows. Process: median of {args.repeat} runs of "
+        "`python -m envtool preview ...` (wall time; CPU time, user + system of the child, "
+        "and peak RSS from `os.wait4`; the CPU time is what the load on the shared machine "
+        "changes least). Renders shown: the same pipeline called in this process (after one "
+        "warm-up call), each call of the functions that draw what the sheet shows timed where "
+        "the pipeline makes it (same inputs, same options), medians of "
+        f"{args.repeat} calls: the views (`render_mirror_sphere` and the tone curve; "
+        "`render_normal_mapped`, `draw_frames` and the MikkTSpace frames; "
+        "`displaced_shading`, `normal_map_shading`, the torus's texture `height_to_normals` "
+        "and frames; `shade_brute_force`, `shade_split_sum` and the tone map) and, "
+        "separately, the FLIP maps the sheet shows (OpenImageIO's `FLIP_diff`). "
+        "Target: the process at most 2x the renders and FLIP maps it shows "
+        "(`ratio`); `ratio, views only` leaves the FLIP maps out. "
+        "`preview normals` of a 2K pair: at most 6 s and 700 MiB.",
         "",
-        "| preview | wall s | CPU s | peak MiB | renders shown: wall s | CPU s "
-        "| ratio: wall | CPU | met |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|:---:|",
+        "| preview | process wall s | CPU s | peak MiB | views wall s | CPU s "
+        "| FLIP maps wall s | CPU s | ratio wall | CPU | ratio, views only: wall | CPU | met |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---:|",
     ]
-    for name, (seconds, cpu, mib), (shown_wall, shown_cpu) in process_rows:
-        ratio_wall, ratio_cpu = seconds / shown_wall, cpu / shown_cpu
+    for name, (seconds, cpu, mib), shown in process_rows:
+        (view_wall, view_cpu), (flip_wall, flip_cpu) = shown
+        ratio_wall = seconds / (view_wall + flip_wall)
+        ratio_cpu = cpu / (view_cpu + flip_cpu)
         met_text = "2x: " + ("yes" if ratio_wall <= 2.0 else "**no**")
-        if name.startswith("preview normals"):
+        if "2K pair" in name:
             budget = seconds <= 6.0 and mib <= 700
             met_text += "; 6 s, 700 MiB: " + ("yes" if budget else "**no**")
         lines.append(
-            f"| {name} | {seconds:.2f} | {cpu:.2f} | {mib:.0f} | {shown_wall:.2f} | "
-            f"{shown_cpu:.2f} | {ratio_wall:.2f} | {ratio_cpu:.2f} | {met_text} |"
+            f"| {name} | {seconds:.2f} | {cpu:.2f} | {mib:.0f} | {view_wall:.2f} | "
+            f"{view_cpu:.2f} | {flip_wall:.2f} | {flip_cpu:.2f} | {ratio_wall:.2f} | "
+            f"{ratio_cpu:.2f} | {seconds / view_wall:.2f} | {cpu / view_cpu:.2f} | {met_text} |"
         )
     text = "\n".join(lines) + "\n"
     args.output.write_text(text)
     print(text)
+
+
+#: what the sheets show, by module and function: "view" (a render), "flip" (a FLIP map)
+SHOWN = {
+    "envtool.core.render.scene": {"render_mirror_sphere": "view"},
+    "envtool.core.colour": {"tonemap": "view"},
+    "envtool.core.render.mesh": {"render_normal_mapped": "view", "draw_frames": "view"},
+    "envtool.core.render.normals": {"displaced_shading": "view", "normal_map_shading": "view"},
+    "envtool.core.normals.height": {"height_to_normals": "view"},
+    "envtool.core.tangents.mikktspace": {"vertex_tangents": "view"},
+    "envtool.core.render.ibl": {"shade_brute_force": "view", "shade_split_sum": "view"},
+    "envtool.pipelines.preview_ibl": {"tone_map": "view", "_flip": "flip"},
+    "envtool.io.sheets": {"flip_error": "flip"},
+}
+
+
+@contextlib.contextmanager
+def timing_what_is_shown():
+    """Wrap the functions of :data:`SHOWN`; yields a dict of (wall, CPU) sums per kind.
+
+    A call inside another wrapped call is counted once, in the outer one.
+    """
+    import importlib
+
+    totals = {"view": [0.0, 0.0], "flip": [0.0, 0.0]}
+    depth = [0]
+    saved = []
+
+    def wrap(function, kind):
+        @functools.wraps(function)
+        def timed(*args, **kwargs):
+            if depth[0]:
+                return function(*args, **kwargs)
+            depth[0] += 1
+            start, start_cpu = time.perf_counter(), time.process_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                totals[kind][0] += time.perf_counter() - start
+                totals[kind][1] += time.process_time() - start_cpu
+                depth[0] -= 1
+
+        return timed
+
+    for module_name, functions in SHOWN.items():
+        module = importlib.import_module(module_name)
+        for name, kind in functions.items():
+            saved.append((module, name, getattr(module, name)))
+            setattr(module, name, wrap(getattr(module, name), kind))
+    try:
+        yield totals
+    finally:
+        for module, name, function in saved:
+            setattr(module, name, function)
+
+
+def forget_core_caches() -> None:
+    """Empty the ``lru_cache`` of every function in envtool.core (camera rays, face tables).
+
+    A fresh process computes them once; the renders are timed the same way here.
+    """
+    for name, module in list(sys.modules.items()):
+        if name.startswith("envtool.core") and module is not None:
+            for value in vars(module).values():
+                if callable(getattr(value, "cache_clear", None)):
+                    value.cache_clear()
+
+
+def shown_in_process(call, repeat: int):
+    """Median (wall, CPU) of the views and of the FLIP maps of ``call()``, after a warm-up."""
+    call()
+    views, flips = [], []
+    for _ in range(repeat):
+        forget_core_caches()
+        with timing_what_is_shown() as totals:
+            call()
+        views.append(tuple(totals["view"]))
+        flips.append(tuple(totals["flip"]))
+
+    def median(pairs):
+        return statistics.median(p[0] for p in pairs), statistics.median(p[1] for p in pairs)
+
+    return median(views), median(flips)
+
+
+def whole_previews(folder: Path, mesh, faces, repeat: int):
+    """Each preview's whole process and, in this process, the renders its sheet shows."""
+    import envtool
+    from envtool.core.conventions import FACE_TOKENS
+    from envtool.io.images import write_image
+
+    sheet = str(folder / "sheet.png")
+    rows = []
+
+    def measure(name, cli_args, call):
+        process = whole_process(["preview", *cli_args, "-o", sheet], repeat)
+        rows.append((name, process, shown_in_process(call, repeat)))
+
+    for token, face in zip(FACE_TOKENS, faces, strict=True):
+        write_image(folder / f"c_{token}.exr", face, float_type="float")
+    cube = str(folder / "c_{face}.exr")
+    size = faces.shape[1]
+    measure(
+        f"preview cube, {size} cube ({environment_name}), six 512 views",
+        ["cube", cube],
+        lambda: envtool.preview_cube(cube, output=sheet),
+    )
+    measure(
+        "preview cube --against the lat-long, the same, 18 panels",
+        ["cube", cube, "--against", str(environment)],
+        lambda: envtool.preview_cube(cube, against=environment, output=sheet),
+    )
+
+    obj = folder / "torus.obj"
+    lines_obj = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.positions]
+    lines_obj += [f"vt {u:.9g} {v:.9g}" for u, v in mesh.uvs]
+    lines_obj += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.normals]
+    lines_obj += ["f " + " ".join(f"{i + 1}/{i + 1}/{i + 1}" for i in f) for f in mesh.faces]
+    obj.write_text("\n".join(lines_obj) + "\n")
+    triangles = mesh.faces.shape[0]
+    measure(
+        f"preview tangents, torus OBJ ({triangles} triangles), three views",
+        ["tangents", str(obj)],
+        lambda: envtool.preview_tangents(obj, output=sheet),
+    )
+    panel = SAMPLES / "panel.gltf"
+    measure(
+        "preview tangents, samples/panel.gltf (384 triangles, its normal map), three views",
+        ["tangents", str(panel), "--normal-map", str(SAMPLES / "normal_gl.png")],
+        lambda: envtool.preview_tangents(panel, normal_map=SAMPLES / "normal_gl.png", output=sheet),
+    )
+
+    pairs = [
+        (
+            "samples/normal_gl.png + height.png (512x512)",
+            SAMPLES / "normal_gl.png",
+            SAMPLES / "height.png",
+            "opengl",
+        )
+    ]
+    if (METAL / "Metal08_nrm.jpg").exists():
+        pairs.append(
+            (
+                "Metal08 2K pair (2048x2048)",
+                METAL / "Metal08_nrm.jpg",
+                METAL / "Metal08_disp.jpg",
+                "directx",
+            )
+        )
+    for name, normal_map, height, convention in pairs:
+        measure(
+            f"preview normals, {name}",
+            [
+                "normals",
+                str(normal_map),
+                "--height",
+                str(height),
+                "--normal-convention",
+                convention,
+            ],
+            lambda normal_map=normal_map, height=height, convention=convention: (
+                envtool.preview_normals(
+                    normal_map, height=height, normal_convention=convention, output=sheet
+                )
+            ),
+        )
+
+    chain = folder / "sky.ktx2"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "envtool",
+            "ibl",
+            str(SAMPLES / "sky.hdr"),
+            "-o",
+            str(chain),
+            "--size",
+            "128",
+            "--irradiance",
+            str(folder / "irr.ktx2"),
+            "--brdf-lut",
+            str(folder / "lut.exr"),
+            "-q",
+        ],
+        check=True,
+    )
+    from envtool.pipelines.preview_ibl import preview_ibl
+
+    measure(
+        "preview ibl, samples/sky.hdr prefiltered at 128, ten 64-pixel spheres",
+        [
+            "ibl",
+            str(chain),
+            "--irradiance",
+            str(folder / "irr.ktx2"),
+            "--brdf-lut",
+            str(folder / "lut.exr"),
+        ],
+        lambda: preview_ibl(
+            chain, sheet, irradiance=folder / "irr.ktx2", brdf_lut=folder / "lut.exr"
+        ),
+    )
+    return rows
 
 
 if __name__ == "__main__":
