@@ -259,7 +259,8 @@ def main() -> None:
         "changes least). Renders shown: the same pipeline called in this process (after one "
         "warm-up call), each call of the functions that draw what the sheet shows timed where "
         "the pipeline makes it (same inputs, same options), medians of "
-        f"{args.repeat} calls: the views (`render_mirror_sphere` and the tone curve; "
+        f"{args.repeat} calls: the views (`render_mirror_sphere`, the cube's seamless "
+        "border `pad_cube` and the tone curve; "
         "`render_normal_mapped`, `draw_frames` and the MikkTSpace frames; "
         "`displaced_shading`, `normal_map_shading`, the torus's texture `height_to_normals` "
         "and frames; `shade_brute_force`, `shade_split_sum` and the tone map) and, "
@@ -293,6 +294,7 @@ def main() -> None:
 #: what the sheets show, by module and function: "view" (a render), "flip" (a FLIP map)
 SHOWN = {
     "envtool.core.render.scene": {"render_mirror_sphere": "view"},
+    "envtool.core.cube.sampling": {"pad_cube": "view"},  # the seamless cube filtering
     "envtool.core.colour": {"tonemap": "view"},
     "envtool.core.render.mesh": {"render_normal_mapped": "view", "draw_frames": "view"},
     "envtool.core.render.normals": {"displaced_shading": "view", "normal_map_shading": "view"},
