@@ -99,7 +99,7 @@ def _torus_pair(normals, height, strength, size):
     mesh = torus_mesh()
     frames = vertex_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces)
     camera = render_mesh.frame_camera(mesh.positions, (0.0, -0.6, -1.0), size=size)
-    # the textures only need the resolution the torus shows them at
+    # both maps at full resolution, looked up bilinearly (a GPU's base level, no mipmaps)
     textures = (normals, height_to_normals(height, strength=strength))
     pictures, masks = [], []
     for texture in textures:
