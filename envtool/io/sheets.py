@@ -24,6 +24,7 @@ import numpy as np
 
 from envtool.core.render import sheet as core_sheet
 from envtool.errors import InvalidInputError, ParameterError
+from envtool.io.formats import DEFAULT_PNG_LEVEL
 
 __all__ = [
     "FONT",
@@ -37,9 +38,9 @@ __all__ = [
     "encode_srgb8",
 ]
 
-#: deflate level of sheet PNGs (:mod:`envtool.io.png`: 1 is ISA-L's fastest
-#: level, the default of the project's PNG writer)
-PNG_COMPRESSION = 1
+#: deflate level of sheet PNGs: every command's PNG default (ISA-L's level 1 in
+#: :mod:`envtool.io.png`)
+PNG_COMPRESSION = DEFAULT_PNG_LEVEL
 
 #: the font OpenImageIO's wheel bundles (share/fonts/OpenImageIO/DroidSans.ttf)
 FONT = "DroidSans"
