@@ -14,11 +14,11 @@ Measured per view at 512 x 512 (best of ``--repeat`` runs, wall clock, one proce
 
 Then every whole ``envtool preview`` process (cube, cube --against, tangents of an
 OBJ torus and of samples/panel.gltf, normals of the samples and of the Metal08 2K
-pair, ibl of samples/sky.hdr; wall and CPU time and peak RSS from ``os.wait4``,
+pair, ibl of samples/sky.hdr; wall time, and CPU time and peak RSS from GNU time,
 median of ``--repeat`` runs) against the renders its sheet shows: the same
-pipeline called in this process with each function that draws a view or a FLIP
-map timed where the pipeline calls it (wall and CPU, median of ``--repeat``
-calls after a warm-up). Targets: at most 2x the renders shown; ``preview
+command run again in fresh processes of ``benchmarks/_shown.py`` with each
+function that draws a view or a FLIP map timed where the pipeline calls it
+(wall and CPU, median of ``--repeat`` runs). Targets: at most 2x the renders shown; ``preview
 normals`` of a 2K pair at most 6 s and 700 MiB. Without the shared assets the
 cube rows use samples/sky.hdr and the Metal08 row is left out.
 """
@@ -26,9 +26,8 @@ cube rows use samples/sky.hdr and the Metal08 row is left out.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import datetime
-import functools
+import json
 import os
 import platform
 import statistics
@@ -80,22 +79,34 @@ def add(*pairs: tuple[float, float]) -> tuple[float, float]:
     return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
 
 
+#: GNU time: launched from this (large) process, it forks the command from its own
+#: small one, so the command's peak RSS is its own (Linux starts a child's ru_maxrss
+#: at its parent's resident size, and ``os.wait4`` here would report this process's)
+GNU_TIME = "/usr/bin/time"
+
+
 def whole_process(args: list[str], repeat: int) -> tuple[float, float, float]:
     """Median wall seconds, CPU seconds (user + system) and peak RSS (MiB) of ``envtool ARGS``."""
     times, cpus, peaks = [], [], []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        child = subprocess.Popen(
-            [sys.executable, "-m", "envtool", *args],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        _, status, usage = os.wait4(child.pid, 0)
-        times.append(time.perf_counter() - start)
-        if status != 0:
-            raise SystemExit(f"envtool {' '.join(args)} failed ({status})")
-        peaks.append(usage.ru_maxrss / 1024)
-        cpus.append(usage.ru_utime + usage.ru_stime)
+    with tempfile.TemporaryDirectory() as folder:
+        usage_file = Path(folder) / "usage.txt"
+        for _ in range(repeat):
+            command = [sys.executable, "-m", "envtool", *args]
+            if Path(GNU_TIME).exists():
+                command = [GNU_TIME, "-o", str(usage_file), "-f", "%U %S %M", *command]
+            start = time.perf_counter()
+            child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            _, status, usage = os.wait4(child.pid, 0)
+            times.append(time.perf_counter() - start)
+            if status != 0:
+                raise SystemExit(f"envtool {' '.join(args)} failed ({status})")
+            if Path(GNU_TIME).exists():
+                user, system, kib = usage_file.read_text().split()[-3:]
+                cpus.append(float(user) + float(system))
+                peaks.append(int(kib) / 1024)
+            else:  # the peak may then be this process's size at the fork
+                cpus.append(usage.ru_utime + usage.ru_stime)
+                peaks.append(usage.ru_maxrss / 1024)
     return statistics.median(times), statistics.median(cpus), statistics.median(peaks)
 
 
@@ -254,13 +265,14 @@ def main() -> None:
         "",
         f"Date {datetime.date.today().isoformat()}; load average {render_load} before and "
         f"{after_load} after these rows. Process: median of {args.repeat} runs of "
-        "`python -m envtool preview ...` (wall time; CPU time, user + system of the child, "
-        "and peak RSS from `os.wait4`; the CPU time is what the load on the shared machine "
-        "changes least). Renders shown: the same pipeline called in this process (after one "
-        "warm-up call), each call of the functions that draw what the sheet shows timed where "
-        "the pipeline makes it (same inputs, same options), medians of "
-        f"{args.repeat} calls: the views (`render_mirror_sphere`, the cube's seamless "
-        "border `pad_cube` and the tone curve; "
+        "`python -m envtool preview ...` (wall time; CPU time, user + system, and peak RSS "
+        "from GNU time's `%U %S %M`; the CPU time is what the load on the shared machine "
+        "changes least). Renders shown: the same command run "
+        f"{args.repeat} times more in fresh processes of `benchmarks/_shown.py`, which "
+        "times each call of the functions that draw what the sheet shows where the "
+        "pipeline makes it (same inputs, same options, the same first-use and cold-memory "
+        "costs as the process beside it), medians: the views (`render_mirror_sphere`, "
+        "the cube's seamless border `pad_cube` and the tone curve; "
         "`render_normal_mapped`, `draw_frames` and the MikkTSpace frames; "
         "`displaced_shading`, `normal_map_shading`, the torus's texture `height_to_normals` "
         "and frames; `shade_brute_force`, `shade_split_sum` and the tone map) and, "
@@ -291,83 +303,26 @@ def main() -> None:
     print(text)
 
 
-#: what the sheets show, by module and function: "view" (a render), "flip" (a FLIP map)
-SHOWN = {
-    "envtool.core.render.scene": {"render_mirror_sphere": "view"},
-    "envtool.core.cube.sampling": {"pad_cube": "view"},  # the seamless cube filtering
-    "envtool.core.colour": {"tonemap": "view"},
-    "envtool.core.render.mesh": {"render_normal_mapped": "view", "draw_frames": "view"},
-    "envtool.core.render.normals": {"displaced_shading": "view", "normal_map_shading": "view"},
-    "envtool.core.normals.height": {"height_to_normals": "view"},
-    "envtool.core.tangents.mikktspace": {"vertex_tangents": "view"},
-    "envtool.core.render.ibl": {"shade_brute_force": "view", "shade_split_sum": "view"},
-    "envtool.pipelines.preview_ibl": {"tone_map": "view", "_flip": "flip"},
-    "envtool.io.sheets": {"flip_error": "flip"},
-}
+def shown_in_fresh_processes(args: list[str], repeat: int):
+    """Median (wall, CPU) of the views and of the FLIP maps of ``envtool ARGS``.
 
-
-@contextlib.contextmanager
-def timing_what_is_shown():
-    """Wrap the functions of :data:`SHOWN`; yields a dict of (wall, CPU) sums per kind.
-
-    A call inside another wrapped call is counted once, in the outer one.
+    Each run is a fresh process of ``benchmarks/_shown.py``, which times the
+    functions that draw what the sheet shows inside the command, under the
+    conditions of the process measured beside it (first use, cold memory).
     """
-    import importlib
-
-    totals = {"view": [0.0, 0.0], "flip": [0.0, 0.0]}
-    depth = [0]
-    saved = []
-
-    def wrap(function, kind):
-        @functools.wraps(function)
-        def timed(*args, **kwargs):
-            if depth[0]:
-                return function(*args, **kwargs)
-            depth[0] += 1
-            start, start_cpu = time.perf_counter(), time.process_time()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                totals[kind][0] += time.perf_counter() - start
-                totals[kind][1] += time.process_time() - start_cpu
-                depth[0] -= 1
-
-        return timed
-
-    for module_name, functions in SHOWN.items():
-        module = importlib.import_module(module_name)
-        for name, kind in functions.items():
-            saved.append((module, name, getattr(module, name)))
-            setattr(module, name, wrap(getattr(module, name), kind))
-    try:
-        yield totals
-    finally:
-        for module, name, function in saved:
-            setattr(module, name, function)
-
-
-def forget_core_caches() -> None:
-    """Empty the ``lru_cache`` of every function in envtool.core (camera rays, face tables).
-
-    A fresh process computes them once; the renders are timed the same way here.
-    """
-    for name, module in list(sys.modules.items()):
-        if name.startswith("envtool.core") and module is not None:
-            for value in vars(module).values():
-                if callable(getattr(value, "cache_clear", None)):
-                    value.cache_clear()
-
-
-def shown_in_process(call, repeat: int):
-    """Median (wall, CPU) of the views and of the FLIP maps of ``call()``, after a warm-up."""
-    call()
     views, flips = [], []
-    for _ in range(repeat):
-        forget_core_caches()
-        with timing_what_is_shown() as totals:
-            call()
-        views.append(tuple(totals["view"]))
-        flips.append(tuple(totals["flip"]))
+    with tempfile.TemporaryDirectory() as folder:
+        report = Path(folder) / "shown.json"
+        for _ in range(repeat):
+            subprocess.run(
+                [sys.executable, str(Path(__file__).with_name("_shown.py")), str(report), *args],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                check=True,
+            )
+            totals = json.loads(report.read_text())
+            views.append(totals["view"])
+            flips.append(totals["flip"])
 
     def median(pairs):
         return statistics.median(p[0] for p in pairs), statistics.median(p[1] for p in pairs)
@@ -376,31 +331,27 @@ def shown_in_process(call, repeat: int):
 
 
 def whole_previews(folder: Path, mesh, faces, repeat: int):
-    """Each preview's whole process and, in this process, the renders its sheet shows."""
-    import envtool
+    """Each preview's whole process and, in fresh processes, the renders its sheet shows."""
     from envtool.core.conventions import FACE_TOKENS
     from envtool.io.images import write_image
 
     sheet = str(folder / "sheet.png")
     rows = []
 
-    def measure(name, cli_args, call):
-        process = whole_process(["preview", *cli_args, "-o", sheet], repeat)
-        rows.append((name, process, shown_in_process(call, repeat)))
+    def measure(name, cli_args):
+        command = ["preview", *cli_args, "-o", sheet]
+        rows.append(
+            (name, whole_process(command, repeat), shown_in_fresh_processes(command, repeat))
+        )
 
     for token, face in zip(FACE_TOKENS, faces, strict=True):
         write_image(folder / f"c_{token}.exr", face, float_type="float")
     cube = str(folder / "c_{face}.exr")
     size = faces.shape[1]
-    measure(
-        f"preview cube, {size} cube ({environment_name}), six 512 views",
-        ["cube", cube],
-        lambda: envtool.preview_cube(cube, output=sheet),
-    )
+    measure(f"preview cube, {size} cube ({environment_name}), six 512 views", ["cube", cube])
     measure(
         "preview cube --against the lat-long, the same, 18 panels",
         ["cube", cube, "--against", str(environment)],
-        lambda: envtool.preview_cube(cube, against=environment, output=sheet),
     )
 
     obj = folder / "torus.obj"
@@ -413,13 +364,10 @@ def whole_previews(folder: Path, mesh, faces, repeat: int):
     measure(
         f"preview tangents, torus OBJ ({triangles} triangles), three views",
         ["tangents", str(obj)],
-        lambda: envtool.preview_tangents(obj, output=sheet),
     )
-    panel = SAMPLES / "panel.gltf"
     measure(
         "preview tangents, samples/panel.gltf (384 triangles, its normal map), three views",
-        ["tangents", str(panel), "--normal-map", str(SAMPLES / "normal_gl.png")],
-        lambda: envtool.preview_tangents(panel, normal_map=SAMPLES / "normal_gl.png", output=sheet),
+        ["tangents", str(SAMPLES / "panel.gltf"), "--normal-map", str(SAMPLES / "normal_gl.png")],
     )
 
     pairs = [
@@ -450,14 +398,9 @@ def whole_previews(folder: Path, mesh, faces, repeat: int):
                 "--normal-convention",
                 convention,
             ],
-            lambda normal_map=normal_map, height=height, convention=convention: (
-                envtool.preview_normals(
-                    normal_map, height=height, normal_convention=convention, output=sheet
-                )
-            ),
         )
 
-    chain = folder / "sky.ktx2"
+    chain, irradiance, lut = folder / "sky.ktx2", folder / "irr.ktx2", folder / "lut.exr"
     subprocess.run(
         [
             sys.executable,
@@ -470,28 +413,16 @@ def whole_previews(folder: Path, mesh, faces, repeat: int):
             "--size",
             "128",
             "--irradiance",
-            str(folder / "irr.ktx2"),
+            str(irradiance),
             "--brdf-lut",
-            str(folder / "lut.exr"),
+            str(lut),
             "-q",
         ],
         check=True,
     )
-    from envtool.pipelines.preview_ibl import preview_ibl
-
     measure(
         "preview ibl, samples/sky.hdr prefiltered at 128, ten 64-pixel spheres",
-        [
-            "ibl",
-            str(chain),
-            "--irradiance",
-            str(folder / "irr.ktx2"),
-            "--brdf-lut",
-            str(folder / "lut.exr"),
-        ],
-        lambda: preview_ibl(
-            chain, sheet, irradiance=folder / "irr.ktx2", brdf_lut=folder / "lut.exr"
-        ),
+        ["ibl", str(chain), "--irradiance", str(irradiance), "--brdf-lut", str(lut)],
     )
     return rows
 
