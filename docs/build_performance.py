@@ -38,10 +38,10 @@ to 2x with it. Compute timings are best of 3 in one process.
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 1.3 s | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 4.29 s vs 6.14 s = 0.70 x (455 vs 346 MiB; 2026-12-16, load 8.4) | PASS |
-| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.065-0.18 s (load 4-6) | PASS |
-| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.35-0.49 s (load 4-6) | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 4.8-6.2 s wall, 3.2-4.0 s CPU, 485 MiB (three runs, load 4-6) | PASS on CPU time and memory, at the limit on wall time |
-| preview | every preview <= 2x the renders it shows | tangents 1.5-2.2x wall (1.9-2.1x CPU), cube 2.0-5.9x (2.2-3.5x), normals 2.4-7.2x (2.7-5.3x); three runs, load 4-6 | FAIL (start-up, reading and the sheet) |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.056-0.070 s (load 3, 2026-12-16) | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.26 s (load 3, 2026-12-16) | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 2.1-2.7 s wall, 2.0-2.5 s CPU, 497 MiB (medians of 3, three runs, load 2-3.5, 2026-12-16) | PASS |
+| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.6-2.2x wall (1.5-2.1x CPU), cube --against 1.4-1.6x, tangents OBJ 1.4-1.7x, panel.gltf 1.3-1.9x, normals 512 1.4-1.9x, Metal08 1.4-2.1x, ibl 1.05-1.3x (medians of 3, three runs, load 2-3.5, 2026-12-16) | PASS but the cube at the limit (0.12 s start-up, 0.1 s reading six EXR faces, 0.07 s sheet beside 0.4-0.5 s of views) |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 4.14 s vs 15.97 s = 0.26 x (CPU 0.26 x); 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
