@@ -18,21 +18,19 @@ References
 ----------
 Wavefront Technologies, "Appendix B1. Object Files (.obj)", Advanced
 Visualizer manual, version 3.0.
-
-:mod:`envtool.io.gltf.from_mesh` parses OBJ too, into a glTF document with its
-materials (n-gons, relative indices, ``.mtl``) for ``envtool tangents``; this
-module gives :func:`envtool.io.meshes.load_mesh` trimesh's reading of plain files.
 """
 
 from __future__ import annotations
 
 import os
-import re
-import warnings
 
 import numpy as np
 
 __all__ = ["read_plain_obj"]
+
+#: records that carry nothing a triangle mesh needs here (grouping, smoothing,
+#: the material library); ``usemtl`` is allowed once (trimesh groups by material)
+_IGNORED = frozenset({"o", "g", "s", "mtllib"})
 
 
 def read_plain_obj(path: str | os.PathLike):
@@ -52,131 +50,87 @@ def read_plain_obj(path: str | os.PathLike):
         out-of-range indices, more than one material, line continuations,
         records other than ``v vt vn f o g s mtllib usemtl`` and comments, or
         numbers that do not parse: trimesh reads it instead.
-
-    Notes
-    -----
-    Whole-text regular expressions and ``np.fromstring`` (C loops, as trimesh's
-    loader uses): the records are found by their ``"\\nkey "`` prefixes and
-    parsed with sentinel values between lines and corners that prove every line
-    has the same fields, so nothing loops over lines in Python. Tabs and runs
-    of blanks count as one space; a line that starts with a blank is not
-    plain.
     """
     with open(path, "rb") as handle:
-        text = "\n" + handle.read().decode("utf-8", errors="replace") + "\n"
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    if "\t" in text or "  " in text or " \n" in text:
-        text = _BLANKS.sub(" ", text).replace(" \n", "\n")  # single spaces between fields
-    if "\\\n" in text or _OTHER_LINE.search(text):
-        return None  # a continuation, another record, a line that starts with a space
-    if len(set(_record(text, "usemtl"))) > 1:
-        return None  # trimesh splits the mesh by material
-    found_positions = _record(text, "v")
-    if not found_positions:
+        text = handle.read().decode("utf-8", errors="replace")
+    if "\\\n" in text or "\\\r\n" in text:
+        return None
+    records: dict[str, list[str]] = {"v": [], "vt": [], "vn": [], "f": []}
+    materials = set()
+    for line in text.splitlines():
+        stripped = line.strip()
+        if not stripped or stripped[0] == "#":
+            continue
+        key, _, rest = stripped.partition(" ")
+        bucket = records.get(key)
+        if bucket is not None:
+            bucket.append(rest)
+        elif key == "usemtl":
+            materials.add(rest.strip())
+        elif key not in _IGNORED:
+            return None
+    if len(materials) > 1 or not records["f"] or not records["v"]:
         return None
     try:
-        positions = _numbers(found_positions, 3)
-        found_uvs, found_normals = _record(text, "vt"), _record(text, "vn")
-        uv_table = _numbers(found_uvs, 2) if found_uvs else None
-        normal_table = _numbers(found_normals, 3) if found_normals else None
-        faces_text = _record(text, "f")
-        corners = _face_indices(faces_text) if faces_text else None
+        positions = _numbers(records["v"], 3)
+        uv_table = _numbers(records["vt"], 2) if records["vt"] else None
+        normal_table = _numbers(records["vn"], 3) if records["vn"] else None
+        corners = _face_indices(records["f"])
     except ValueError:
         return None
     if corners is None:
         return None
+    v, vt, vn = corners
     tables = (positions, uv_table, normal_table)
-    for index, table in zip(corners, tables, strict=True):
-        if index is not None and (table is None or index.max() > len(table)):
+    for index, table in zip((v, vt, vn), tables, strict=True):
+        if index is not None and (table is None or index.min() < 1 or index.max() > len(table)):
             return None
-    inverse, unique = _distinct_corners(
-        [(c - 1, len(t)) for c, t in zip(corners, tables, strict=True) if c is not None]
-    )
-    faces = inverse.reshape(-1, 3)
-    picked = iter(unique)
+    columns = [c - 1 for c in (v, vt, vn) if c is not None]
+    keys = np.stack([c.reshape(-1) for c in columns], axis=1)
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    faces = inverse.reshape(-1, 3).astype(np.int64)
+    picked = iter(unique.T)
     vertices = positions[next(picked)]
-    uvs = uv_table[next(picked)] if corners[1] is not None else None
-    normals = normal_table[next(picked)] if corners[2] is not None else None
+    uvs = uv_table[next(picked)] if vt is not None else None
+    normals = normal_table[next(picked)] if vn is not None else None
     return vertices, faces, normals, uvs
-
-
-#: a line that is none of the records read here (``o g s mtllib`` carry nothing
-#: a triangle mesh needs; ``usemtl`` may name one material), a comment or blank
-_OTHER_LINE = re.compile(r"\n(?!(?:v|vt|vn|f|o|g|s|mtllib|usemtl) |#|\n|\Z)")
-
-_BLANKS = re.compile(r"[ \t]+")
-
-#: key -> the pattern of the rest of its lines
-_RECORD_PATTERNS = {
-    key: re.compile(rf"\n{key} ([^\n]*)") for key in ("v", "vt", "vn", "f", "usemtl")
-}
-
-
-def _record(text: str, key: str) -> list[str]:
-    """The rest of every ``key`` line, in file order."""
-    return _RECORD_PATTERNS[key].findall(text)
-
-
-#: between the lines of numbers: a value no finite number parses to
-_LINE_END = "1e999"
-
-
-def _parse(joined: str, dtype) -> np.ndarray:
-    """The numbers of ``joined`` (single spaces) by ``np.fromstring``; ValueError if one fails."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "string could not be read to its end"
-        values = np.fromstring(joined, dtype=dtype, sep=" ")
-    expected = joined.count(" ") + 1
-    if values.size != expected:
-        raise ValueError("a number does not parse")
-    return values
 
 
 def _numbers(lines: list[str], width: int) -> np.ndarray:
     """The first ``width`` numbers of every line, ``(len(lines), width)`` float64."""
-    values = _parse(f" {_LINE_END} ".join(lines) + f" {_LINE_END}", np.float64)
-    ends = np.isinf(values)
-    per_line = values.size // len(lines)
-    if values.size == per_line * len(lines) and per_line > width:
-        table = values.reshape(len(lines), per_line)
-        if ends[per_line - 1 :: per_line].all() and np.count_nonzero(ends) == len(lines):
-            return table[:, :width].copy()
-    rows = [line.split()[:width] for line in lines]  # lines of different lengths, or inf
-    if min(len(row) for row in rows) < width:
+    counts = {len(line.split()) for line in lines}
+    if min(counts) < width:
         raise ValueError("a record has too few numbers")
-    return np.array(rows, dtype=np.float64)
-
-
-#: corner forms: (slashes, "//" in it) -> fields per corner
-_CORNER_FIELDS = {(0, False): 1, (1, False): 2, (2, True): 2, (2, False): 3}
+    if len(counts) == 1:
+        values = np.array(" ".join(lines).split(), dtype=np.float64)
+        return values.reshape(len(lines), -1)[:, :width].copy()
+    return np.array([line.split()[:width] for line in lines], dtype=np.float64)
 
 
 def _face_indices(lines: list[str]):
     """``v``, ``vt``, ``vn`` index arrays ``(F, 3)`` (1-based; None where absent), or None.
 
-    Every face must be a triangle whose corners all have the form of the first
-    (``v``, ``v/vt``, ``v//vn`` or ``v/vt/vn``) with positive indices: parsed with
-    -2 between corners and -1 at each line's end, the numbers must fall into
-    rows ``i i i -2 i i i -2 i i i -1`` exactly.
+    Every face must be a triangle of the same form (``v``, ``v/vt``, ``v//vn`` or
+    ``v/vt/vn``).
     """
-    first = lines[0].split(" ")[0]
-    form = first.count("/"), "//" in first
-    step = _CORNER_FIELDS.get(form)
-    body = "\n".join(lines)
-    if step is None or "-" in body:
+    first = lines[0].split()
+    if len(first) != 3:
         return None
-    body = body.replace(" ", " -2 ").replace("\n", " -1 ")
-    body = body.replace("//", " ") if form[1] else body
-    values = _parse(body.replace("/", " ") + " -1", np.int64)
-    row = 3 * step + 3
-    if values.size != row * len(lines):
+    form = first[0].count("/"), "//" in first[0]
+    if form not in ((0, False), (1, False), (2, True), (2, False)):
         return None
-    table = values.reshape(len(lines), row)
-    separators = [step, 2 * step + 1, row - 1]
-    fields = np.delete(table, separators, axis=1)
-    if not (table[:, separators] == (-2, -2, -1)).all() or fields.min() < 1:
-        return None  # a corner of another form, a quad, a negative index
+    joined = " ".join(lines)
+    tokens = joined.split()
+    if len(tokens) != 3 * len(lines):
+        return None  # a polygon other than a triangle
+    slashes = joined.count("/")
+    per_corner = form[0]
+    if slashes != per_corner * len(tokens) or joined.count("//") != (len(tokens) if form[1] else 0):
+        return None  # faces of mixed forms
+    fields = np.array(joined.replace("//", " ").replace("/", " ").split(), dtype=np.int64)
+    step = {(0, False): 1, (1, False): 2, (2, True): 2, (2, False): 3}[form]
+    if fields.size != step * len(tokens):
+        return None
     fields = fields.reshape(len(lines), 3, step)
     v = fields[..., 0]
     if form == (0, False):
@@ -186,27 +140,3 @@ def _face_indices(lines: list[str]):
     if form == (2, True):
         return v, None, fields[..., 1]
     return v, fields[..., 1], fields[..., 2]
-
-
-def _distinct_corners(columns):
-    """Faces over the distinct index tuples, and the tuples, in lexicographic order.
-
-    ``columns``: ``(indices, table length)`` per attribute. Returns the inverse
-    (one vertex per corner, ``int64``) and one index array per attribute.
-    """
-    key = np.zeros(columns[0][0].size, dtype=np.int64)
-    capacity = 1
-    for _, length in columns:
-        capacity *= length
-    if capacity < 2**62:  # one mixed-radix int64 key keeps the lexicographic order
-        for indices, length in columns:
-            key = key * np.int64(length) + indices.reshape(-1)
-        distinct, inverse = np.unique(key, return_inverse=True)
-        parts = []
-        for _, length in reversed(columns):
-            parts.append(distinct % length)
-            distinct = distinct // length
-        return inverse.reshape(-1).astype(np.int64), parts[::-1]
-    stacked = np.stack([indices.reshape(-1) for indices, _ in columns], axis=1)
-    distinct, inverse = np.unique(stacked, axis=0, return_inverse=True)
-    return inverse.reshape(-1).astype(np.int64), list(distinct.T)

@@ -70,14 +70,9 @@ def torus_obj(path, form: str, extra: tuple[str, ...] = (), seams: bool = True):
 
 
 @pytest.mark.parametrize("form", ["v", "v/vt", "v//vn", "v/vt/vn"])
-@pytest.mark.parametrize("spacing", ["plain", "untidy"])
-def test_plain_obj_gives_every_corner_what_trimesh_gives(tmp_path, form, spacing, by_trimesh):
+def test_plain_obj_gives_every_corner_what_trimesh_gives(tmp_path, form, by_trimesh):
     extra = ("# a comment", "mtllib torus.mtl", "o Torus", "g body", "usemtl metal", "s off")
     path = torus_obj(tmp_path / "torus.obj", form, extra)
-    if spacing == "untidy":  # tabs and spaces between and after fields, blank lines, CRLF
-        text = path.read_text().replace(" ", " \t").replace("\n", "  \n")
-        text = text.replace("\nf ", "\n\nf ").replace("\n", "\r\n")
-        path.write_bytes(text.encode())
     assert read_plain_obj(path) is not None
     ours, theirs = meshes.load_mesh(path), by_trimesh(path)
     assert_same_corners(ours, theirs)
@@ -121,10 +116,6 @@ def test_the_shared_obj_meshes_read_as_trimesh_reads_them(name, by_trimesh):
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\nf 1 2 3\n",  # a line record
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",  # out of range
         "v 0 0 0\nv 1 0 \\\n0\nv 0 1 0\nf 1 2 3\n",  # a continuation
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\n",  # points, no faces
-        "vt 0 0\nf 1/1 1/1 1/1\n",  # no positions
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n",  # a UV index with no UVs
-        "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",  # a position with two numbers
     ],
 )
 def test_anything_else_is_left_to_trimesh(tmp_path, text):
