@@ -2,10 +2,8 @@
 
 Reading
 -------
-A plain OBJ (triangles, one material) is read by :mod:`envtool.io.obj` in numpy,
-as trimesh would read it, without trimesh's 0.6 s import. Other OBJ files, PLY
-and OFF go through trimesh's format loaders (``trimesh.exchange``), called
-directly so that none of trimesh's gaps get in the way:
+OBJ, PLY and OFF go through trimesh's format loaders (``trimesh.exchange``),
+called directly so that none of trimesh's gaps get in the way:
 
 * ``trimesh.load(..., process=False)`` builds a ``Trimesh`` whose cache forgets
   the file's vertex normals, and ``maintain_order=True`` merges OBJ corners by
@@ -122,13 +120,6 @@ def load_mesh(path: str | os.PathLike) -> MeshData:
 
 
 def _load_trimesh(path: Path, file_type: str) -> MeshData:
-    if file_type == "obj":
-        from envtool.io.obj import read_plain_obj
-
-        plain = read_plain_obj(path)  # without importing trimesh (0.6 s)
-        if plain is not None:
-            positions, faces, normals, uvs = plain
-            return _combine(path, [positions], [normals], [uvs], [faces])
     from trimesh.exchange.load import mesh_loaders
 
     with open(path, "rb") as handle:
