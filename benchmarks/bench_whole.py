@@ -1,0 +1,377 @@
+"""Issue 14's whole-process targets in one run: wall time, CPU time and peak RSS.
+
+Every workload runs as a fresh ``python -m envtool ...`` process (its
+bytecode compiled beforehand, as an installed package has it), timed with
+``os.wait4`` (wall seconds, user + system CPU seconds of the process and the
+workers it waited for, peak RSS). The commands of a group alternate, run by
+run, so that a change of the machine's load hits both; the table gives
+medians of ``--repeat`` runs and the load average before and after.
+
+Inputs: generated here (a 4096 x 4096 16-bit PNG height map, the sample sky
+at 4096 x 2048 as Radiance ``.hdr`` and float EXR, a folder of 64 small
+assets), and where present the shared assets (ESO's 6000 x 3000 JPEG, the
+Metal08 2K pair, the shared assets folder for ``check``).
+
+    python benchmarks/bench_whole.py [--repeat 3] [--quick]
+
+Writes ``docs/_perf_whole.md`` (``--quick``: ``benchmarks/_work/_perf_whole_quick.md``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from _machine import cpu_model  # noqa: E402
+
+WORK = ROOT / "benchmarks" / "_work" / "whole"
+ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS", ROOT.parent / "shared" / "assets"))
+ESO = ASSETS / "equirect_ldr" / "eso0932a_milky_way_6000x3000.jpg"
+METAL = ASSETS / "height_normal" / "cc0textures_Metal08_2K"
+#: cmft's figure from the issue (cmft built from its public source, measured on
+#: this machine on 2026-12-13; no cmft binary or source is available here now)
+CMFT_SECONDS = 0.41
+ENVTOOL = [sys.executable, "-m", "envtool"]
+
+
+def environment() -> dict:
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # users run compiled bytecode
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH")) if p)
+    return env
+
+
+def run_once(command: list[str], exits=(0,)) -> dict:
+    """One process: wall and CPU seconds, peak RSS in MiB; refuses another exit code."""
+    start = time.perf_counter()
+    process = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=environment()
+    )
+    _, status, usage = os.wait4(process.pid, 0)
+    wall = time.perf_counter() - start
+    stderr = process.stderr.read().decode(errors="replace")
+    process.stderr.close()
+    process.returncode = os.waitstatus_to_exitcode(status)
+    if process.returncode not in exits:
+        raise SystemExit(f"{' '.join(command)} failed ({process.returncode}): {stderr[-800:]}")
+    return {
+        "wall": wall,
+        "cpu": usage.ru_utime + usage.ru_stime,
+        "rss": usage.ru_maxrss / 1024,
+    }
+
+
+def median_runs(commands: dict, repeat: int, before=None, exits=(0,)) -> dict:
+    """Alternating runs of every command; the median of each measure."""
+    runs = {name: [] for name in commands}
+    for _ in range(repeat):
+        for name, command in commands.items():
+            if before is not None:
+                before()
+            runs[name].append(run_once(command, exits))
+    return {
+        name: {key: statistics.median(r[key] for r in rs) for key in ("wall", "cpu", "rss")}
+        | {"walls": [r["wall"] for r in rs]}
+        for name, rs in runs.items()
+    }
+
+
+def load() -> str:
+    return " / ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def input_paths(quick: bool) -> dict:
+    side, rows = (1024, 512) if quick else (4096, 2048)
+    return {
+        "height": WORK / f"height16_{side}.png",
+        "hdr": WORK / f"sky_{2 * rows}x{rows}.hdr",
+        "exr": WORK / f"sky_{2 * rows}x{rows}.exr",
+        "folder": WORK / "check64",
+    }
+
+
+def make_inputs(quick: bool) -> None:
+    """Write the generated inputs (run in a child process: the parent stays small,
+    since Linux counts the RSS a child had before ``exec`` in its peak)."""
+    import numpy as np
+
+    from envtool.core import samples
+    from envtool.io.images import write_image
+
+    WORK.mkdir(parents=True, exist_ok=True)
+    paths = input_paths(quick)
+    if not paths["height"].exists():
+        h = samples.height_field(1024 if quick else 4096)
+        write_image(paths["height"], h.astype(np.float32), bits=16, colorspace="data")
+    if not paths["hdr"].exists() or not paths["exr"].exists():
+        sky = samples.sky_latlong(512 if quick else 2048)
+        write_image(paths["hdr"], sky)
+        write_image(paths["exr"], sky, float_type="float")
+    if not paths["folder"].exists():
+        from bench_check import make_assets
+
+        make_assets(paths["folder"], 64)
+
+
+def workloads(inputs: dict, quick: bool) -> list[dict]:
+    """Each group: the issue's target, the commands, and how to judge them."""
+    out = WORK / "out"
+    faces = 256 if quick else 1024
+
+    def fresh_output():
+        shutil.rmtree(out, ignore_errors=True)
+        out.mkdir(parents=True)
+
+    groups = [
+        {
+            "name": "`bake-normals` 4096^2 16-bit PNG -> 16-bit PNG",
+            "target": "<= 3 s",
+            "commands": {
+                "envtool": [
+                    *ENVTOOL,
+                    "bake-normals",
+                    str(inputs["height"]),
+                    "-o",
+                    str(out / "n.png"),
+                    "--bits",
+                    "16",
+                    "--strength",
+                    "20",
+                    "--quiet",
+                ],
+            },
+            "limit": {"wall": 3.0},
+        },
+        {
+            "name": "`convert` cmft's workload: 4096x2048 `.hdr` -> six 1024 `.hdr`",
+            "target": f"<= 1.0 x cmft ({CMFT_SECONDS} s, the issue's figure), <= 300 MiB",
+            "commands": {
+                "envtool": [
+                    *ENVTOOL,
+                    "convert",
+                    str(inputs["hdr"]),
+                    "-o",
+                    str(out / "{face}.hdr"),
+                    "--size",
+                    str(faces),
+                    "-q",
+                ],
+            },
+            "limit": {"wall": CMFT_SECONDS, "rss": 300},
+        },
+        {
+            "name": "`convert` py360convert's workload: float EXR -> six 1024 half EXR",
+            "target": "<= 0.5 x py360convert's script",
+            "commands": {
+                "envtool": [
+                    *ENVTOOL,
+                    "convert",
+                    str(inputs["exr"]),
+                    "-o",
+                    str(out / "{face}.exr"),
+                    "--size",
+                    str(faces),
+                    "-q",
+                ],
+                "py360convert script": [
+                    sys.executable,
+                    str(HERE / "_py360_e2c.py"),
+                    str(inputs["exr"]),
+                    str(out),
+                    str(faces),
+                ],
+            },
+            "ratio": ("envtool", "py360convert script", 0.5),
+        },
+    ]
+    if ESO.exists():
+        groups += [
+            {
+                "name": "`convert` ESO 6000x3000 JPEG -> six 1024 PNG",
+                "target": "<= 4 s, 700 MiB",
+                "commands": {
+                    "envtool": [
+                        *ENVTOOL,
+                        "convert",
+                        str(ESO),
+                        "-o",
+                        str(out / "{face}.png"),
+                        "-q",
+                    ],
+                },
+                "limit": {"wall": 4.0, "rss": 700},
+            },
+            {
+                "name": "`check` of the ESO JPEG",
+                "target": "<= 2 s, 600 MiB",
+                "commands": {"envtool": [*ENVTOOL, "check", str(ESO), "-q"]},
+                "limit": {"wall": 2.0, "rss": 600},
+                "any_verdict": True,
+            },
+        ]
+    for label, folder in (("64 generated assets", inputs["folder"]), ("the shared assets", ASSETS)):
+        if folder.exists():
+            groups.append(
+                {
+                    "name": f"`check` of {label}, `--jobs 2` against `--jobs 1`",
+                    "target": ">= 1.6 x",
+                    "commands": {
+                        "--jobs 1": [*ENVTOOL, "check", str(folder), "--jobs", "1", "-q"],
+                        "--jobs 2": [*ENVTOOL, "check", str(folder), "--jobs", "2", "-q"],
+                    },
+                    "speedup": ("--jobs 1", "--jobs 2", 1.6),
+                    "any_verdict": True,
+                }
+            )
+    if (METAL / "Metal08_nrm.jpg").exists():
+        groups.append(
+            {
+                "name": "`preview normals` of the Metal08 2K pair",
+                "target": "<= 6 s, 700 MiB",
+                "commands": {
+                    "envtool": [
+                        *ENVTOOL,
+                        "preview",
+                        "normals",
+                        str(METAL / "Metal08_nrm.jpg"),
+                        "--height",
+                        str(METAL / "Metal08_disp.jpg"),
+                        "--normal-convention",
+                        "directx",
+                        "-o",
+                        str(out / "sheet.png"),
+                    ],
+                },
+                "limit": {"wall": 6.0, "rss": 700},
+            }
+        )
+    groups.append(
+        {
+            "name": "`envtool --help` against `python -c pass`",
+            "target": "<= 0.15 s above",
+            "commands": {
+                "envtool --help": [*ENVTOOL, "--help"],
+                "python -c pass": [sys.executable, "-c", "pass"],
+            },
+            "above": ("envtool --help", "python -c pass", 0.15),
+            "repeat": 7,
+        }
+    )
+    for group in groups:
+        group["before"] = fresh_output
+    return groups
+
+
+def judge(group: dict, result: dict) -> tuple[str, str]:
+    """The measured cell and PASS/FAIL."""
+    first = next(iter(result.values()))
+    if "limit" in group:
+        lim = group["limit"]
+        ok = all(first[k] <= v for k, v in lim.items())
+        text = f"{first['wall']:.2f} s ({first['cpu']:.2f} s CPU), {first['rss']:.0f} MiB"
+        if "rss" in lim and first["wall"] > lim["wall"] and first["rss"] <= lim["rss"]:
+            return text, "FAIL on time"
+        return text, "PASS" if ok else "FAIL"
+    a, b, bound = group.get("ratio") or group.get("speedup") or group.get("above")
+    ra, rb = result[a], result[b]
+    if "ratio" in group:
+        x = ra["wall"] / rb["wall"]
+        text = f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x"
+        return text, "PASS" if x <= bound else "FAIL"
+    if "speedup" in group:
+        x = ra["wall"] / rb["wall"]
+        text = (
+            f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x "
+            f"(CPU {ra['cpu']:.2f} s and {rb['cpu']:.2f} s)"
+        )
+        return text, "PASS" if x >= bound else "FAIL"
+    d = ra["wall"] - rb["wall"]
+    text = f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {d:.2f} s above"
+    return text, "PASS" if d <= bound else "FAIL"
+
+
+def warm_up() -> None:
+    """Compile the bytecode once, as installing the package does."""
+    subprocess.run([*ENVTOOL, "--help"], env=environment(), capture_output=True, check=True)
+    subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(ROOT / "envtool")],
+        env=environment(),
+        check=True,
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--quick", action="store_true", help="small inputs, one run, a smoke test")
+    parser.add_argument("--make-inputs", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.make_inputs:
+        make_inputs(args.quick)
+        return
+    repeat = 1 if args.quick else args.repeat
+    warm_up()
+    subprocess.run(
+        [sys.executable, __file__, "--make-inputs", *(["--quick"] if args.quick else [])],
+        env=environment(),
+        check=True,
+    )
+    inputs = input_paths(args.quick)
+    started = datetime.datetime.now(datetime.timezone.utc)
+    rows = []
+    load_before = load()
+    for group in workloads(inputs, args.quick):
+        group_load = load()
+        exits = (0, 1) if group.get("any_verdict") else (0,)  # check exits 1 on a failed asset
+        result = median_runs(group["commands"], group.get("repeat", repeat), group["before"], exits)
+        measured, verdict = judge(group, result)
+        print(f"{group['name']}: {measured} -> {verdict} (load {group_load})", flush=True)
+        rows.append((group, result, measured, verdict, group_load))
+    load_after = load()
+    lines = [
+        "## Whole processes: issue 14's targets in one run",
+        "",
+        f"Produced by `python benchmarks/bench_whole.py` on {started:%Y-%m-%d %H:%M} UTC: "
+        f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}; load "
+        f"average (1 / 5 / 15 min) {load_before} before, {load_after} after. Every figure is "
+        f"the median of {repeat} alternating runs (`--help`: of 7) of a fresh process with "
+        "compiled bytecode, timed with `os.wait4`: wall seconds, CPU seconds (user + system, "
+        "with the workers it waited for), peak RSS. The cmft figure is the issue's (cmft built "
+        "from its public source on this machine on 2026-12-13); neither a cmft binary nor its "
+        "source is reachable here, so it is quoted, not measured in this run.",
+        "",
+        "| workload | target | measured | load before | |",
+        "|---|---|---|---|---|",
+    ]
+    for group, _, measured, verdict, group_load in rows:
+        lines.append(
+            f"| {group['name']} | {group['target']} | {measured} | {group_load} | {verdict} |"
+        )
+    lines += ["", "Every run's wall seconds, in order:", ""]
+    for group, result, *_ in rows:
+        for name, r in result.items():
+            walls = ", ".join(f"{w:.2f}" for w in r["walls"])
+            lines.append(f"- {group['name']}, {name}: {walls}")
+    text = "\n".join(lines) + "\n"
+    target = (
+        (WORK.parent / "_perf_whole_quick.md") if args.quick else ROOT / "docs" / "_perf_whole.md"
+    )
+    target.write_text(text)
+    print(f"wrote {target}")
+
+
+if __name__ == "__main__":
+    main()
