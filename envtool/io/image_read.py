@@ -49,6 +49,10 @@ class Image:
         What the file is, for reports: ``"8-bit PNG, 3 channels"``,
         ``"half-float EXR, 4 channels"``, or for a JPEG with a gain map
         ``"Ultra HDR JPEG (...)"``.
+    always_finite : bool
+        True where the file's encoding cannot hold NaN or infinity: integer
+        samples, and Radiance RGBE (whose largest value is finite), so a
+        caller need not scan the pixels for them.
     """
 
     pixels: np.ndarray
@@ -59,6 +63,7 @@ class Image:
     path: str
     colorspace: str
     file_format: str = ""
+    always_finite: bool = False
 
     @property
     def height(self) -> int:
@@ -253,6 +258,7 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
         path=name,
         colorspace=decoded_as,
         file_format=_describe(file_format, basetype, channels, ultra_hdr),
+        always_finite=not is_float or (file_format == "hdr" and basetype == "float"),
     )
 
 

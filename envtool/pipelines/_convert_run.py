@@ -55,6 +55,7 @@ def run(input: str, output: str, o, progress=None):
         input_paths = [str(p) for p in cube.paths]
         sample = "float" if cube.bits == 32 else "half-float" if in_float else f"{in_bits}-bit"
         input_format = f"{sample} cube ({cube.layout}), {pixels.shape[-1]} channel(s)"
+        always_finite = not in_float
         del cube
     else:
         image = images.read_image(input, colorspace=o.colorspace)
@@ -71,12 +72,13 @@ def run(input: str, output: str, o, progress=None):
         in_bits, in_float = image.bits, image.is_float
         input_paths = [input]
         input_format = image.file_format
+        always_finite = image.always_finite
         del image  # the pixels live on in ``pixels`` only, and go once resampled
     is_cube_in = source in CUBE_LAYOUTS
     shape = tuple(pixels.shape[1:3] if is_cube_in else pixels.shape[:2])
     channels = int(pixels.shape[-1])
     fixed = 0
-    if count_nonfinite(pixels):
+    if not always_finite and count_nonfinite(pixels):
         fixed = int(np.count_nonzero((~np.isfinite(pixels)).any(axis=-1)))
         if not o.fix_nonfinite:
             raise InvalidInputError(

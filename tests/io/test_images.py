@@ -275,6 +275,22 @@ def test_half_exr_saturates_above_65504_and_keeps_inf_and_nan(tmp_path):
     assert stored[0, 1, 0] == np.inf and stored[0, 1, 1] == -np.inf and np.isnan(stored[0, 1, 2])
 
 
+def test_rgbe_largest_exponent_decodes_finite_so_hdr_files_are_always_finite(tmp_path):
+    # every mantissa and the largest exponent byte (255): RGBE's largest values
+    # must decode finite, which lets convert skip its NaN/inf scan of .hdr input
+    path = tmp_path / "top.hdr"
+    scanline = bytes([255, 255, 255, 255, 1, 2, 3, 255])  # two flat RGBE pixels
+    path.write_bytes(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 1 +X 2\n" + scanline)
+    image = read_image(path)
+    assert image.always_finite
+    assert np.isfinite(image.pixels).all() and image.pixels.max() > 1e37
+    # a float EXR can hold both, an 8-bit PNG neither
+    write_image(tmp_path / "nan.exr", np.array([[[np.nan, np.inf, 0]]], np.float32))
+    assert not read_image(tmp_path / "nan.exr").always_finite
+    write_image(tmp_path / "a.png", np.zeros((2, 2, 3), np.float32))
+    assert read_image(tmp_path / "a.png").always_finite
+
+
 def test_tiff_float_round_trip_is_exact(tmp_path):
     pixels = _smooth_rgb(channels=4) * 100 - 5
     write_image(tmp_path / "f.tif", pixels, bits=32)
