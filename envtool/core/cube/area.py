@@ -41,13 +41,13 @@ import numpy as np
 from envtool.core import conventions
 from envtool.core._shared import parallel
 from envtool.core.cube.area_columns import RowEdges, Scratch, column_bounds_u
-from envtool.core.cube.area_polar import PolarRays, polar_faces, quadrant_sums
+from envtool.core.cube.area_polar import PolarRays, merge_quadrants, quadrant_sums, write_polar
 from envtool.core.cube.area_side import side_block, side_face_u_edges
 
 __all__ = ["latlong_to_cube_area"]
 
 #: F lookups per side-face block (bounds every temporary to a few MB)
-_SIDE_LOOKUPS = 1 << 17
+_SIDE_LOOKUPS = 1 << 18
 
 #: longitude offset (in turns) of each side face of the canonical frame
 _SIDE_OFFSETS = {0: 0.25, 1: -0.25, 4: 0.0, 5: 0.5}
@@ -90,9 +90,10 @@ def latlong_to_cube_area(
     # each at least two rays
     rays_per_column = max(1, int(math.ceil(2.0 * 2 * math.pi / width / (1.4 / n))))
     rays = PolarRays(n, col_lo, col_hi, min(rays_per_column, 64))
-    canonical: list = [None] * 6
-    for g in _SIDE_OFFSETS:
-        canonical[g] = np.empty((n, n, channels), np.float32)
+    out = np.empty((6, n, n, channels), np.float32)
+    canonical = _canonical_views(out, canonical_to_world)
+    # +Y and -Y are summed in +Y's texel frame: -Y's rows mirrored
+    polar_out = (canonical[2], canonical[3][::-1])
     # a texel column overlaps about r + 1 source columns, each looked up n + 1 times
     per_column = (width / (math.pi * n) + 1.0) * (n + 1)
     block = max(1, int(_SIDE_LOOKUPS // per_column))
@@ -100,7 +101,11 @@ def latlong_to_cube_area(
     scratch = Scratch()
 
     def run_quadrant(quadrant: int) -> None:
-        quadrants[quadrant] = quadrant_sums(image, rows, rays, quadrant, scratch)
+        sums = quadrant_sums(image, rows, rays, quadrant, scratch)
+        if n % 2:  # the quadrants share the middle row and column: add them up at the end
+            quadrants[quadrant] = sums
+        else:
+            write_polar(polar_out, rays.quadrant_box(quadrant), sums)
 
     def run_side(g: int, c0: int) -> None:
         offset = _SIDE_OFFSETS[g]
@@ -115,5 +120,33 @@ def latlong_to_cube_area(
     tasks = [("polar", q) for q in range(4)]
     tasks += [("side", g, c0) for g in _SIDE_OFFSETS for c0 in range(0, n, block)]
     parallel.run_parallel(run_task, tasks, progress)
-    canonical[2], canonical[3] = polar_faces(rays, quadrants, channels)
-    return canonical_to_world(canonical)
+    if n % 2:
+        write_polar(polar_out, (slice(0, n), slice(0, n)), merge_quadrants(rays, quadrants))
+    return out
+
+
+def _canonical_views(out: np.ndarray, canonical_to_world) -> list:
+    """Views of the world faces ``out`` through which the canonical faces are written.
+
+    ``canonical_to_world`` only flips and transposes faces, so a 2 x 2 probe
+    (each texel numbered) tells where every canonical texel lands; the faces
+    are then computed straight into the output, with no canonical copies.
+    """
+    probe = [np.arange(4.0).reshape(2, 2, 1) + 4 * g for g in range(6)]
+    landed = np.asarray(canonical_to_world(probe))[..., 0].astype(int)
+    views: list = [None] * 6
+    for f in range(6):
+        g = landed[f, 0, 0] // 4
+        i, j = np.divmod(landed[f] - 4 * g, 2)  # canonical texel at each world texel
+        view = out[f]
+        if i[0, 0] != i[0, 1]:  # a world row runs along a canonical column
+            view, i, j = view.transpose(1, 0, 2), i.T, j.T
+        if i[0, 0]:
+            view, i, j = view[::-1], i[::-1], j[::-1]
+        if j[0, 0]:
+            view, i, j = view[:, ::-1], i[:, ::-1], j[:, ::-1]
+        whole = (landed[f] // 4 == g).all()
+        if not (whole and (i == [[0, 0], [1, 1]]).all() and (j == [[0, 1], [0, 1]]).all()):
+            raise ValueError("canonical_to_world is not a flip or transposition of whole faces")
+        views[g] = view
+    return views

@@ -23,7 +23,7 @@ import numpy as np
 
 from envtool.core.cube.area_columns import ColumnTable, RowEdges, Scratch
 
-__all__ = ["PolarRays", "quadrant_sums", "polar_faces"]
+__all__ = ["PolarRays", "quadrant_sums", "merge_quadrants", "write_polar"]
 
 #: F lookups per block of rays (bounds every temporary to a few MB)
 _LOOKUPS = 1 << 16
@@ -170,23 +170,22 @@ class _WedgeCells:
         out[...] = np.bincount(self.cell, weights=weights, minlength=self.size)
 
 
-def polar_faces(rays: PolarRays, quadrants: list, channels: int) -> tuple:
-    """+Y and -Y (``(N, N, C)`` float32 each) from the four quadrants' sums."""
+def merge_quadrants(rays: PolarRays, quadrants: list) -> np.ndarray:
+    """The four quadrants' sums added over the whole face, in a fixed order (odd ``N``)."""
     n = rays.n
-    north = np.empty((n, n, channels), np.float32)
-    south = np.empty((n, n, channels), np.float32)
-    if n % 2:  # the quadrants share the middle row and column: add them in a fixed order
-        total = np.zeros((n, n, 2 * channels + 1))
-        for quadrant, sums in enumerate(quadrants):
-            box_rows, box_cols = rays.quadrant_box(quadrant)
-            total[box_rows, box_cols] += sums
-        parts = [((slice(0, n), slice(0, n)), total)]
-    else:
-        parts = [(rays.quadrant_box(q), sums) for q, sums in enumerate(quadrants)]
+    total = np.zeros((n, n, quadrants[0].shape[-1]))
+    for quadrant, sums in enumerate(quadrants):
+        box_rows, box_cols = rays.quadrant_box(quadrant)
+        total[box_rows, box_cols] += sums
+    return total
+
+
+def write_polar(faces: tuple, box: tuple, sums: np.ndarray) -> None:
+    """Write the texels ``box`` of +Y and mirrored -Y (``faces``, ``(N, N, C)``) from ``sums``."""
+    channels = faces[0].shape[-1]
+    box_rows, box_cols = box
+    omega = sums[..., 2 * channels :]
     with np.errstate(invalid="ignore", divide="ignore"):
-        for (box_rows, box_cols), sums in parts:
-            omega = sums[..., 2 * channels :]
-            for face, out in ((0, north), (1, south)):
-                mass = sums[..., face * channels : (face + 1) * channels]
-                np.divide(mass, omega, out=out[box_rows, box_cols])
-    return north, south[::-1]
+        for face, out in enumerate(faces):
+            mass = sums[..., face * channels : (face + 1) * channels]
+            np.divide(mass, omega, out=out[box_rows, box_cols])
