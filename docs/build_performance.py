@@ -9,7 +9,7 @@ load); this script puts the summary on top and the fragments below it:
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-ORDER = ["convert", "normals", "tangents", "tangents_scene", "preview", "check", "ibl"]
+ORDER = ["convert", "area", "normals", "tangents", "tangents_scene", "preview", "check", "ibl"]
 
 HEAD = """# Performance
 

@@ -47,7 +47,7 @@ from envtool.core.cube.area_side import side_block, side_face_u_edges
 __all__ = ["latlong_to_cube_area"]
 
 #: F lookups per side-face block (bounds every temporary to a few MB)
-_SIDE_LOOKUPS = 1 << 18
+_SIDE_LOOKUPS = 1 << 17
 
 #: longitude offset (in turns) of each side face of the canonical frame
 _SIDE_OFFSETS = {0: 0.25, 1: -0.25, 4: 0.0, 5: 0.5}
