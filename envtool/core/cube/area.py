@@ -40,7 +40,7 @@ import numpy as np
 
 from envtool.core import conventions
 from envtool.core._shared import parallel
-from envtool.core.cube.area_columns import RowEdges, Scratch, column_bounds_u
+from envtool.core.cube.area_columns import TABLE_VALUES, RowEdges, Scratch, column_bounds_u
 from envtool.core.cube.area_polar import PolarRays, merge_quadrants, quadrant_sums, write_polar
 from envtool.core.cube.area_side import side_block, side_face_u_edges
 
@@ -94,9 +94,13 @@ def latlong_to_cube_area(
     canonical = _canonical_views(out, canonical_to_world)
     # +Y and -Y are summed in +Y's texel frame: -Y's rows mirrored
     polar_out = (canonical[2], canonical[3][::-1])
-    # a texel column overlaps about r + 1 source columns, each looked up n + 1 times
-    per_column = (width / (math.pi * n) + 1.0) * (n + 1)
-    block = max(1, int(_SIDE_LOOKUPS // per_column))
+    # a texel column overlaps at most r + 2 source columns (r = W / (pi N) at the
+    # face centre), each looked up N + 1 times over at most 0.61 H rows (latitudes
+    # within atan(1 / sqrt 2) of the equator)
+    overlapped = width / (math.pi * n) + 2.0
+    table_columns = TABLE_VALUES / (0.61 * height * channels + 1.0)
+    block = int(min(_SIDE_LOOKUPS / (overlapped * (n + 1)), table_columns / overlapped))
+    block = max(1, block)
     quadrants: list = [None] * 4
     scratch = Scratch()
 

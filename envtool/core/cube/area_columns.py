@@ -28,7 +28,11 @@ import threading
 
 import numpy as np
 
-__all__ = ["RowEdges", "ColumnTable", "column_bounds_u", "Scratch"]
+__all__ = ["RowEdges", "ColumnTable", "column_bounds_u", "Scratch", "TABLE_VALUES"]
+
+#: values (columns x rows x channels) of one plane of a column table: 4 MiB of
+#: float64, so a stripe's table (two planes and a temporary) stays near the cache
+TABLE_VALUES = 1 << 19
 
 
 class RowEdges:

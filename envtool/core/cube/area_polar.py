@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envtool.core.cube.area_columns import ColumnTable, RowEdges, Scratch
+from envtool.core.cube.area_columns import TABLE_VALUES, ColumnTable, RowEdges, Scratch
 
 __all__ = ["PolarRays", "quadrant_sums", "merge_quadrants", "write_polar"]
 
@@ -90,7 +90,11 @@ def quadrant_sums(image, rows: RowEdges, rays: PolarRays, quadrant: int, scratch
     members = np.flatnonzero(rays.quadrant == quadrant)
     if members.size == 0:
         return sums.reshape(height, width, -1)
-    block = max(1, _LOOKUPS // (n + 2))
+    # rays per block: their crossings (at most N + 2 each) and the columns they
+    # walk (over at most 0.31 H rows: latitudes above atan(1 / sqrt 2))
+    rays_per_column = max(1, round(rays.column.size / image.shape[1]))
+    table_columns = TABLE_VALUES / (0.31 * image.shape[0] * channels + 1.0)
+    block = max(1, int(min(_LOOKUPS / (n + 2), table_columns * rays_per_column)))
     for r0 in range(0, members.size, block):
         sel = members[r0 : r0 + block]
         cand, ii, jj = _walk(rays, sel, n)

@@ -174,7 +174,6 @@ def projection_to_cube(
     tap = "bilinear" if method == "area" else method
     fine = n * k
     channels = img.shape[2]
-    faces = np.empty((6, n, n, channels), np.float32)
     if projection == "latlong" and method == "area" and is_signed_permutation(conv.to_canonical):
         from envtool.core.cube.area import latlong_to_cube_area
 
@@ -185,6 +184,7 @@ def projection_to_cube(
             canonical_to_world=lambda c: canonical_to_world(c, conv.to_canonical),
             progress=progress,
         )
+    faces = np.empty((6, n, n, channels), np.float32)
     if projection == "latlong":
         tables = latlong_face_xy(fine, img.shape[:2], conv)
         boundary = "clamp" if conv.edge_inclusive else "latlong"
