@@ -41,7 +41,7 @@ import numpy as np
 from envtool.core import conventions
 from envtool.core._shared import parallel
 from envtool.core.cube.area_columns import TABLE_VALUES, RowEdges, Scratch, column_bounds_u
-from envtool.core.cube.area_polar import PolarRays, merge_quadrants, quadrant_sums, write_polar
+from envtool.core.cube.area_polar import PolarRays, half_sums, merge_quadrants, write_polar
 from envtool.core.cube.area_side import side_block, side_face_u_edges
 
 __all__ = ["latlong_to_cube_area"]
@@ -104,12 +104,12 @@ def latlong_to_cube_area(
     quadrants: list = [None] * 4
     scratch = Scratch()
 
-    def run_quadrant(quadrant: int) -> None:
-        sums = quadrant_sums(image, rows, rays, quadrant, scratch)
-        if n % 2:  # the quadrants share the middle row and column: add them up at the end
-            quadrants[quadrant] = sums
-        else:
-            write_polar(polar_out, rays.quadrant_box(quadrant), sums)
+    def run_half(lower: bool) -> None:
+        for quadrant, sums in half_sums(image, rows, rays, lower, scratch).items():
+            if n % 2:  # the quadrants share the middle row and column: add them up at the end
+                quadrants[quadrant] = sums
+            else:
+                write_polar(polar_out, rays.quadrant_box(quadrant), sums)
 
     def run_side(g: int, c0: int) -> None:
         offset = _SIDE_OFFSETS[g]
@@ -118,10 +118,10 @@ def latlong_to_cube_area(
         side_block(image, rows, u_edges, offset, col_lo, col_hi, face_block, scratch)
 
     def run_task(kind: str, *args) -> None:
-        (run_quadrant if kind == "polar" else run_side)(*args)
+        (run_half if kind == "polar" else run_side)(*args)
 
-    # the polar quadrants are the longest tasks: start them first
-    tasks = [("polar", q) for q in range(4)]
+    # the polar halves are the longest tasks: start them first
+    tasks = [("polar", False), ("polar", True)]
     tasks += [("side", g, c0) for g in _SIDE_OFFSETS for c0 in range(0, n, block)]
     parallel.run_parallel(run_task, tasks, progress)
     if n % 2:

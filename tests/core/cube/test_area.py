@@ -68,18 +68,25 @@ def test_area_filter_reproduces_a_constant_map_exactly(height, width, n, convent
     np.testing.assert_allclose(faces, np.broadcast_to(value, faces.shape), rtol=2e-6)
 
 
-def test_polar_faces_mirror_each_other():
-    """-Y is computed from +Y's ray geometry: check it against +Y of the flipped map."""
+@pytest.mark.parametrize("n", [8, 9])
+@pytest.mark.parametrize("flip", ["north-south", "east-west"])
+def test_mirrored_map_gives_mirrored_faces(n, flip):
+    """-Y is computed from +Y's walks, the rays with sc < 0 from those with sc > 0:
+    each must match the direct computation of its mirror image."""
     rng = np.random.default_rng(5)
-    image = rng.random((40, 81, 2), dtype=np.float32)
-    faces = P.latlong_to_cube(image, 9, filter="area")
-    flipped = P.latlong_to_cube(image[::-1].copy(), 9, filter="area")
-    # cmft: +Y texel (i, j) and -Y texel (N - 1 - i, j) are mirror directions in y
-    d = C.face_directions(9, dtype=np.float64)
-    np.testing.assert_allclose(d[3, ::-1][..., [0, 2]], d[2][..., [0, 2]], atol=1e-12)
-    np.testing.assert_allclose(d[3, ::-1][..., 1], -d[2][..., 1], atol=1e-12)
-    np.testing.assert_allclose(flipped[2], faces[3][::-1], rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(flipped[3], faces[2][::-1], rtol=1e-5, atol=1e-6)
+    image = rng.random((40, 81, 2), dtype=np.float32)  # odd width: a ray at phi = 0
+    faces = P.latlong_to_cube(image, n, filter="area")
+    if flip == "north-south":
+        mirrored = P.latlong_to_cube(image[::-1].copy(), n, filter="area")
+        axis = 1  # cmft: rows run from +Y to -Y, so y -> -y
+    else:
+        mirrored = P.latlong_to_cube(image[:, ::-1].copy(), n, filter="area")
+        axis = 0  # u -> 1 - u, so x -> -x
+    d = C.face_directions(n, dtype=np.float64).copy()
+    d[..., axis] *= -1
+    face, s, t = C.directions_to_cube(d)
+    i, j = np.rint(t * n - 0.5).astype(int), np.rint(s * n - 0.5).astype(int)
+    np.testing.assert_allclose(mirrored, faces[face, i, j], rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("n", [8, 7])
