@@ -27,8 +27,10 @@ exactly. The work is proportional to the number of (texel, source column)
 crossings, about ``6 N^2 (r + 2)``, not to the number of source pixels.
 
 The work is split into tasks of fixed extent (blocks of side-face texel
-columns, quadrants of the polar faces) that run on the thread pool; each task
-sums in a fixed order and writes its own texels, so the output does not depend
+columns; the halves ``tc >= 0`` and ``tc < 0`` of the polar faces, each two
+quadrants) that run on the thread pool; each task sums in a fixed order and
+writes its own texels (an odd size's quadrants, which share the middle row and
+column, are added in a fixed order at the end), so the output does not depend
 on the number of threads.
 """
 
