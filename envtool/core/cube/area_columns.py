@@ -8,11 +8,11 @@ measured from the top of a stripe's first row ``r0``, is
     F_j(s) = C[i, j] - (s - s_bottom[i]) v[i, j],   row i holds s,
 
 where ``C[i, j] = sum_{r0 <= k <= i} (s_edges[k] - s_edges[k + 1]) v[k, j]``
-is the inclusive cumulative mass. :class:`ColumnTable` stores
-``A = C + s_bottom v`` and ``v`` side by side in float64, so ``F = A - s v``
-costs one gathered row and one multiply-subtract. The area filter only ever
-takes differences of ``F`` within one column, so the origin ``r0`` cancels and
-a difference loses only float64 rounding of the column's mass (relative
+is the inclusive cumulative mass. :class:`ColumnTable` stores ``C`` and ``v``
+in float64, so ``F`` costs two gathers per channel and one multiply-subtract
+(``s - s_bottom`` is shared by the channels). The area filter only ever takes
+differences of ``F`` within one column, so the origin ``r0`` cancels and a
+difference loses only float64 rounding of the column's mass (relative
 ``1e-16``), not float32 rounding of any part of it.
 
 Tables are built per stripe of a few dozen columns and only over the rows the
@@ -83,7 +83,7 @@ class ColumnTable:
     width) over the rows ``[row0, row1)``.
 
     The table is channel-major and column-major, ``(2, C, count, rows)``:
-    ``A`` then ``v``, each channel's column contiguous. Its memory comes from
+    ``C`` then ``v``, each channel's column contiguous. Its memory comes from
     ``scratch`` (a per-thread buffer reused from one stripe to the next, so
     the pages are not faulted in afresh for every stripe).
     """
@@ -112,22 +112,22 @@ class ColumnTable:
         values[...] = sub.transpose(2, 1, 0)
         np.multiply(values, ds, out=cumulative)
         np.cumsum(cumulative, axis=2, out=cumulative)
-        bottom = scratch.get("column_table_bottom", values.shape)
-        np.multiply(values, s_edges[row0 + 1 : row1 + 1], out=bottom)
-        cumulative += bottom
         self.planes = planes.reshape(2, channels, count * self.rows)
+        self.s_bottom = s_edges[1:]
 
     def __call__(self, column: np.ndarray, row: np.ndarray, s: np.ndarray) -> np.ndarray:
         """``F`` at ``s`` in row ``row`` of stripe column ``column`` (flat arrays): ``(C, N)``."""
         flat = column * self.rows
         flat += row
         flat -= self.row0
+        depth = self.s_bottom.take(row)  # below s, within its row
+        np.subtract(s, depth, out=depth)
         out = np.empty((self.channels, flat.size))
         product = np.empty(flat.size)
         for c in range(self.channels):
             self.planes[0, c].take(flat, out=out[c])  # take() releases the GIL
             self.planes[1, c].take(flat, out=product)
-            product *= s
+            product *= depth
             out[c] -= product
         return out
 
