@@ -677,7 +677,7 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
             _, y = to_px(10.0**lx0, 10.0**k)
             canvas[y, ox : ox + panel_w] = 0.8
             label = f"1E{k}"
-            text(ox - 8 - text_width(label, scale=2), y - 7, label)
+            text(ox - 8 - text_width(label, 8 * 2), y - 7, label)
         canvas[oy + panel_h, ox : ox + panel_w + 1] = 0
         canvas[oy : oy + panel_h + 1, ox] = 0
         text(ox + panel_w // 2, oy - 30, f"{source} TO {size} FACES", scale=2, centre=True)
@@ -691,11 +691,11 @@ def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> N
     x = 10
     for lib, colour in colours.items():
         text(x, y, lib.upper(), colour=colour, scale=2)
-        x += text_width(lib.upper(), scale=2) + 20
+        x += text_width(lib.upper(), 8 * 2) + 20
     for method, shape in shapes.items():
         marker(x + 7, y + 7, shape, (0.2, 0.2, 0.2))
         text(x + 20, y, method.upper(), scale=2)
-        x += text_width(method.upper(), scale=2) + 40
+        x += text_width(method.upper(), 8 * 2) + 40
     path.parent.mkdir(parents=True, exist_ok=True)
     write_image(path, np.clip(canvas, 0, 1), bits=8, colorspace="data")
 
