@@ -2,8 +2,8 @@
 
 On a polar face meridians are rays from the face centre. Every source column
 is split into sub-wedges (rays) and each ray is walked through the texel grid
-(ray-box slabs); a segment between two grid crossings takes the column's mass
-between the crossings' latitudes.
+(the slab crossings of Kay and Kajiya 1986); a segment between two grid
+crossings takes the column's mass between the crossings' latitudes.
 
 +Y and -Y are mirror images: in the face plane -Y's ray of longitude ``phi``
 is +Y's with ``tc`` negated, at the opposite latitude. The crossings, their
@@ -18,8 +18,9 @@ list, in both lat-long conventions) are mirror images, so only the rays with
 The rays are split by quadrant of the face (signs of ``sc`` and ``tc``):
 a quadrant's rays touch only that quadrant's texels (for an odd ``N`` also
 the middle row and column, shared with the neighbours), so each quadrant is
-accumulated in its own array, in ray order, and the quadrants are added in a
-fixed order at the end. The result does not depend on the number of threads.
+accumulated in its own array, in ray order, and written out on its own (for an
+odd ``N`` the four are first added in a fixed order). The result does not
+depend on the number of threads.
 """
 
 from __future__ import annotations
