@@ -926,7 +926,7 @@ def report(
     else:
         lines.append(
             f"| whole `envtool convert` {w}x{h} -> {big} under 600 MiB peak | "
-            "not measured in this run | **NOT RUN** |"
+            "measured by `benchmarks/bench_whole.py` (the section *Whole processes*) | see there |"
         )
     lines.append("")
     return "\n".join(lines)
