@@ -8,17 +8,22 @@ a report back, never pixels: on a cluster the files must be on storage every
 worker sees under the same path (an NFS/SMB share, a mounted bucket).
 
 Results come back in the order of the tasks whatever order they finish in, so
-a report is the same byte for byte however it was computed. Small tasks are
-sent in chunks of up to 8 (at least four chunks per worker), so that one round
-trip carries several assets.
+a report is the same byte for byte however it was computed. Given a ``cost``
+per task, the costliest start first; small tasks are sent in chunks of up to 8
+(at least four chunks per worker), so that one round trip carries several
+assets.
 
 Executors
 ---------
 ``"local"`` with ``jobs=1``
     In this process, one task after another.
 ``"local"`` with ``jobs=N``
-    ``concurrent.futures.ProcessPoolExecutor`` with ``N`` processes (spawned,
-    so nothing of the parent's state leaks in).
+    This process and a ``concurrent.futures.ProcessPoolExecutor`` of ``N - 1``
+    processes: the pool takes the tasks from the front (the costliest), this
+    process from the back, so ``N`` processes work and none waits. The pool's
+    processes are forked from a fork server that has imported the task's
+    modules once (:func:`start_workers` starts it early); nothing of the
+    caller's state leaks into them. Windows, without a fork server, spawns them.
 ``"dask"``
     ``distributed.Client(scheduler)`` on a running scheduler
     (``tcp://host:8786``), or, without an address, a ``LocalCluster`` of
@@ -35,11 +40,12 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from envtool.errors import ParameterError
+from envtool.errors import ParameterError, WorkerError
 
 __all__ = [
     "EXECUTORS",
     "run_tasks",
+    "start_workers",
     "Progress",
     "dask_available",
     "worker_count",
@@ -209,6 +215,8 @@ def run_tasks(
     executor: str = "local",
     scheduler: str | None = None,
     progress: Progress | None = None,
+    cost: Callable[[Any], float] | None = None,
+    preload: Sequence[str] = (),
 ) -> list:
     """``[func(t) for t in tasks]``, run serially, in processes or on Dask.
 
@@ -219,12 +227,21 @@ def run_tasks(
     tasks : sequence
         Picklable, small arguments (paths, not arrays).
     jobs : int
-        Local processes, or workers of the local Dask cluster (>= 1).
+        Processes working on the tasks, this one included (>= 1), or workers
+        of the local Dask cluster.
     executor : {"local", "dask"}
     scheduler : str, optional
         Address of a running Dask scheduler (implies ``executor="dask"``).
     progress : Progress, optional
         Advanced once per finished task.
+    cost : callable, optional
+        An estimate of a task's work (bytes to read, say): the costliest tasks
+        start first and alone, so that no worker is left with a big one at the
+        end (Graham's longest-processing-time-first rule). The results keep the
+        order of ``tasks`` whatever the order of work.
+    preload : sequence of str
+        Modules the local workers' fork server imports (besides ``func``'s
+        own), so that each worker starts without importing them again.
 
     Returns
     -------
@@ -236,6 +253,14 @@ def run_tasks(
     ParameterError
         ``jobs < 1``, an unknown executor, Dask asked for but not installed,
         or a scheduler that cannot be reached.
+    WorkerError
+        A local worker process died (killed, out of memory, a crash in a
+        native library); the message names the tasks it left unfinished.
+
+    References
+    ----------
+    Graham, R. L. (1969). Bounds on multiprocessing timing anomalies. *SIAM
+    Journal on Applied Mathematics* 17(2), 416-429.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ParameterError(f"--jobs must be a whole number >= 1; got {jobs!r}")
@@ -245,15 +270,60 @@ def run_tasks(
         raise ParameterError(f"unknown executor {executor!r}; use one of {', '.join(EXECUTORS)}")
     tasks = list(tasks)
     if executor == "dask":
-        return _run_dask(func, tasks, jobs, scheduler, progress)
-    if worker_count(jobs, len(tasks)) == 1:
+        return _run_dask(func, tasks, jobs, scheduler, progress, cost)
+    workers = worker_count(jobs, len(tasks))
+    if workers == 1:
         out = []
         for t in tasks:
             out.append(func(t))
             if progress:
                 progress.advance()
         return out
-    return _run_processes(func, tasks, jobs, progress)
+    return _run_processes(func, tasks, workers, progress, cost, preload)
+
+
+def start_workers(
+    jobs: int, *, executor: str = "local", scheduler: str | None = None, preload=()
+) -> None:
+    """Start the fork server of local workers now, while the caller finds its tasks.
+
+    Its start (a fresh interpreter importing ``preload``, a few tenths of a
+    second) then overlaps the caller's own work instead of delaying the first
+    task. Does nothing where :func:`run_tasks` would start no local process.
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 2:
+        return
+    if scheduler or executor != "local" or worker_count(jobs, jobs) == 1:
+        return
+    context = _context(preload)
+    if context.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
+
+
+def _context(preload: Sequence[str]):
+    """The start method of local workers: a fork server where the OS has one.
+
+    Forked from a server that has already imported numpy, OpenImageIO and the
+    task's modules, a worker starts in milliseconds; spawned, it imports them
+    again (a few tenths of a second each). The server is a fresh interpreter,
+    so nothing of the caller's state leaks in: not its threads, unlike a plain
+    ``fork`` of a caller whose OpenImageIO or BLAS thread pools may hold locks
+    that would stay locked in the child. It is started once per process and
+    reused. Elsewhere (Windows): spawn.
+    """
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # pragma: no cover
+        return multiprocessing.get_context("spawn")
+    from multiprocessing import forkserver
+
+    context = multiprocessing.get_context("forkserver")
+    if forkserver._forkserver._forkserver_pid is None:  # not started: it takes a preload
+        modules = ["envtool._forkserver", __name__, *preload]
+        context.set_forkserver_preload(list(dict.fromkeys(modules)))
+    return context
 
 
 def _apply_chunk(func, chunk):
@@ -273,37 +343,140 @@ def _worker_init():
         pass
 
 
-def _chunks(tasks, workers: int) -> list[list[int]]:
-    # Indices of tasks in chunks of at most 8, at least 4 chunks per worker
-    # (so a slow chunk cannot leave the other workers idle for long).
-    size = max(1, min(8, len(tasks) // (4 * workers)))
-    return [list(range(i, min(i + size, len(tasks)))) for i in range(0, len(tasks), size)]
+def _chunks(order: list[int], workers: int, costs: list[float] | None) -> list[list[int]]:
+    """``order`` cut into consecutive chunks, one round trip each.
+
+    At most 8 tasks and at least four chunks per worker; with costs, a chunk
+    also ends before it would exceed an eighth of a worker's share, so the
+    costly tasks (first in ``order``) travel alone and the cheap ones together.
+    """
+    cap = max(1, min(8, len(order) // (4 * workers)))
+    budget = sum(costs) / (8 * workers) if costs else 0.0
+    chunks: list[list[int]] = []
+    current: list[int] = []
+    weight = 0.0
+    for i in order:
+        extra = costs[i] if costs else 0.0
+        if current and (len(current) == cap or (budget and weight + extra > budget)):
+            chunks.append(current)
+            current, weight = [], 0.0
+        current.append(i)
+        weight += extra
+    if current:
+        chunks.append(current)
+    return chunks
 
 
-def _run_processes(func, tasks, jobs, progress):
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+def _plan(tasks, workers: int, cost) -> list[list[int]]:
+    # the chunks of task indices, costliest first (stable: equal costs keep their order)
+    if cost is None:
+        return _chunks(list(range(len(tasks))), workers, None)
+    costs = [float(cost(t)) for t in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: -costs[i])
+    return _chunks(order, workers, costs)
 
-    context = multiprocessing.get_context("spawn")
+
+def _run_processes(func, tasks, workers, progress, cost, preload):
+    """``workers - 1`` pool processes and this one, sharing one queue of chunks.
+
+    A feeder thread starts the pool (which waits for the fork server to have
+    imported its modules) and, once a pool process is up, keeps each with a
+    chunk running and one queued, taken from the front: the costliest. This
+    thread meanwhile works through the queue from the back, the cheapest
+    first, so it starts at once and never waits while there is work; the two
+    ends meet in the middle.
+    """
+    import threading
+    from collections import deque
+
+    chunks = _plan(tasks, workers, cost)
+    module = getattr(func, "__module__", None)
+    context = _context([*([module] if module else []), *preload])
+    queue = deque(range(len(chunks)))
     results: list = [None] * len(tasks)
-    workers = worker_count(jobs, len(tasks))
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_worker_init
-    ) as pool:
-        futures = {
-            pool.submit(_apply_chunk, func, [tasks[i] for i in idx]): idx
-            for idx in _chunks(tasks, workers)
-        }
-        for fut in as_completed(futures):
-            idx = futures[fut]
-            for i, r in zip(idx, fut.result(), strict=True):
-                results[i] = r
-            if progress:
-                progress.advance(len(idx))
+    lock = threading.Lock()
+    stop = threading.Event()
+    failure: list[BaseException] = []
+    in_pool: set[int] = set()
+
+    def collect(k, values):
+        for i, r in zip(chunks[k], values, strict=True):
+            results[i] = r
+        if progress:
+            with lock:
+                progress.advance(len(chunks[k]))
+
+    def feed():
+        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+        try:
+            with ProcessPoolExecutor(
+                max_workers=workers - 1, mp_context=context, initializer=_worker_init
+            ) as pool:
+                # no chunk is committed to the pool before a process of it is up:
+                # until then this thread takes them all
+                pool.submit(os.getpid).result()
+                running: dict = {}
+                while True:
+                    # two chunks per process (one running, one queued: no idle round
+                    # trip), one near the end, where a queued chunk could no longer
+                    # be taken back by the calling thread
+                    while not stop.is_set() and len(running) < (workers - 1) * (
+                        2 if len(queue) > 2 * workers else 1
+                    ):
+                        with lock:
+                            if not queue:
+                                break
+                            k = queue.popleft()
+                            in_pool.add(k)
+                        fut = pool.submit(_apply_chunk, func, [tasks[i] for i in chunks[k]])
+                        running[fut] = k
+                    if not running:
+                        return
+                    done, _ = wait(running, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        k = running.pop(fut)
+                        collect(k, fut.result())
+                        in_pool.discard(k)
+        except BaseException as exc:  # noqa: BLE001 - handed to the calling thread
+            failure.append(exc)
+            stop.set()
+
+    feeder = threading.Thread(target=feed, name="envtool-batch-feeder", daemon=True)
+    feeder.start()
+    try:
+        while not stop.is_set():
+            with lock:
+                if not queue:
+                    break
+                k = queue.pop()
+            collect(k, _apply_chunk(func, [tasks[i] for i in chunks[k]]))
+    except BaseException:
+        stop.set()
+        raise
+    finally:
+        feeder.join()
+    if failure:
+        from concurrent.futures.process import BrokenProcessPool
+
+        if isinstance(failure[0], BrokenProcessPool):
+            unfinished = sorted(in_pool | set(queue))
+            raise WorkerError(_died_message([tasks[i] for k in unfinished for i in chunks[k]]))
+        raise failure[0]
     return results
 
 
-def _run_dask(func, tasks, jobs, scheduler, progress):
+def _died_message(unfinished) -> str:
+    shown = [getattr(t, "display", None) or str(t) for t in unfinished[:3]]
+    more = f" and {len(unfinished) - 3} more" if len(unfinished) > 3 else ""
+    return (
+        "a worker process died (killed, out of memory, or a crash in a native library) "
+        f"before finishing {', '.join(shown)}{more}; run with --jobs 1 to see which "
+        "input and why"
+    )
+
+
+def _run_dask(func, tasks, jobs, scheduler, progress, cost):
     if not dask_available():
         raise ParameterError(
             "the Dask executor needs the optional dependency: pip install 'envtool[dask]' "
@@ -335,7 +508,7 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
             )
             client = stack.enter_context(Client(cluster))
         workers = max(1, len(client.scheduler_info().get("workers", {})) or jobs)
-        chunks = _chunks(tasks, workers)
+        chunks = _plan(tasks, workers, cost)
         # pure=False: a task is re-run if asked twice (the files may have changed)
         futures = client.map(
             _apply_chunk,

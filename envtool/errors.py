@@ -54,6 +54,10 @@ class MeshIOError(EnvtoolError, OSError):
     """A mesh could not be read or written."""
 
 
+class WorkerError(EnvtoolError, RuntimeError):
+    """A worker process of a batch died before it returned (killed, out of memory, a crash)."""
+
+
 class ParameterError(EnvtoolError, ValueError):
     """A parameter is out of range, contradicts another or names something that does not exist.
 

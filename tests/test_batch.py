@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 
 import numpy as np
 import pytest
@@ -122,3 +123,84 @@ def test_worker_count_never_exceeds_inputs_or_cores():
     assert worker_count(1000, 5000) == cores
     assert worker_count(1000, 1) == 1
     assert worker_count(2, 1000) == min(2, cores)
+
+
+def sleep_and_report(x):
+    import os
+    import time
+
+    time.sleep(0.03)
+    return x, os.getpid()
+
+
+def die_in_a_worker(x):
+    import os
+    import signal
+    import time
+
+    parent, value = x
+    if os.getpid() != parent:
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.03)
+    return value
+
+
+def test_costliest_first_keeps_the_task_order_and_every_process_works():
+    import os
+
+    tasks = list(range(60))
+    cost = [(7 * t) % 11 for t in tasks]  # a shuffle of sizes, ties included
+    out = batch.run_tasks(sleep_and_report, tasks, jobs=2, cost=lambda t: cost[t])
+    assert [x for x, _ in out] == tasks
+    pids = {pid for _, pid in out}
+    # this process took a share, and the pool (forked from the server) the rest
+    assert os.getpid() in pids and len(pids) == 2
+
+
+def test_plan_sends_costly_tasks_first_and_alone():
+    costs = [1, 50, 1, 1, 30, 1, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1]
+    chunks = batch._plan(costs, 2, float)
+    flat = [i for c in chunks for i in c]
+    assert sorted(flat) == list(range(len(costs)))  # each task once
+    assert chunks[0] == [1] and chunks[1] == [4]  # the two big ones, alone, first
+    assert [costs[i] for i in flat] == sorted(costs, reverse=True)
+    assert max(len(c) for c in chunks) <= 8
+    # without costs: the given order, in equal chunks
+    assert batch._plan(list(range(40)), 2, None)[:2] == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+
+
+def test_a_worker_that_dies_is_one_error_naming_the_tasks():
+    import os
+
+    from envtool.errors import WorkerError
+
+    tasks = [(os.getpid(), i) for i in range(80)]  # 2.4 s alone: the pool gets some
+    with pytest.raises(WorkerError) as info:
+        batch.run_tasks(die_in_a_worker, tasks, jobs=2)
+    text = str(info.value)
+    assert "\n" not in text and "a worker process died" in text and "--jobs 1" in text
+    assert "(" in text.split("before finishing ", 1)[1]  # names the unfinished tasks
+
+
+def threads_after_blas(n):
+    import time
+
+    import numpy as np
+
+    time.sleep(0.03)  # 1.2 s for 40 alone: the pool gets some
+    a = np.ones((n, n))
+    a @ a  # OpenBLAS starts its thread pool here unless asked for one thread
+    return len(os.listdir("/proc/self/task")), os.getpid()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
+def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
+    from multiprocessing import forkserver
+
+    batch.start_workers(2, preload=("numpy", "OpenImageIO"))
+    out = batch.run_tasks(threads_after_blas, [400] * 40, jobs=2)
+    pid = forkserver._forkserver._forkserver_pid
+    assert pid is not None and "numpy" in open(f"/proc/{pid}/maps").read()  # numpy preloaded
+    assert os.listdir(f"/proc/{pid}/task") == [str(pid)]  # one thread: safe to fork
+    # the workers' BLAS has one thread (envtool._forkserver), whatever this process has
+    assert {count for count, worker in out if worker != os.getpid()} == {1}

@@ -25,6 +25,23 @@ __all__ = ["check", "CheckReport", "AssetReport", "LAYOUTS", "COLORSPACES"]
 LAYOUTS = ("auto", "faces", "hcross", "vcross", "hstrip", "vstrip")
 COLORSPACES = ("auto", "srgb", "linear", "data")
 
+#: what a worker checking assets imports: its readers and rules (preloaded once
+#: by the fork server of :func:`envtool.batch.run_tasks` instead of in each worker)
+WORKER_MODULES = (
+    "envtool.pipelines.check_assets",
+    "envtool.io.images",
+    "envtool.io.cubes",
+    "envtool.io.headers",
+    "envtool.io.meshes",
+    "envtool.io.gltf.flatten",
+    "envtool.core.check.kinds",
+    "envtool.core.check.latlong",
+    "envtool.core.check.normals",
+    "envtool.core.check.cube",
+    "envtool.core.check.meshes",
+    "OpenImageIO",
+)
+
 
 def _choice(option: str, value: str, choices: tuple[str, ...]) -> str:
     if value not in choices:
@@ -111,7 +128,7 @@ def check(
     >>> report = envtool.check(["assets/"])              # doctest: +SKIP
     >>> report.passed, report.summary["failed"]          # doctest: +SKIP
     """
-    from envtool.batch import Progress, run_tasks
+    from envtool.batch import Progress, run_tasks, start_workers
     from envtool.io.check_config import find_config, load_config
     from envtool.io.discovery import find_assets
     from envtool.pipelines.check_assets import check_asset
@@ -142,6 +159,8 @@ def check(
             raise ParameterError(
                 f"{spec}: --layout {layout} names a single image, but this is a {what}"
             )
+    # the workers' fork server imports the rules while this process finds the assets
+    start_workers(jobs, executor=executor, scheduler=scheduler, preload=WORKER_MODULES)
     if junit is not None:
         from envtool.io.atomic import check_writable
 
@@ -181,49 +200,28 @@ def check(
         # either); a previous report of envtool check may be replaced
         refuse_overwriting_inputs([junit], _input_files(tasks))
     bar = Progress(len(tasks), enabled=None if progress else False)
-    order = _balanced_order(tasks, jobs)
     try:
-        done = run_tasks(
+        reports = run_tasks(
             check_asset,
-            [tasks[i] for i in order],
+            tasks,
             jobs=jobs,
             executor=executor,
             scheduler=scheduler,
             progress=bar,
+            cost=_cost,
+            preload=WORKER_MODULES,
         )
     finally:
         bar.close()
-    reports = [None] * len(tasks)
-    for i, r in zip(order, done, strict=True):
-        reports[i] = r
     report = CheckReport(tuple(reports))
     if junit is not None:
         report.write_junit(junit)
     return report
 
 
-def _balanced_order(tasks, jobs: int) -> list[int]:
-    """Task indices in the order to run them; the report keeps the path order.
-
-    Largest first, so that a big file does not start last and leave the other
-    workers idle; and dealt across the chunks :func:`envtool.batch.run_tasks`
-    sends (consecutive runs of up to 8 tasks, at least four per worker), so that
-    one chunk does not get all the big files.
-    """
-    from envtool.batch import worker_count
-
-    by_size = sorted(range(len(tasks)), key=lambda i: -_cost(tasks[i]))
-    workers = worker_count(jobs, len(tasks))
-    if workers == 1 or not by_size:
-        return by_size
-    size = max(1, min(8, len(tasks) // (4 * workers)))
-    chunks = -(-len(tasks) // size)
-    dealt = [by_size[c::chunks] for c in range(chunks)]
-    return [i for chunk in dealt for i in chunk]
-
-
 def _cost(task) -> int:
-    # bytes to read, as a measure of the work (skipped and broken tasks cost nothing)
+    # bytes to read, as a measure of the work (skipped and broken tasks cost nothing):
+    # the biggest assets start first, so that none is left for the end
     if task.skip_reason or task.problem:
         return 0
     if "{face}" in task.path or os.path.isdir(task.path):

@@ -1,0 +1,25 @@
+"""Imported first in the fork server of :func:`envtool.batch.run_tasks`, before numpy.
+
+The local workers of a batch are forked from one server process that has
+imported the modules a task needs (numpy, OpenImageIO, envtool's readers and
+rules), so each worker starts in milliseconds instead of importing them again.
+
+A process should be single-threaded when it forks: a lock another thread holds
+at that moment stays locked in the child forever. OpenBLAS (numpy's BLAS) stops
+its threads before a fork (a ``pthread_atfork`` handler) and starts them again
+in the child on its next call; GNU OpenMP does not, and a child that uses it
+after such a fork can hang. So this module asks BLAS and OpenMP for one thread
+before anything loads them (a user's own setting is kept): no pool to carry
+across the fork, and one thread per worker, which is what a process pool wants
+anyway (the processes are the parallelism; two workers with a BLAS thread per
+core would oversubscribe the cores). OpenImageIO starts no thread until it
+decodes, and the workers set its pool to one thread
+(:func:`envtool.batch._worker_init`).
+
+Never imported by the command's own process, whose environment it would change.
+"""
+
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
