@@ -179,7 +179,7 @@ def test_a_worker_that_dies_is_one_error_naming_the_tasks():
         batch.run_tasks(die_in_a_worker, tasks, jobs=2)
     text = str(info.value)
     assert "\n" not in text and "a worker process died" in text and "--jobs 1" in text
-    assert "(" in text.split("before finishing ", 1)[1]  # names the unfinished tasks
+    assert "while it had (" in text  # names the tasks it had
 
 
 def threads_after_blas(n):
