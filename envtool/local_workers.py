@@ -57,7 +57,7 @@ def _context(preload: Sequence[str]):
 
     context = multiprocessing.get_context("forkserver")
     if forkserver._forkserver._forkserver_pid is None:  # not started: it takes a preload
-        modules = ["envtool._forkserver", "envtool.batch", __name__, *preload]
+        modules = ["envtool._forkserver", "envtool.batch", "envtool.io.atomic", __name__, *preload]
         context.set_forkserver_preload(list(dict.fromkeys(modules)))
     return context
 
@@ -65,7 +65,12 @@ def _context(preload: Sequence[str]):
 def _worker_init():
     # One thread per worker process: the processes are the parallelism, and
     # OpenImageIO's own thread pool (one thread per core by default) would
-    # oversubscribe the cores N times over.
+    # oversubscribe the cores N times over. SIGTERM and SIGHUP (a CI runner
+    # stopping the job's process group) remove a worker's unfinished temporary
+    # files before it dies, as they do for the command's own process.
+    from envtool.io.atomic import install_signal_cleanup
+
+    install_signal_cleanup()
     try:
         import OpenImageIO
 

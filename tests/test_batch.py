@@ -204,3 +204,49 @@ def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
     assert os.listdir(f"/proc/{pid}/task") == [str(pid)]  # one thread: safe to fork
     # the workers' BLAS has one thread (envtool._forkserver), whatever this process has
     assert {count for count, worker in out if worker != os.getpid()} == {1}
+
+
+def write_for_a_long_time(path):
+    import time
+
+    from envtool.io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(b"partial")
+        time.sleep(60)
+
+
+def test_sigterm_to_the_job_removes_every_process_temporary_files(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    from _paths import ROOT, TESTS
+
+    outputs = [str(tmp_path / "a.bin"), str(tmp_path / "b.bin")]
+    code = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from envtool import batch
+        from envtool.io.atomic import install_signal_cleanup
+        from test_batch import write_for_a_long_time
+        install_signal_cleanup()
+        batch.run_tasks(write_for_a_long_time, {outputs!r}, jobs=2)
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
+    deadline = time.monotonic() + 30
+    while len(os.listdir(tmp_path)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert sorted(n[:6] for n in os.listdir(tmp_path)) == [".a.tmp", ".b.tmp"]  # both writing
+    os.killpg(proc.pid, signal.SIGTERM)  # what a CI runner does to a job it stops
+    assert proc.wait(timeout=20) == -signal.SIGTERM
+    deadline = time.monotonic() + 10
+    while os.listdir(tmp_path) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert os.listdir(tmp_path) == []  # no temporary file, no partial output
