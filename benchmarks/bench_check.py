@@ -1,8 +1,10 @@
 """Whole-process figures of ``envtool check``: one large JPEG, and a folder serially and with --jobs 2.
 
 Each figure is the median of ``--repeat`` runs of ``python -m envtool check ...``
-in a fresh process (wall time, and peak RSS from ``wait4``), runs of the
-compared variants alternating so that a change in the machine's load hits both.
+in a fresh process (wall time; peak RSS and CPU seconds from ``wait4`` on the
+command and, adopted as a child subreaper, on the fork server and workers it
+leaves behind), runs of the compared variants alternating so that a change in
+the machine's load hits both.
 Writes ``docs/_perf_check.md``.
 
 - ESO's 6000 x 3000 JPEG (``../shared/assets/equirect_ldr``), target 2 s and 600 MiB;
@@ -58,8 +60,24 @@ def make_assets(root: Path, count: int = 64) -> None:
             write_gltf(root / f"mesh{i:03d}.gltf", p, n, uv, t, f)
 
 
-def run_once(args: list[str]) -> tuple[float, float, float]:
-    """(wall seconds, peak RSS MiB, CPU seconds of the process and its workers)."""
+def _become_subreaper() -> None:
+    """Adopt orphaned descendants (Linux ``PR_SET_CHILD_SUBREAPER``).
+
+    The workers of ``--jobs N`` are children of a fork server the command
+    starts and does not wait for; adopted, their CPU time reaches ``wait4``
+    here instead of being lost with ``init``.
+    """
+    import ctypes
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
+def run_once(args: list[str]) -> tuple[float, float, float, float]:
+    """(wall s, peak RSS MiB of the largest process, CPU s of the command's own
+    process, CPU s of every process of the run)."""
     env = dict(os.environ, PYTHONPATH=str(HERE.parent))
     t0 = time.perf_counter()
     proc = subprocess.Popen(
@@ -71,8 +89,16 @@ def run_once(args: list[str]) -> tuple[float, float, float]:
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
-    # wait4's usage covers the process and the children it waited for (the workers)
-    return wall, usage.ru_maxrss / 1024, usage.ru_utime + usage.ru_stime
+    own = usage.ru_utime + usage.ru_stime
+    rss, cpu = usage.ru_maxrss, own
+    while True:  # the fork server (and the workers it waited for), the resource tracker
+        try:
+            _, _, more = os.wait4(-1, 0)
+        except ChildProcessError:
+            break
+        rss = max(rss, more.ru_maxrss)
+        cpu += more.ru_utime + more.ru_stime
+    return wall, rss / 1024, own, cpu
 
 
 def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
@@ -81,7 +107,7 @@ def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
         for name, args in variants.items():
             runs[name].append(run_once(args))
     return {
-        name: tuple(statistics.median(r[k] for r in rs) for k in range(3))
+        name: tuple(statistics.median(r[k] for r in rs) for k in range(4))
         for name, rs in runs.items()
     }
 
@@ -93,6 +119,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
+    _become_subreaper()
     now = datetime.datetime.now(datetime.timezone.utc)
     load_before = os.getloadavg()[0]
     rows = []
@@ -104,46 +131,55 @@ def main() -> None:
     make_assets(work)
     folders = [("64 generated assets", work)]
     if ASSETS.exists():
-        folders.append((f"{ASSETS.name}/ (the shared real assets)", ASSETS))
+        count = sum(1 for _ in ASSETS.rglob("*") if _.is_file())
+        folders.append((f"{ASSETS.name}/ (the shared real assets, {count} files)", ASSETS))
     for label, folder in folders:
         m = medians(
             {"1": [str(folder), "--jobs", "1"], "2": [str(folder), "--jobs", "2"]}, args.repeat
         )
         rows.append((label, "--jobs 1", m["1"], None))
-        rows.append((label, "--jobs 2", m["2"], m["1"][0] / m["2"][0]))
+        rows.append((label, "--jobs 2", m["2"], (m["1"][0] / m["2"][0], m["1"][2] / m["2"][2])))
     shutil.rmtree(work)
     load_after = os.getloadavg()[0]
     lines = [
         "## envtool check, whole process",
         "",
         f"`benchmarks/bench_check.py`, {now:%Y-%m-%d %H:%M} UTC, {cpu_model()} "
-        f"({os.cpu_count()} cores, shared with other work; 1-minute load {load_before:.1f} "
-        f"before, {load_after:.1f} after), Python {sys.version.split()[0]}. Medians of "
-        f"{args.repeat} fresh `python -m envtool check -q` processes, variants alternating; "
-        "peak RSS of the process tree's largest process (`wait4`).",
+        f"({os.cpu_count()} cores, 24 GiB, shared with other work; 1-minute load "
+        f"{load_before:.1f} before, {load_after:.1f} after), Python {sys.version.split()[0]}. "
+        f"Medians of {args.repeat} fresh `python -m envtool check -q` processes, variants "
+        "alternating; `wait4` on the command and on every process it leaves behind "
+        "(adopted as a child subreaper): peak RSS of the largest process, CPU = user + "
+        "system seconds.",
         "",
-        "| input | run | wall (s) | CPU, all processes (s) | peak RSS (MiB) | speed-up |",
-        "|---|---|---:|---:|---:|---:|",
+        "| input | run | wall (s) | CPU, command's process (s) | CPU, all processes (s) "
+        "| peak RSS (MiB) | speed-up: wall, command's CPU |",
+        "|---|---|---:|---:|---:|---:|---:|",
     ]
-    for label, how, (wall, rss, cpu), speedup in rows:
+    for label, how, (wall, rss, own, cpu), speedup in rows:
         lines.append(
-            f"| {label} | {how} | {wall:.2f} | {cpu:.2f} | {rss:.0f} | "
-            + (f"{speedup:.2f}x |" if speedup else "- |")
+            f"| {label} | {how} | {wall:.2f} | {own:.2f} | {cpu:.2f} | {rss:.0f} | "
+            + (f"{speedup[0]:.2f}x, {speedup[1]:.2f}x |" if speedup else "- |")
         )
     lines += [
         "",
         "Targets (issue 14): the ESO JPEG at most 2 s and 600 MiB; a folder of 60+ assets "
-        "with `--jobs 2` at least 1.6x `--jobs 1` on 2 cores. The lat-long rules of an "
-        "8-bit file look its codes up in a table of sRGB-decoded, tone-mapped values in "
-        "row blocks (`core/check/latlong.py`), so no decoded float copy of the image is "
-        "made; normal-map statistics use a fixed-stride sample of 262,144 texels. With "
-        "other jobs on the two cores, neither a speed-up of 2 nor the idle-machine wall "
-        "time is reachable; the load is given above. *CPU* is user + system time of the "
-        "command and its worker processes: where two jobs take about the CPU of one plus "
-        "the workers' start-up (imports, about 0.5 s each) but no less wall time, the two "
-        "cores were not free; measured inside one process on the shared assets, each task "
-        "took 1.6x longer with two workers than alone (sum of task times 16.3 s against "
-        "10.2 s at load 5.6), so the second worker's CPU came out of the first's.",
+        "with `--jobs 2` at least 1.6x `--jobs 1` on 2 cores. With `--jobs 2` the command's "
+        "own process checks a share of the assets (the cheapest, from the back of a "
+        "costliest-first queue) while one worker, forked from a fork server that imported "
+        "numpy, OpenImageIO and the rules once, takes the costliest from the front "
+        "(`envtool/local_workers.py`). The command's own CPU seconds are its lane of the "
+        "critical path: start-up (Python, imports: about 0.2 s), discovery, its share, the "
+        "report; on two free cores the wall time of `--jobs 2` approaches the longer of it "
+        "and the other lane (all processes' CPU minus the command's). With other jobs on the "
+        "two cores neither lane gets a core of its own, and the wall times are not those of "
+        "an idle machine; the load is given above. The extra CPU of `--jobs 2` is the fork "
+        "server's imports (about 0.25 s), the resource tracker, the worker's own first-use "
+        "costs (OpenImageIO's plug-ins, scipy on the first mesh: about 0.2 s) and two "
+        "processes sharing the caches. The lat-long rules of an 8-bit file look its codes "
+        "up in a table of sRGB-decoded, tone-mapped values in row blocks "
+        "(`core/check/latlong.py`), so no decoded float copy of the image is made; "
+        "normal-map statistics use a fixed-stride sample of 262,144 texels.",
     ]
     text = "\n".join(lines) + "\n"
     (HERE.parent / "docs" / "_perf_check.md").write_text(text)

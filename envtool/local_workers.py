@@ -79,6 +79,19 @@ def _worker_init():
         pass
 
 
+def _oiio_threads(count: int | None) -> int | None:
+    # set OpenImageIO's thread count; the previous one (None: no OpenImageIO)
+    if count is None:
+        return None
+    try:
+        import OpenImageIO
+    except ImportError:  # pragma: no cover - OpenImageIO is a dependency
+        return None
+    previous = OpenImageIO.get_int_attribute("threads")
+    OpenImageIO.attribute("threads", count)
+    return previous
+
+
 def run_processes(func, tasks, workers, progress, cost, preload):
     """``workers - 1`` pool processes and this one, sharing one queue of chunks.
 
@@ -147,6 +160,7 @@ def run_processes(func, tasks, workers, progress, cost, preload):
 
     feeder = threading.Thread(target=feed, name="envtool-batch-feeder", daemon=True)
     feeder.start()
+    threads = _oiio_threads(1)  # like a worker: the processes are the parallelism
     try:
         while not stop.is_set():
             with lock:
@@ -158,6 +172,7 @@ def run_processes(func, tasks, workers, progress, cost, preload):
         stop.set()
         raise
     finally:
+        _oiio_threads(threads)
         feeder.join()
     if failure:
         from concurrent.futures.process import BrokenProcessPool
