@@ -24,7 +24,8 @@ jobs = click.option(
     type=click.IntRange(min=1),
     default=1,
     show_default=True,
-    help="Worker processes for several inputs (never more than the inputs or the CPU cores).",
+    help="Processes working on several inputs, this one included (never more than the "
+    "inputs or the CPU cores).",
 )
 
 executor = click.option(
