@@ -59,6 +59,12 @@ class LazyGroup(click.Group):
         module, attr = target.split(":")
         return getattr(importlib.import_module(module), attr)
 
+    def resolve_command(self, ctx, args):
+        from envtool.cli.early_workers import start_early
+
+        start_early(args)  # a batch's workers start while the command imports
+        return super().resolve_command(ctx, args)
+
     def make_context(self, info_name, args, parent=None, **extra):
         try:
             return super().make_context(info_name, args, parent=parent, **extra)

@@ -18,29 +18,13 @@ import os
 from collections.abc import Sequence
 
 from envtool.errors import ParameterError
+from envtool.pipelines.check_preload import WORKER_MODULES
 from envtool.pipelines.check_report import AssetReport, CheckReport
 
 __all__ = ["check", "CheckReport", "AssetReport", "LAYOUTS", "COLORSPACES"]
 
 LAYOUTS = ("auto", "faces", "hcross", "vcross", "hstrip", "vstrip")
 COLORSPACES = ("auto", "srgb", "linear", "data")
-
-#: what a worker checking assets imports: its readers and rules (preloaded once
-#: by the fork server of :func:`envtool.batch.run_tasks` instead of in each worker)
-WORKER_MODULES = (
-    "envtool.pipelines.check_assets",
-    "envtool.io.images",
-    "envtool.io.cubes",
-    "envtool.io.headers",
-    "envtool.io.meshes",
-    "envtool.io.gltf.flatten",
-    "envtool.core.check.kinds",
-    "envtool.core.check.latlong",
-    "envtool.core.check.normals",
-    "envtool.core.check.cube",
-    "envtool.core.check.meshes",
-    "OpenImageIO",
-)
 
 
 def _choice(option: str, value: str, choices: tuple[str, ...]) -> str:
