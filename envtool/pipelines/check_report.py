@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from xml.sax.saxutils import escape, quoteattr
 
 from envtool.pipelines.report import to_json
 
@@ -151,6 +150,10 @@ class CheckReport:
         ``<system-out>``. This is the form GitHub Actions test reporters and
         GitLab's ``artifacts:reports:junit`` render as one row per check.
         """
+        # imported here: xml.sax.saxutils brings urllib, http and email (35 ms of
+        # every check's start-up, for a report most runs do not write)
+        from xml.sax.saxutils import escape, quoteattr
+
         cases = []
         failures = errors = skipped = 0
         for r in self.assets:
