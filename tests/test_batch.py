@@ -195,15 +195,39 @@ def threads_after_blas(n):
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
 def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
-    from multiprocessing import forkserver
+    import json
+    import subprocess
+    import sys
+    import textwrap
 
-    batch.start_workers(2, preload=("numpy", "OpenImageIO"))
-    out = batch.run_tasks(threads_after_blas, [400] * 40, jobs=2)
-    pid = forkserver._forkserver._forkserver_pid
-    assert pid is not None and "numpy" in open(f"/proc/{pid}/maps").read()  # numpy preloaded
-    assert os.listdir(f"/proc/{pid}/task") == [str(pid)]  # one thread: safe to fork
-    # the workers' BLAS has one thread (envtool._forkserver), whatever this process has
-    assert {count for count, worker in out if worker != os.getpid()} == {1}
+    from _paths import ROOT, TESTS
+
+    # a fresh process: this one's fork server was started by an earlier test
+    code = textwrap.dedent(
+        f"""
+        import json, os, sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from multiprocessing import forkserver
+        from envtool import batch
+        from test_batch import threads_after_blas
+        batch.start_workers(2, preload=("numpy", "OpenImageIO"))
+        out = batch.run_tasks(threads_after_blas, [400] * 40, jobs=2)
+        pid = forkserver._forkserver._forkserver_pid
+        print(json.dumps({{
+            "numpy": "numpy" in open(f"/proc/{{pid}}/maps").read(),
+            "server": len(os.listdir(f"/proc/{{pid}}/task")),
+            "workers": sorted({{n for n, worker in out if worker != os.getpid()}}),
+        }}))
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["numpy"]  # the server preloaded numpy ...
+    assert seen["server"] == 1  # ... and holds one thread: safe to fork
+    # the workers' BLAS has one thread (envtool._forkserver), whatever the caller's has
+    assert seen["workers"] == [1]
 
 
 def write_for_a_long_time(path):
