@@ -12,14 +12,15 @@ after such a fork can hang. So this module asks BLAS and OpenMP for one thread
 before anything loads them (a user's own setting is kept): no pool to carry
 across the fork, and one thread per worker, which is what a process pool wants
 anyway (the processes are the parallelism; two workers with a BLAS thread per
-core would oversubscribe the cores). OpenImageIO starts no thread until it
-decodes, and the workers set its pool to one thread
-(:func:`envtool.batch._worker_init`).
+core would oversubscribe the cores); ``ENVTOOL_THREADS`` does the same for
+envtool's own thread pools (:mod:`envtool.core._shared.parallel`). OpenImageIO
+starts no thread until it decodes, and the workers set its pool to one thread
+(:func:`envtool.local_workers._worker_init`).
 
 Never imported by the command's own process, whose environment it would change.
 """
 
 import os
 
-for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "ENVTOOL_THREADS"):
     os.environ.setdefault(_name, "1")

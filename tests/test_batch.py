@@ -190,7 +190,9 @@ def threads_after_blas(n):
     time.sleep(0.03)  # 1.2 s for 40 alone: the pool gets some
     a = np.ones((n, n))
     a @ a  # OpenBLAS starts its thread pool here unless asked for one thread
-    return len(os.listdir("/proc/self/task")), os.getpid()
+    from envtool.core._shared.parallel import worker_count
+
+    return (len(os.listdir("/proc/self/task")), worker_count()), os.getpid()
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
@@ -226,8 +228,8 @@ def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
     seen = json.loads(done.stdout)
     assert seen["numpy"]  # the server preloaded numpy ...
     assert seen["server"] == 1  # ... and holds one thread: safe to fork
-    # the workers' BLAS has one thread (envtool._forkserver), whatever the caller's has
-    assert seen["workers"] == [1]
+    # the workers' BLAS and envtool's resampler pools have one thread (envtool._forkserver)
+    assert seen["workers"] == [[1, 1]]  # threads after a matmul, resampler threads
 
 
 def write_for_a_long_time(path):

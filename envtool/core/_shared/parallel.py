@@ -10,11 +10,18 @@ __all__ = ["worker_count", "run_parallel"]
 
 
 def worker_count() -> int:
-    """Threads used by the resamplers: the CPUs this process may run on, at most 8."""
+    """Threads used by the resamplers: the CPUs this process may run on, at most 8.
+
+    ``ENVTOOL_THREADS=N`` caps them (the worker processes of a batch have 1: the
+    processes are the parallelism).
+    """
     try:
         available = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         available = os.cpu_count() or 1
+    cap = os.environ.get("ENVTOOL_THREADS", "")
+    if cap.isdigit() and int(cap) >= 1:
+        available = min(available, int(cap))
     return max(1, min(8, available))
 
 
