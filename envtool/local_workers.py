@@ -160,7 +160,11 @@ def run_processes(func, tasks, workers, progress, cost, preload):
 
     feeder = threading.Thread(target=feed, name="envtool-batch-feeder", daemon=True)
     feeder.start()
-    threads = _oiio_threads(1)  # like a worker: the processes are the parallelism
+    # like a worker: one decoding thread, one resampler thread (the processes
+    # are the parallelism; their threads would take the other processes' cores)
+    threads = _oiio_threads(1)
+    envtool_threads = os.environ.get("ENVTOOL_THREADS")
+    os.environ["ENVTOOL_THREADS"] = "1"
     try:
         while not stop.is_set():
             with lock:
@@ -173,6 +177,10 @@ def run_processes(func, tasks, workers, progress, cost, preload):
         raise
     finally:
         _oiio_threads(threads)
+        if envtool_threads is None:
+            os.environ.pop("ENVTOOL_THREADS", None)
+        else:
+            os.environ["ENVTOOL_THREADS"] = envtool_threads
         feeder.join()
     if failure:
         from concurrent.futures.process import BrokenProcessPool
