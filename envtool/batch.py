@@ -280,9 +280,9 @@ def run_tasks(
         return _run_dask(func, tasks, jobs, scheduler, progress, cost)
     workers = worker_count(jobs, len(tasks))
     if workers == 1:
-        out = []
-        for t in tasks:
-            out.append(func(t))
+        out: list = [None] * len(tasks)
+        for i in [i for chunk in _plan(tasks, 1, cost) for i in chunk]:
+            out[i] = func(tasks[i])
             if progress:
                 progress.advance()
         return out

@@ -157,6 +157,13 @@ def test_costliest_first_keeps_the_task_order_and_every_process_works():
     assert os.getpid() in pids and len(pids) == 2
 
 
+def test_one_job_runs_costliest_first_and_keeps_the_task_order():
+    ran = []
+    out = batch.run_tasks(lambda t: ran.append(t) or -t, [3, 9, 1, 9, 5], cost=float)
+    assert out == [-3, -9, -1, -9, -5]
+    assert ran == [9, 9, 5, 3, 1]
+
+
 def test_plan_sends_costly_tasks_first_and_alone():
     costs = [1, 50, 1, 1, 30, 1, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1]
     chunks = batch._plan(costs, 2, float)
