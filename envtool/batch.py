@@ -8,17 +8,22 @@ a report back, never pixels: on a cluster the files must be on storage every
 worker sees under the same path (an NFS/SMB share, a mounted bucket).
 
 Results come back in the order of the tasks whatever order they finish in, so
-a report is the same byte for byte however it was computed. Small tasks are
-sent in chunks of up to 8 (at least four chunks per worker), so that one round
-trip carries several assets.
+a report is the same byte for byte however it was computed. Given a ``cost``
+per task, the costliest start first; small tasks are sent in chunks of up to 8
+(at least four chunks per worker), so that one round trip carries several
+assets.
 
 Executors
 ---------
 ``"local"`` with ``jobs=1``
     In this process, one task after another.
 ``"local"`` with ``jobs=N``
-    ``concurrent.futures.ProcessPoolExecutor`` with ``N`` processes (spawned,
-    so nothing of the parent's state leaks in).
+    This process and a ``concurrent.futures.ProcessPoolExecutor`` of ``N - 1``
+    processes: the pool takes the tasks from the front (the costliest), this
+    process from the back, so ``N`` processes work and none waits. The pool's
+    processes are forked from a fork server that has imported the task's
+    modules once (:func:`start_workers` starts it early); nothing of the
+    caller's state leaks into them. Windows, without a fork server, spawns them.
 ``"dask"``
     ``distributed.Client(scheduler)`` on a running scheduler
     (``tcp://host:8786``), or, without an address, a ``LocalCluster`` of
@@ -40,6 +45,7 @@ from envtool.errors import ParameterError
 __all__ = [
     "EXECUTORS",
     "run_tasks",
+    "start_workers",
     "Progress",
     "dask_available",
     "worker_count",
@@ -129,6 +135,13 @@ def worker_count(jobs: int, tasks: int) -> int:
 EXECUTORS = ("local", "dask")
 
 
+def start_workers(jobs: int, *, executor: str = "local", scheduler: str | None = None, preload=()):
+    """Start the local workers' fork server now (:func:`envtool.local_workers.start_workers`)."""
+    from envtool.local_workers import start_workers as start
+
+    start(jobs, executor=executor, scheduler=scheduler, preload=preload)
+
+
 def dask_available() -> bool:
     """True when ``distributed`` can be imported."""
     try:
@@ -209,6 +222,8 @@ def run_tasks(
     executor: str = "local",
     scheduler: str | None = None,
     progress: Progress | None = None,
+    cost: Callable[[Any], float] | None = None,
+    preload: Sequence[str] = (),
 ) -> list:
     """``[func(t) for t in tasks]``, run serially, in processes or on Dask.
 
@@ -219,12 +234,21 @@ def run_tasks(
     tasks : sequence
         Picklable, small arguments (paths, not arrays).
     jobs : int
-        Local processes, or workers of the local Dask cluster (>= 1).
+        Processes working on the tasks, this one included (>= 1), or workers
+        of the local Dask cluster.
     executor : {"local", "dask"}
     scheduler : str, optional
         Address of a running Dask scheduler (implies ``executor="dask"``).
     progress : Progress, optional
         Advanced once per finished task.
+    cost : callable, optional
+        An estimate of a task's work (bytes to read, say): the costliest tasks
+        start first and alone, so that no worker is left with a big one at the
+        end (Graham's longest-processing-time-first rule). The results keep the
+        order of ``tasks`` whatever the order of work.
+    preload : sequence of str
+        Modules the local workers' fork server imports (besides ``func``'s
+        own), so that each worker starts without importing them again.
 
     Returns
     -------
@@ -236,6 +260,14 @@ def run_tasks(
     ParameterError
         ``jobs < 1``, an unknown executor, Dask asked for but not installed,
         or a scheduler that cannot be reached.
+    WorkerError
+        A local worker process died (killed, out of memory, a crash in a
+        native library); the message names the tasks it left unfinished.
+
+    References
+    ----------
+    Graham, R. L. (1969). Bounds on multiprocessing timing anomalies. *SIAM
+    Journal on Applied Mathematics* 17(2), 416-429.
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ParameterError(f"--jobs must be a whole number >= 1; got {jobs!r}")
@@ -245,15 +277,18 @@ def run_tasks(
         raise ParameterError(f"unknown executor {executor!r}; use one of {', '.join(EXECUTORS)}")
     tasks = list(tasks)
     if executor == "dask":
-        return _run_dask(func, tasks, jobs, scheduler, progress)
-    if worker_count(jobs, len(tasks)) == 1:
-        out = []
-        for t in tasks:
-            out.append(func(t))
+        return _run_dask(func, tasks, jobs, scheduler, progress, cost)
+    workers = worker_count(jobs, len(tasks))
+    if workers == 1:
+        out: list = [None] * len(tasks)
+        for i in [i for chunk in _plan(tasks, 1, cost) for i in chunk]:
+            out[i] = func(tasks[i])
             if progress:
                 progress.advance()
         return out
-    return _run_processes(func, tasks, jobs, progress)
+    from envtool.local_workers import run_processes
+
+    return run_processes(func, tasks, workers, progress, cost, preload)
 
 
 def _apply_chunk(func, chunk):
@@ -261,49 +296,40 @@ def _apply_chunk(func, chunk):
     return [func(t) for t in chunk]
 
 
-def _worker_init():
-    # One thread per worker process: the processes are the parallelism, and
-    # OpenImageIO's own thread pool (one thread per core by default) would
-    # oversubscribe the cores N times over.
-    try:
-        import OpenImageIO
+def _chunks(order: list[int], workers: int, costs: list[float] | None) -> list[list[int]]:
+    """``order`` cut into consecutive chunks, one round trip each.
 
-        OpenImageIO.attribute("threads", 1)
-    except ImportError:  # pragma: no cover - OpenImageIO is a dependency
-        pass
-
-
-def _chunks(tasks, workers: int) -> list[list[int]]:
-    # Indices of tasks in chunks of at most 8, at least 4 chunks per worker
-    # (so a slow chunk cannot leave the other workers idle for long).
-    size = max(1, min(8, len(tasks) // (4 * workers)))
-    return [list(range(i, min(i + size, len(tasks)))) for i in range(0, len(tasks), size)]
-
-
-def _run_processes(func, tasks, jobs, progress):
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    context = multiprocessing.get_context("spawn")
-    results: list = [None] * len(tasks)
-    workers = worker_count(jobs, len(tasks))
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_worker_init
-    ) as pool:
-        futures = {
-            pool.submit(_apply_chunk, func, [tasks[i] for i in idx]): idx
-            for idx in _chunks(tasks, workers)
-        }
-        for fut in as_completed(futures):
-            idx = futures[fut]
-            for i, r in zip(idx, fut.result(), strict=True):
-                results[i] = r
-            if progress:
-                progress.advance(len(idx))
-    return results
+    At most 8 tasks and at least four chunks per worker; with costs, a chunk
+    also ends before it would exceed an eighth of a worker's share, so the
+    costly tasks (first in ``order``) travel alone and the cheap ones together.
+    """
+    cap = max(1, min(8, len(order) // (4 * workers)))
+    budget = sum(costs) / (8 * workers) if costs else 0.0
+    chunks: list[list[int]] = []
+    current: list[int] = []
+    weight = 0.0
+    for i in order:
+        extra = costs[i] if costs else 0.0
+        if current and (len(current) == cap or (budget and weight + extra > budget)):
+            chunks.append(current)
+            current, weight = [], 0.0
+        current.append(i)
+        weight += extra
+    if current:
+        chunks.append(current)
+    return chunks
 
 
-def _run_dask(func, tasks, jobs, scheduler, progress):
+def _plan(tasks, workers: int, cost) -> list[list[int]]:
+    # the chunks of task indices, costliest first (stable: equal costs keep their order)
+    if cost is None:
+        return _chunks(list(range(len(tasks))), workers, None)
+    costs = [float(cost(t)) for t in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: -costs[i])
+    return _chunks(order, workers, costs)
+
+
+def _run_dask(func, tasks, jobs, scheduler, progress, cost):
     if not dask_available():
         raise ParameterError(
             "the Dask executor needs the optional dependency: pip install 'envtool[dask]' "
@@ -335,7 +361,7 @@ def _run_dask(func, tasks, jobs, scheduler, progress):
             )
             client = stack.enter_context(Client(cluster))
         workers = max(1, len(client.scheduler_info().get("workers", {})) or jobs)
-        chunks = _chunks(tasks, workers)
+        chunks = _plan(tasks, workers, cost)
         # pure=False: a task is re-run if asked twice (the files may have changed)
         futures = client.map(
             _apply_chunk,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 
 import numpy as np
 import pytest
@@ -122,3 +123,163 @@ def test_worker_count_never_exceeds_inputs_or_cores():
     assert worker_count(1000, 5000) == cores
     assert worker_count(1000, 1) == 1
     assert worker_count(2, 1000) == min(2, cores)
+
+
+def sleep_and_report(x):
+    import os
+    import time
+
+    time.sleep(0.03)
+    return x, os.getpid()
+
+
+def die_in_a_worker(x):
+    import os
+    import signal
+    import time
+
+    parent, value = x
+    if os.getpid() != parent:
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.03)
+    return value
+
+
+def test_costliest_first_keeps_the_task_order_and_every_process_works():
+    import os
+
+    tasks = list(range(60))
+    cost = [(7 * t) % 11 for t in tasks]  # a shuffle of sizes, ties included
+    out = batch.run_tasks(sleep_and_report, tasks, jobs=2, cost=lambda t: cost[t])
+    assert [x for x, _ in out] == tasks
+    pids = {pid for _, pid in out}
+    # this process took a share, and the pool (forked from the server) the rest
+    assert os.getpid() in pids and len(pids) == 2
+
+
+def test_one_job_runs_costliest_first_and_keeps_the_task_order():
+    ran = []
+    out = batch.run_tasks(lambda t: ran.append(t) or -t, [3, 9, 1, 9, 5], cost=float)
+    assert out == [-3, -9, -1, -9, -5]
+    assert ran == [9, 9, 5, 3, 1]
+
+
+def test_plan_sends_costly_tasks_first_and_alone():
+    costs = [1, 50, 1, 1, 30, 1, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1]
+    chunks = batch._plan(costs, 2, float)
+    flat = [i for c in chunks for i in c]
+    assert sorted(flat) == list(range(len(costs)))  # each task once
+    assert chunks[0] == [1] and chunks[1] == [4]  # the two big ones, alone, first
+    assert [costs[i] for i in flat] == sorted(costs, reverse=True)
+    assert max(len(c) for c in chunks) <= 8
+    # without costs: the given order, in equal chunks
+    assert batch._plan(list(range(40)), 2, None)[:2] == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+
+
+def test_a_worker_that_dies_is_one_error_naming_the_tasks():
+    import os
+
+    from envtool.errors import WorkerError
+
+    tasks = [(os.getpid(), i) for i in range(80)]  # 2.4 s alone: the pool gets some
+    with pytest.raises(WorkerError) as info:
+        batch.run_tasks(die_in_a_worker, tasks, jobs=2)
+    text = str(info.value)
+    assert "\n" not in text and "a worker process died" in text and "--jobs 1" in text
+    assert "while it had (" in text  # names the tasks it had
+
+
+def threads_after_blas(n):
+    import time
+
+    import numpy as np
+
+    time.sleep(0.03)  # 1.2 s for 40 alone: the pool gets some
+    a = np.ones((n, n))
+    a @ a  # OpenBLAS starts its thread pool here unless asked for one thread
+    from envtool.core._shared.parallel import worker_count
+
+    return (len(os.listdir("/proc/self/task")), worker_count()), os.getpid()
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
+def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
+    import json
+    import subprocess
+    import sys
+    import textwrap
+
+    from _paths import ROOT, TESTS
+
+    # a fresh process: this one's fork server was started by an earlier test
+    code = textwrap.dedent(
+        f"""
+        import json, os, sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from multiprocessing import forkserver
+        from envtool import batch
+        from test_batch import threads_after_blas
+        batch.start_workers(2, preload=("numpy", "OpenImageIO"))
+        out = batch.run_tasks(threads_after_blas, [400] * 40, jobs=2)
+        pid = forkserver._forkserver._forkserver_pid
+        print(json.dumps({{
+            "numpy": "numpy" in open(f"/proc/{{pid}}/maps").read(),
+            "server": len(os.listdir(f"/proc/{{pid}}/task")),
+            "workers": sorted({{n for n, worker in out if worker != os.getpid()}}),
+        }}))
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["numpy"]  # the server preloaded numpy ...
+    assert seen["server"] == 1  # ... and holds one thread: safe to fork
+    # the workers' BLAS and envtool's resampler pools have one thread (envtool._forkserver)
+    assert seen["workers"] == [[1, 1]]  # threads after a matmul, resampler threads
+
+
+def write_for_a_long_time(path):
+    import time
+
+    from envtool.io.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(b"partial")
+        time.sleep(60)
+
+
+def test_sigterm_to_the_job_removes_every_process_temporary_files(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    import time
+
+    from _paths import ROOT, TESTS
+
+    outputs = [str(tmp_path / "a.bin"), str(tmp_path / "b.bin")]
+    code = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from envtool import batch
+        from envtool.io.atomic import install_signal_cleanup
+        from test_batch import write_for_a_long_time
+        install_signal_cleanup()
+        batch.run_tasks(write_for_a_long_time, {outputs!r}, jobs=2)
+        """
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, start_new_session=True)
+    deadline = time.monotonic() + 30
+    while len(os.listdir(tmp_path)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert sorted(n[:6] for n in os.listdir(tmp_path)) == [".a.tmp", ".b.tmp"]  # both writing
+    os.killpg(proc.pid, signal.SIGTERM)  # what a CI runner does to a job it stops
+    assert proc.wait(timeout=20) == -signal.SIGTERM
+    deadline = time.monotonic() + 10
+    while os.listdir(tmp_path) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert os.listdir(tmp_path) == []  # no temporary file, no partial output
