@@ -112,7 +112,7 @@ def _size(text: str | None, option: str, *, pair_only: bool = False):
     "--compression",
     metavar="C",
     default=None,
-    help="PNG: zlib level 0-9 (default 1, fast); EXR: zip, zips (default), piz, rle, none, ...",
+    help="PNG: zlib level 0-9 (default 1, fast); EXR: zip (default), zips, piz, rle, none, ...",
 )
 @click.option(
     "--fix-nonfinite",

@@ -76,7 +76,7 @@ from envtool.pipelines._convert_plan import SOURCES, TARGETS
 @click.option(
     "--compression",
     default=None,
-    help="EXR: zips (default, as in every command), zip, piz, dwab, none; PNG: zlib level 0-9.",
+    help="EXR: zip (default, as in every command), zips, piz, dwab, none; PNG: zlib level 0-9.",
 )
 @click.option(
     "--exposure",

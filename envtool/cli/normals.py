@@ -57,7 +57,7 @@ _CONVENTIONS = click.Choice(tuple(NORMAL_MAP_CONVENTIONS))
     "--compression",
     metavar="C",
     default=None,
-    help="PNG: zlib level 0-9 (default 1, fast); EXR: zip, zips (default), piz, rle, none, ...",
+    help="PNG: zlib level 0-9 (default 1, fast); EXR: zip (default), zips, piz, rle, none, ...",
 )
 @options.batch
 @options.as_json

@@ -33,8 +33,10 @@ FLOAT_TYPES = ("half", "float")
 #: valid values of ``compression`` for EXR output
 EXR_COMPRESSIONS = ("none", "rle", "zip", "zips", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
 #: the EXR compression of every command unless --compression says otherwise: lossless
-#: zlib one scanline per block, the fastest of the lossless methods to write
-DEFAULT_EXR_COMPRESSION = "zips"
+#: zlib on blocks of 16 scanlines; measured against zips (one scanline a block) on
+#: 2026-12-16 it wrote 1024^2 half faces in 0.05-0.075 s against 0.07-0.13 s and
+#: 23% smaller, a 4096^2 float map in 1.6 s against 1.7-2.1 s, and read faster
+DEFAULT_EXR_COMPRESSION = "zip"
 #: the PNG deflate level of every command unless --compression says otherwise:
 #: ISA-L's level 1 with the Up filter (envtool/io/png.py), 4x faster than
 #: libpng's default and 0-20% larger (docs/convert.md, "Output files")

@@ -52,7 +52,7 @@ def write_image(
         images; it holds ``|x| <= 65504`` with 11 significant bits.
     compression : str, optional, keyword-only
         EXR only: one of ``none, rle, zip, zips, piz, pxr24, b44, b44a, dwaa,
-        dwab`` (default ``zips``, lossless, the same in every command). ``pxr24``, ``b44(a)`` and
+        dwab`` (default ``zip``, lossless, the same in every command). ``pxr24``, ``b44(a)`` and
         ``dwaa``/``dwab`` are lossy.
         PNG: a deflate level ``"0"``-``"9"`` (default
         ``formats.DEFAULT_PNG_LEVEL``, 1) for :func:`envtool.io.png.write_png`:

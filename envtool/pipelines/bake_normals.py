@@ -185,7 +185,7 @@ def bake_normals(
         Float outputs only: store ``n`` in ``[-1, 1]`` instead of ``(n + 1) / 2``.
     compression : str or int, optional, keyword-only
         PNG: a zlib level 0-9 (default 1); EXR: one of OpenEXR's methods
-        (default ``zips``); see ``docs/bake-normals.md`` for the measured costs.
+        (default ``zip``); see ``docs/bake-normals.md`` for the measured costs.
     fix_nonfinite : bool, keyword-only
         Replace NaN/Inf heights (:func:`envtool.core._shared.arrays.fix_nonfinite`)
         instead of refusing them.

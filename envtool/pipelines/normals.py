@@ -180,7 +180,7 @@ def convert_normals(
         8 or 16 (PNG, TIFF), 32 (float TIFF), 16 or 32 (EXR half/float);
         default: the input's where the format holds it.
     compression : str or int, optional, keyword-only
-        PNG zlib level 0-9 (default 1), EXR method (default ``zips``).
+        PNG zlib level 0-9 (default 1), EXR method (default ``zip``).
     jobs, executor, scheduler : keyword-only
         How a batch runs (:func:`envtool.batch.run_tasks`).
     progress : bool, keyword-only

@@ -23,10 +23,10 @@ def openexr_rgb(path) -> tuple[np.ndarray, dict]:
 @pytest.mark.parametrize(
     "float_type, dtype, compression, expected",
     [
-        ("half", np.float16, None, "ZIPS_COMPRESSION"),  # the default of every command
+        ("half", np.float16, None, "ZIP_COMPRESSION"),  # the default of every command
         ("float", np.float32, "piz", "PIZ_COMPRESSION"),
         ("half", np.float16, "none", "NO_COMPRESSION"),
-        ("float", np.float32, "zip", "ZIP_COMPRESSION"),
+        ("float", np.float32, "zips", "ZIPS_COMPRESSION"),
     ],
 )
 def test_written_exr_as_openexr_reads_it(tmp_path, float_type, dtype, compression, expected):

@@ -235,9 +235,9 @@ def test_compression_levels_and_defaults(height_file, tmp_path):
     assert all(np.array_equal(pixels[0], p) for p in pixels[1:])  # lossless at any level
     exr = tmp_path / "n.exr"
     report = envtool.bake_normals(height_file, exr, strength=5.0)
-    assert report.results[0].compression == "zips"
+    assert report.results[0].compression == "zip"
     spec = oiio.ImageInput.open(str(exr)).spec()
-    assert spec.get_string_attribute("compression") == "zips"
+    assert spec.get_string_attribute("compression") == "zip"
     with pytest.raises(ParameterError, match="zlib level"):
         envtool.bake_normals(height_file, tmp_path / "x.png", compression="fast")
     with pytest.raises(ParameterError, match="EXR method"):
