@@ -295,7 +295,7 @@ def judge(group: dict, result: dict) -> tuple[str, str]:
         x = ra["wall"] / rb["wall"]
         text = (
             f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x "
-            f"(CPU {ra['cpu']:.2f} s and {rb['cpu']:.2f} s)"
+            f"(the command's own CPU {ra['cpu']:.2f} s and {rb['cpu']:.2f} s)"
         )
         return text, "PASS" if x >= bound else "FAIL"
     d = ra["wall"] - rb["wall"]
