@@ -9,7 +9,17 @@ load); this script puts the summary on top and the fragments below it:
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-ORDER = ["whole", "convert", "area", "normals", "tangents", "tangents_scene", "preview", "check", "ibl"]
+ORDER = [
+    "whole",
+    "convert",
+    "area",
+    "normals",
+    "tangents",
+    "tangents_scene",
+    "preview",
+    "check",
+    "ibl",
+]
 
 HEAD = """# Performance
 
