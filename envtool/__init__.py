@@ -37,7 +37,7 @@ Files are read and written by ``envtool.io``; conventions live in
 
 from __future__ import annotations
 
-import importlib
+from envtool._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -87,14 +87,4 @@ _API = {
 __all__ = sorted(_API)
 
 
-def __getattr__(name: str):
-    module = _API.get(name)
-    if module is None:
-        raise AttributeError(f"module 'envtool' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_API))
+__getattr__, __dir__ = lazy_exports(globals(), _API)

@@ -9,29 +9,18 @@ that one command does not import the other two.
 
 from __future__ import annotations
 
-import importlib
+from envtool._lazy import lazy_exports
 
-#: exported name -> the submodule that defines it
+#: exported name -> the module that defines it
 _EXPORTS = {
-    "PreviewCubeReport": "cube",
-    "preview_cube": "cube",
-    "PreviewNormalsReport": "normals",
-    "preview_normals": "normals",
-    "PreviewTangentsReport": "tangents",
-    "preview_tangents": "tangents",
+    "PreviewCubeReport": "envtool.pipelines.preview.cube",
+    "preview_cube": "envtool.pipelines.preview.cube",
+    "PreviewNormalsReport": "envtool.pipelines.preview.normals",
+    "preview_normals": "envtool.pipelines.preview.normals",
+    "PreviewTangentsReport": "envtool.pipelines.preview.tangents",
+    "preview_tangents": "envtool.pipelines.preview.tangents",
 }
 
 __all__ = list(_EXPORTS)
 
-
-def __getattr__(name: str):
-    submodule = _EXPORTS.get(name)
-    if submodule is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{submodule}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *_EXPORTS})
+__getattr__, __dir__ = lazy_exports(globals(), _EXPORTS)
