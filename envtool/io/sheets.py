@@ -154,16 +154,14 @@ _SRGB_LEVELS = 65536
 def _srgb_table() -> np.ndarray:
     """8-bit sRGB codes of ``i / 65535``: ``round(255 V)`` of the IEC 61966-2-1 curve.
 
-    ``V = 12.92 L`` up to ``L = 0.0031308``, ``1.055 L^(1/2.4) - 0.055`` above
-    (float64, as :func:`envtool.core.colour.linear_to_srgb`), computed here in
-    numpy: OpenImageIO's ``colorconvert`` of the same levels takes 30 to 70 ms
-    and differs only where ``255 V`` is within 0.0005 of a half (35 levels).
+    The curve is :func:`envtool.core.colour.linear_to_srgb` (numpy; OpenImageIO's
+    ``colorconvert`` of the same levels takes 30 to 70 ms and differs only where
+    ``255 V`` is within 0.0005 of a half, 35 levels).
     """
+    from envtool.core.colour import linear_to_srgb
+
     levels = np.arange(_SRGB_LEVELS, dtype=np.float64) / (_SRGB_LEVELS - 1)
-    encoded = np.where(
-        levels <= 0.0031308, 12.92 * levels, 1.055 * np.power(levels, 1 / 2.4) - 0.055
-    )
-    table = np.rint(encoded.astype(np.float32) * np.float32(255)).astype(np.uint8)
+    table = np.rint(linear_to_srgb(levels) * np.float32(255)).astype(np.uint8)
     table.setflags(write=False)
     return table
 
