@@ -134,7 +134,7 @@ def write_image(
         oiio_format = "uint8" if bits == 8 else "uint16"
     del values
 
-    _write_with_oiio(
+    _write_file(
         target,
         storage,
         oiio_format,
@@ -250,7 +250,7 @@ def quantise(values: np.ndarray, bits: int, colorspace: str, alpha) -> np.ndarra
     return storage
 
 
-def _write_with_oiio(
+def _write_file(
     target: Path,
     storage: np.ndarray,
     oiio_format: str,
@@ -261,6 +261,15 @@ def _write_with_oiio(
     alpha_channel,
     float_output: bool,
 ) -> None:
+    if kind == "png":  # envtool's encoder (envtool.io.png), at the level check_write_options set
+        from envtool.io.png import write_png
+
+        with atomic_path(target) as temporary:
+            write_png(
+                temporary, storage, level=int(compression), colorspace=colorspace, name=str(target)
+            )
+            _verify_written(temporary, kind, target)
+        return
     import OpenImageIO as oiio
 
     height, width, channels = storage.shape
@@ -285,19 +294,9 @@ def _write_with_oiio(
         spec.attribute("jpeg:subsampling", "4:4:4")
     if not float_output and alpha_channel is not None:
         # the integers are straight (unassociated) alpha: tell OpenImageIO, so
-        # that it does not divide by alpha again (PNG) and tags it (TIFF
-        # ExtraSamples = unassociated)
+        # that it tags it (TIFF ExtraSamples = unassociated)
         spec.attribute("oiio:UnassociatedAlpha", 1)
 
-    if kind == "png" and compression is not None:
-        from envtool.io.png import write_png
-
-        with atomic_path(target) as temporary:
-            write_png(
-                temporary, storage, level=int(compression), colorspace=colorspace, name=str(target)
-            )
-            _verify_written(temporary, kind, target)
-        return
     with atomic_path(target) as temporary, oiio_name(temporary) as oiio_path:
         if kind == "jpeg":
             _ensure_space(target, storage)
