@@ -39,7 +39,7 @@ EXR_COMPRESSIONS = ("none", "rle", "zip", "zips", "piz", "pxr24", "b44", "b44a",
 DEFAULT_EXR_COMPRESSION = "zip"
 #: the PNG deflate level of every command unless --compression says otherwise:
 #: ISA-L's level 1 with the Up filter (envtool/io/png.py), 4x faster than
-#: libpng's default and 0-20% larger (docs/convert.md, "Output files")
+#: libpng's default and 0-20% larger (docs/convert.md, step 6)
 DEFAULT_PNG_LEVEL = 1
 #: extension -> format name; envtool reads and writes the same formats
 WRITE_EXTENSIONS = {

@@ -280,7 +280,7 @@ def _decode(stored, *, native: bool, bits: int, decode: str, alpha, unassociated
         # one table lookup: codes -> (decoded) float32
         values = _look_up(_int_lut(bits, srgb), stored)
         if srgb and alpha is not None:
-            values[..., alpha] = _int_lut(bits, False)[stored[..., alpha]]
+            values[..., alpha] = _look_up(_int_lut(bits, False), stored[..., alpha])
     else:
         # OpenImageIO hands over a fresh float array: use it in place, no copy
         values = (
