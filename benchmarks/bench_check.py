@@ -24,14 +24,14 @@ import datetime
 import os
 import shutil
 import statistics
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
+
+from _process import become_subreaper, run_process  # noqa: E402
 
 
 def make_assets(root: Path, count: int = 64) -> None:
@@ -60,45 +60,12 @@ def make_assets(root: Path, count: int = 64) -> None:
             write_gltf(root / f"mesh{i:03d}.gltf", p, n, uv, t, f)
 
 
-def _become_subreaper() -> None:
-    """Adopt orphaned descendants (Linux ``PR_SET_CHILD_SUBREAPER``).
-
-    The workers of ``--jobs N`` are children of a fork server the command
-    starts and does not wait for; adopted, their CPU time reaches ``wait4``
-    here instead of being lost with ``init``.
-    """
-    import ctypes
-
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)  # PR_SET_CHILD_SUBREAPER
-    except (OSError, AttributeError):  # pragma: no cover - not Linux
-        pass
-
-
 def run_once(args: list[str]) -> tuple[float, float, float, float]:
     """(wall s, peak RSS MiB of the largest process, CPU s of the command's own
     process, CPU s of every process of the run)."""
     env = dict(os.environ, PYTHONPATH=str(HERE.parent))
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "envtool", "check", "-q", *args],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=env,
-    )
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    own = usage.ru_utime + usage.ru_stime
-    rss, cpu = usage.ru_maxrss, own
-    while True:  # the fork server (and the workers it waited for), the resource tracker
-        try:
-            _, _, more = os.wait4(-1, 0)
-        except ChildProcessError:
-            break
-        rss = max(rss, more.ru_maxrss)
-        cpu += more.ru_utime + more.ru_stime
-    return wall, rss / 1024, own, cpu
+    run = run_process([sys.executable, "-m", "envtool", "check", "-q", *args], env)
+    return run.wall, run.rss, run.own_cpu, run.cpu
 
 
 def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
@@ -119,7 +86,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
-    _become_subreaper()
+    become_subreaper()
     now = datetime.datetime.now(datetime.timezone.utc)
     load_before = os.getloadavg()[0]
     rows = []

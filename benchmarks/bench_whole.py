@@ -2,8 +2,9 @@
 
 Every workload runs as a fresh ``python -m envtool ...`` process (its
 bytecode compiled beforehand, as an installed package has it), timed with
-``os.wait4`` (wall seconds, user + system CPU seconds of the process and the
-workers it waited for, peak RSS). The commands of a group alternate, run by
+``os.wait4`` through ``_process.run_process`` (wall seconds, user + system
+CPU seconds of every process of the run, the workers of ``--jobs`` included,
+peak RSS of the largest). The commands of a group alternate, run by
 run, so that a change of the machine's load hits both; the table gives
 medians of ``--repeat`` runs and the load average before and after.
 
@@ -27,7 +28,6 @@ import shutil
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -36,6 +36,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from _machine import cpu_model  # noqa: E402
+from _process import become_subreaper, run_process  # noqa: E402
 
 WORK = ROOT / "benchmarks" / "_work" / "whole"
 ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS", ROOT.parent / "shared" / "assets"))
@@ -56,22 +57,10 @@ def environment() -> dict:
 
 def run_once(command: list[str], exits=(0,)) -> dict:
     """One process: wall and CPU seconds, peak RSS in MiB; refuses another exit code."""
-    start = time.perf_counter()
-    process = subprocess.Popen(
-        command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=environment()
-    )
-    _, status, usage = os.wait4(process.pid, 0)
-    wall = time.perf_counter() - start
-    stderr = process.stderr.read().decode(errors="replace")
-    process.stderr.close()
-    process.returncode = os.waitstatus_to_exitcode(status)
-    if process.returncode not in exits:
-        raise SystemExit(f"{' '.join(command)} failed ({process.returncode}): {stderr[-800:]}")
-    return {
-        "wall": wall,
-        "cpu": usage.ru_utime + usage.ru_stime,
-        "rss": usage.ru_maxrss / 1024,
-    }
+    run = run_process(command, environment())
+    if run.returncode not in exits:
+        raise SystemExit(f"{' '.join(command)} failed ({run.returncode}): {run.stderr[-800:]}")
+    return {"wall": run.wall, "cpu": run.cpu, "rss": run.rss}
 
 
 def median_runs(commands: dict, repeat: int, before=None, exits=(0,)) -> dict:
@@ -295,7 +284,7 @@ def judge(group: dict, result: dict) -> tuple[str, str]:
         x = ra["wall"] / rb["wall"]
         text = (
             f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x "
-            f"(the command's own CPU {ra['cpu']:.2f} s and {rb['cpu']:.2f} s)"
+            f"(CPU of every process {ra['cpu']:.2f} s and {rb['cpu']:.2f} s)"
         )
         return text, "PASS" if x >= bound else "FAIL"
     d = ra["wall"] - rb["wall"]
@@ -323,6 +312,7 @@ def main() -> None:
         make_inputs(args.quick)
         return
     repeat = 1 if args.quick else args.repeat
+    become_subreaper()
     warm_up()
     subprocess.run(
         [sys.executable, __file__, "--make-inputs", *(["--quick"] if args.quick else [])],
@@ -348,8 +338,9 @@ def main() -> None:
         f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}; load "
         f"average (1 / 5 / 15 min) {load_before} before, {load_after} after. Every figure is "
         f"the median of {repeat} alternating runs (`--help`: of 7) of a fresh process with "
-        "compiled bytecode, timed with `os.wait4`: wall seconds, CPU seconds (user + system, "
-        "with the workers it waited for), peak RSS. The cmft figure is the issue's (cmft built "
+        "compiled bytecode, timed with `os.wait4` (the benchmark a child subreaper): wall "
+        "seconds, CPU seconds (user + system of every process of the run, the workers "
+        "included), peak RSS of the largest process. The cmft figure is the issue's (cmft built "
         "from its public source on this machine on 2026-12-13); neither a cmft binary nor its "
         "source is reachable here, so it is quoted, not measured in this run.",
         "",
