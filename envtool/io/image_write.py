@@ -221,8 +221,9 @@ def _float_storage(values: np.ndarray, kind: str, bits: int):
     if kind == "hdr":
         # RGBE holds neither negatives, NaN nor inf, and nothing from 2**127 up:
         # make that explicit instead of letting the encoder produce garbage
-        clean = np.nan_to_num(values, nan=0.0, posinf=RGBE_MAX, neginf=0.0)
-        return np.clip(clean, 0.0, RGBE_MAX, out=clean).astype(np.float32, copy=False), "float"
+        # (two passes: fmax turns NaN, -inf and negatives into 0, fmin saturates)
+        clean = np.fmax(values, np.float32(0.0))
+        return np.fmin(clean, np.float32(RGBE_MAX), out=clean), "float"
     return np.ascontiguousarray(values, dtype=np.float32), "float"
 
 
