@@ -1,10 +1,10 @@
-"""Array helpers every domain uses: unit vectors and the one non-finite policy."""
+"""Array helpers every domain uses: unit vectors, the one non-finite policy, row gathers."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite"]
+__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite", "as_rows", "gather_rows"]
 
 
 def unit_vectors(v) -> np.ndarray:
@@ -77,3 +77,21 @@ def fix_nonfinite(values) -> np.ndarray:
         plane[np.isneginf(plane)] = good.min()
         plane[np.isnan(plane)] = good.astype(np.float64).mean()
     return out
+
+
+def as_rows(table: np.ndarray) -> np.ndarray:
+    """A C-contiguous float32 ``(P, ...)`` table as ``P`` opaque items, one per row.
+
+    ``take`` on this 1-D view copies one item per index, about twice as fast
+    as ``take(..., axis=0)`` on the table itself, which copies each row
+    in pieces; :func:`gather_rows` views the result as float32 again.
+    """
+    rows = np.ascontiguousarray(table, dtype=np.float32)
+    row_items = int(np.prod(rows.shape[1:], dtype=np.int64))
+    row_type = np.dtype((np.void, rows.itemsize * row_items))
+    return rows.reshape(rows.shape[0], row_items).view(row_type).reshape(rows.shape[0])
+
+
+def gather_rows(rows: np.ndarray, index: np.ndarray, row_shape: tuple[int, ...]) -> np.ndarray:
+    """``table[index]`` for ``rows = as_rows(table)``: float32 ``(len(index), *row_shape)``."""
+    return rows.take(index).view(np.float32).reshape(index.shape[0], *row_shape)

@@ -40,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from envtool.core import conventions
+from envtool.core._shared.arrays import as_rows, gather_rows
 
 #: option names, checked at run time (the CLI passes plain strings)
 Filter = str  # "nearest", "bilinear" or "bicubic"
@@ -114,28 +115,14 @@ def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
     return w0, w1, w2, w3
 
 
-def _texels(flat: np.ndarray) -> np.ndarray:
-    """``flat`` ``(P, C)`` float32 as ``P`` opaque items of ``4 C`` bytes each.
-
-    ``take`` on this 1-D view copies one item per index (about twice as fast
-    as ``take(..., axis=0)`` on the ``(P, C)`` array, which goes channel block
-    by channel block); ``_gather`` views the result as float32 again.
-    """
-    return flat.view(np.dtype((np.void, flat.itemsize * flat.shape[1]))).reshape(-1)
-
-
-def _gather(texels: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """The float32 ``(len(index), C)`` texels at flat ``index`` (see ``_texels``)."""
-    picked = texels.take(index)
-    return picked.view(np.float32).reshape(index.shape[0], -1)
-
-
 def _sample_chunk(texels, height, width, x, y, filter, boundary):
-    """Lookups at the points ``(x, y)`` of one chunk; ``texels``: the image as ``_texels``."""
+    """Lookups at the points ``(x, y)`` of one chunk; ``texels``: the image's pixels
+    as ``as_rows``."""
+    channels = texels.itemsize // 4
     if filter == "nearest":
         xi = np.floor(x + 0.5).astype(np.intp)
         yi = np.floor(y + 0.5).astype(np.intp)
-        return _gather(texels, _wrap_rows(yi, xi, height, width, boundary))
+        return gather_rows(texels, _wrap_rows(yi, xi, height, width, boundary), (channels,))
     x0 = np.floor(x)
     y0 = np.floor(y)
     fx = (x - x0).astype(np.float32)[:, None]
@@ -144,13 +131,13 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary):
     yi = y0.astype(np.intp)
     if filter == "bilinear":
         i00, i01, i10, i11 = _bilinear_taps(yi, xi, height, width, boundary)
-        top = _gather(texels, i00)
-        b = _gather(texels, i01)
+        top = gather_rows(texels, i00, (channels,))
+        b = gather_rows(texels, i01, (channels,))
         b -= top
         b *= fx
         top += b
-        bot = _gather(texels, i10)
-        d = _gather(texels, i11)
+        bot = gather_rows(texels, i10, (channels,))
+        d = gather_rows(texels, i11, (channels,))
         d -= bot
         d *= fx
         bot += d
@@ -161,12 +148,12 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary):
     if filter == "bicubic":
         wx = _catmull_rom(fx)
         wy = _catmull_rom(fy)
-        out = np.zeros((x.shape[0], texels.itemsize // 4), np.float32)
+        out = np.zeros((x.shape[0], channels), np.float32)
         for a in range(4):
             row = np.zeros_like(out)
             for b in range(4):
                 idx = _wrap_rows(yi + (a - 1), xi + (b - 1), height, width, boundary)
-                row += _gather(texels, idx) * wx[b]
+                row += gather_rows(texels, idx, (channels,)) * wx[b]
             out += row * wy[a]
         return out
     from envtool.errors import ParameterError
@@ -205,7 +192,7 @@ def sample_pixels(
     if img.ndim == 2:
         img = img[:, :, None]
     height, width, channels = img.shape
-    texels = _texels(img.reshape(height * width, channels))
+    texels = as_rows(img.reshape(height * width, channels))
     x = np.asarray(x)
     y = np.asarray(y)
     shape = np.broadcast_shapes(x.shape, y.shape)

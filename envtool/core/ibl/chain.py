@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from envtool.core import conventions
+from envtool.core._shared.arrays import as_rows, gather_rows
 from envtool.core.cube.sampling import pad_cube
 
 __all__ = ["area_mip", "area_mip_chain", "cube_faces_st", "CubeChain"]
@@ -101,7 +102,7 @@ class CubeChain:
             quads[:, :-1, :-1, 1] = padded[:, :-1, 1:]
             quads[:, :-1, :-1, 2] = padded[:, 1:, :-1]
             quads[:, :-1, :-1, 3] = padded[:, 1:, 1:]
-            self._quads.append(quads.reshape(-1, 4, self.channels))
+            self._quads.append(as_rows(quads.reshape(-1, 4, self.channels)))
 
     def _bilinear(self, face, s, t, level: int) -> np.ndarray:
         n = self.sizes[level]
@@ -112,7 +113,7 @@ class CubeChain:
         y0 = np.minimum(y.astype(np.int32), m - 2)
         fx = (x - x0).astype(np.float32)
         fy = (y - y0).astype(np.float32)
-        taps = np.take(self._quads[level], (face * m + y0) * m + x0, axis=0)
+        taps = gather_rows(self._quads[level], (face * m + y0) * m + x0, (4, self.channels))
         gx = 1 - fx
         gy = 1 - fy
         out = taps[:, 0] * (gx * gy)[:, None]

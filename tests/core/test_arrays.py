@@ -1,0 +1,29 @@
+"""Row gathers of ``envtool.core._shared.arrays`` against numpy's fancy indexing."""
+
+import numpy as np
+import pytest
+
+from envtool.core._shared.arrays import as_rows, gather_rows
+
+
+@pytest.mark.parametrize("row_shape", [(), (1,), (3,), (4,), (4, 3)])
+def test_gather_rows_equals_fancy_indexing(row_shape):
+    rng = np.random.default_rng(7)
+    table = rng.standard_normal((50, *row_shape)).astype(np.float32)
+    table[3] = np.nan  # NaN payloads and signs travel as bytes
+    table[4] = -0.0
+    index = rng.integers(0, 50, 200)
+    picked = gather_rows(as_rows(table), index, row_shape)
+    assert picked.shape == (200, *row_shape) and picked.dtype == np.float32
+    np.testing.assert_array_equal(picked.view(np.uint32), table[index].view(np.uint32))
+
+
+def test_as_rows_of_a_strided_or_float64_table_gathers_its_values():
+    table = np.arange(60, dtype=np.float64).reshape(10, 6)[:, ::2]  # not contiguous, float64
+    picked = gather_rows(as_rows(table), np.array([9, 0, 9]), (3,))
+    np.testing.assert_array_equal(picked, table[[9, 0, 9]].astype(np.float32))
+
+
+def test_gather_rows_refuses_an_index_outside_the_table():
+    with pytest.raises(IndexError):
+        gather_rows(as_rows(np.zeros((4, 3), np.float32)), np.array([4]), (3,))
