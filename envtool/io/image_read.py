@@ -218,7 +218,10 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
             is_float = basetype in ("half", "float", "double")
             native = basetype in ("uint8", "uint16")
             read_format = basetype if native else "float"
-            stored = image_input.read_image(0, 0, 0, channels, read_format)
+            if file_format == "hdr":
+                stored = _read_in_strips(image_input, height, width, channels)
+            else:
+                stored = image_input.read_image(0, 0, 0, channels, read_format)
             failed = stored is None or image_input.has_error
             message = image_input.geterror() if failed else ""
             if failed:
@@ -260,6 +263,30 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
         file_format=_describe(file_format, basetype, channels, ultra_hdr),
         always_finite=not is_float or (file_format == "hdr" and basetype == "float"),
     )
+
+
+#: scanlines per ``read_scanlines`` call of :func:`_read_in_strips`
+_STRIP_ROWS = 64
+
+
+def _read_in_strips(image_input, height: int, width: int, channels: int):
+    """A Radiance HDR file's float pixels, decoded strip by strip into one numpy array.
+
+    OpenImageIO's ``read_image`` hands back a buffer it allocated in 4 KiB
+    pages, and faulting those in costs more system time than decoding the
+    RGBE (measured on the 2-core VM with a 4096 x 2048 file: 25,000 page
+    faults, 0.16-0.38 s in all, against 3,000 and 0.12-0.14 s this way): numpy
+    asks for transparent huge pages for large arrays, and each strip's
+    buffer is reused. None if a strip fails (the caller reports the error).
+    """
+    pixels = np.empty((height, width, channels), np.float32)
+    for top in range(0, height, _STRIP_ROWS):
+        bottom = min(height, top + _STRIP_ROWS)
+        strip = image_input.read_scanlines(0, 0, top, bottom, 0, 0, channels, "float")
+        if strip is None or image_input.has_error:
+            return None
+        pixels[top:bottom] = np.asarray(strip).reshape(bottom - top, width, channels)
+    return pixels
 
 
 def _describe(file_format: str, basetype: str, channels: int, ultra_hdr: bool) -> str:
