@@ -17,10 +17,16 @@ envtool's own thread pools (:mod:`envtool.core._shared.parallel`). OpenImageIO
 starts no thread until it decodes, and the workers set its pool to one thread
 (:func:`envtool.local_workers._worker_init`).
 
+The server keeps freed memory for reuse as the command does
+(:func:`envtool._allocator.keep_freed_memory`); its workers inherit that.
+
 Never imported by the command's own process, whose environment it would change.
 """
 
 import os
 
+from envtool._allocator import keep_freed_memory
+
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "ENVTOOL_THREADS"):
     os.environ.setdefault(_name, "1")
+keep_freed_memory()

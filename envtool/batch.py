@@ -299,12 +299,15 @@ def _apply_chunk(func, chunk):
 def _chunks(order: list[int], workers: int, costs: list[float] | None) -> list[list[int]]:
     """``order`` cut into consecutive chunks, one round trip each.
 
-    At most 8 tasks and at least four chunks per worker; with costs, a chunk
-    also ends before it would exceed an eighth of a worker's share, so the
+    At most 8 tasks and at least eight chunks per worker; with costs, a chunk
+    also ends before it would exceed a sixteenth of a worker's share, so the
     costly tasks (first in ``order``) travel alone and the cheap ones together.
+    The lanes of :func:`envtool.local_workers.run_processes` finish at most
+    one chunk apart, so the chunks are small: on 64 small assets on 2 cores the
+    lanes ended 0.01-0.02 s apart instead of 0.03-0.06 s with half as many.
     """
-    cap = max(1, min(8, len(order) // (4 * workers)))
-    budget = sum(costs) / (8 * workers) if costs else 0.0
+    cap = max(1, min(8, len(order) // (8 * workers)))
+    budget = sum(costs) / (16 * workers) if costs else 0.0
     chunks: list[list[int]] = []
     current: list[int] = []
     weight = 0.0

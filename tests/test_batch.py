@@ -172,8 +172,9 @@ def test_plan_sends_costly_tasks_first_and_alone():
     assert chunks[0] == [1] and chunks[1] == [4]  # the two big ones, alone, first
     assert [costs[i] for i in flat] == sorted(costs, reverse=True)
     assert max(len(c) for c in chunks) <= 8
-    # without costs: the given order, in equal chunks
-    assert batch._plan(list(range(40)), 2, None)[:2] == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+    # without costs: the given order, in equal chunks, eight per worker at least
+    assert batch._plan(list(range(40)), 2, None)[:2] == [[0, 1], [2, 3]]
+    assert len(batch._plan(list(range(400)), 2, None)) == 50  # at most 8 tasks a chunk
 
 
 def test_a_worker_that_dies_is_one_error_naming_the_tasks():

@@ -60,8 +60,10 @@ class LazyGroup(click.Group):
         return getattr(importlib.import_module(module), attr)
 
     def resolve_command(self, ctx, args):
+        from envtool._allocator import keep_freed_memory
         from envtool.cli.early_workers import start_early
 
+        keep_freed_memory()  # before the command allocates anything large
         start_early(args)  # a batch's workers start while the command imports
         return super().resolve_command(ctx, args)
 

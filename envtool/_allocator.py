@@ -1,0 +1,70 @@
+"""glibc's allocator asked to keep freed memory for reuse, in envtool's own processes.
+
+glibc's ``malloc`` maps a block above its mmap threshold (128 KiB at first,
+raised to the size of a freed mapped block, at most 32 MiB) on its own, and
+gives the top of the heap back to the kernel once more than twice that is
+free there; the next temporary of the same size is then faulted in again, one
+4 KiB page at a time. envtool's commands allocate and free such temporaries in
+every row block and for every asset, and page faults are dear on a virtual
+machine: ``envtool check`` of 64 small assets took 146,000 page faults and
+0.54 s of system time in 1.9 s on the project's 2-core VM. With the threshold
+fixed at its 32 MiB maximum and up to 64 MiB of freed memory kept, the same run
+takes 20,000 faults, 0.12 s of system time and 1.55 s (docs/performance.md).
+Blocks of 32 MiB and more are still mapped on their own (numpy asks for
+transparent huge pages for those) and returned when freed; the peak memory of
+a run is unchanged, and a process holds at most 64 MiB more until it exits.
+
+Applied by the command-line tool (:mod:`envtool.cli.main`) and the fork server
+of its batch workers (:mod:`envtool._forkserver`), never on ``import envtool``:
+a program using the Python API keeps its own allocator settings. A user's
+``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` wins. Other C
+libraries (musl, macOS, Windows) are left alone. See mallopt(3).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+__all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "keep_freed_memory"]
+
+#: blocks below this come from the heap and are reused once freed (glibc's maximum)
+MMAP_THRESHOLD = 32 << 20
+#: freed memory at the top of the heap kept for reuse instead of returned
+TRIM_THRESHOLD = 64 << 20
+
+_M_TRIM_THRESHOLD = -1  # glibc's malloc.h
+_M_MMAP_THRESHOLD = -3
+_USER_SETTINGS = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
+
+_applied: bool | None = None
+
+
+def keep_freed_memory() -> bool:
+    """Set glibc's mmap and trim thresholds once per process; True if they are set.
+
+    False, changing nothing, on another C library or when the user set either
+    threshold in the environment.
+    """
+    global _applied
+    if _applied is not None:
+        return _applied
+    _applied = False
+    if not sys.platform.startswith("linux") or any(name in os.environ for name in _USER_SETTINGS):
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)  # the C library this process runs on
+        if not hasattr(libc, "gnu_get_libc_version"):  # not glibc
+            return False
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
+    mallopt.restype = ctypes.c_int
+    # both or neither: setting either stops glibc moving both thresholds; the mmap
+    # threshold is the one that can be refused (above its maximum), so it goes first
+    if mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD):
+        _applied = bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+    return _applied
