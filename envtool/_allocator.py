@@ -7,12 +7,16 @@ free there; the next temporary of the same size is then faulted in again, one
 4 KiB page at a time. envtool's commands allocate and free such temporaries in
 every row block and for every asset, and page faults are dear on a virtual
 machine: ``envtool check`` of 64 small assets took 146,000 page faults and
-0.54 s of system time in 1.9 s on the project's 2-core VM. With the threshold
-fixed at its 32 MiB maximum and up to 64 MiB of freed memory kept, the same run
-takes 20,000 faults, 0.12 s of system time and 1.55 s (docs/performance.md).
-Blocks of 32 MiB and more are still mapped on their own (numpy asks for
-transparent huge pages for those) and returned when freed; the peak memory of
-a run is unchanged, and a process holds at most 64 MiB more until it exits.
+0.54 s of system time in 1.9 s on the project's 2-core VM. With the mmap
+threshold fixed at 8 MiB and up to 32 MiB of freed heap kept, the same run
+takes 20,000 faults, 0.12 s of system time and 1.5 s; ``bake-normals`` of a
+4096 x 4096 16-bit PNG 117,000 faults and 1.05 s -> 35,000 and 0.9 s
+(docs/performance.md). Blocks of 8 MiB and more are still mapped on their own
+(numpy asks for transparent huge pages for those, so they fault in 2 MiB at
+a time) and returned when freed. The heap kept did not raise a peak
+measurably (ESO's 6000 x 3000 JPEG to six faces: 392-397 MB either way; a
+32 MiB mmap threshold raised it to 453 MB, for no fewer faults); it is held
+until the process exits.
 
 Applied by the command-line tool (:mod:`envtool.cli.main`) and the fork server
 of its batch workers (:mod:`envtool._forkserver`), never on ``import envtool``:
@@ -28,10 +32,10 @@ import sys
 
 __all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "keep_freed_memory"]
 
-#: blocks below this come from the heap and are reused once freed (glibc's maximum)
-MMAP_THRESHOLD = 32 << 20
+#: blocks below this come from the heap and are reused once freed
+MMAP_THRESHOLD = 8 << 20
 #: freed memory at the top of the heap kept for reuse instead of returned
-TRIM_THRESHOLD = 64 << 20
+TRIM_THRESHOLD = 32 << 20
 
 _M_TRIM_THRESHOLD = -1  # glibc's malloc.h
 _M_MMAP_THRESHOLD = -3
@@ -64,7 +68,7 @@ def keep_freed_memory() -> bool:
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
     # both or neither: setting either stops glibc moving both thresholds; the mmap
-    # threshold is the one that can be refused (above its maximum), so it goes first
+    # threshold is the one glibc can refuse (above 32 MiB), so it goes first
     if mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD):
         _applied = bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
     return _applied

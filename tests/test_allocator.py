@@ -11,8 +11,8 @@ from _paths import ROOT
 
 GLIBC = sys.platform.startswith("linux") and hasattr(ctypes.CDLL(None), "gnu_get_libc_version")
 
-# Two 8 MiB blocks allocated, touched and freed, 20 times: glibc's default
-# thresholds give the 16 MiB free at the top of the heap back each time, and
+# Two 4 MiB blocks allocated, touched and freed, 20 times: glibc's default
+# thresholds give the 8 MiB free at the top of the heap back each time, and
 # the next round faults every page in again.
 ROUNDS = textwrap.dedent(
     """
@@ -24,7 +24,7 @@ ROUNDS = textwrap.dedent(
     libc.malloc.restype = ctypes.c_void_p
     libc.malloc.argtypes = (ctypes.c_size_t,)
     libc.free.argtypes = (ctypes.c_void_p,)
-    size = 8 << 20
+    size = 4 << 20
 
     def one_round():
         a, b = libc.malloc(size), libc.malloc(size)
@@ -60,7 +60,7 @@ def _faults(mode: str, **env) -> tuple[str, int]:
 def test_freed_blocks_are_reused_without_page_faults():
     applied, kept = _faults("keep")
     assert applied == "True"
-    pages = 20 * 2 * (8 << 20) // 4096  # what 20 rounds touch
+    pages = 20 * 2 * (4 << 20) // 4096  # what 20 rounds touch
     assert kept < pages // 20
     _, default = _faults("default")
     if default < pages // 2:
