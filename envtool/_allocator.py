@@ -18,10 +18,19 @@ measurably (ESO's 6000 x 3000 JPEG to six faces: 392-397 MB either way; a
 32 MiB mmap threshold raised it to 453 MB, for no fewer faults); it is held
 until the process exits.
 
+Arenas: glibc gives each thread that meets a locked arena a new one, up to
+eight per core, and each keeps its own freed memory. envtool's threads are
+few and allocate large blocks rarely, so one arena per core is enough, and a
+thread that allocates for a while beside the others (the decoder of a
+streamed Radiance read) leaves no arena of its own behind: ``convert`` of
+cmft's workload peaked at 310 MB with the default, 299 MB this way, in the
+same time.
+
 Applied by the command-line tool (:mod:`envtool.cli.main`) and the fork server
 of its batch workers (:mod:`envtool._forkserver`), never on ``import envtool``:
 a program using the Python API keeps its own allocator settings. A user's
-``MALLOC_MMAP_THRESHOLD_`` or ``MALLOC_TRIM_THRESHOLD_`` wins. Other C
+``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_`` or ``MALLOC_ARENA_MAX``
+wins. Other C
 libraries (musl, macOS, Windows) are left alone. See mallopt(3).
 """
 
@@ -39,16 +48,17 @@ TRIM_THRESHOLD = 32 << 20
 
 _M_TRIM_THRESHOLD = -1  # glibc's malloc.h
 _M_MMAP_THRESHOLD = -3
-_USER_SETTINGS = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
+_M_ARENA_MAX = -8
+_USER_SETTINGS = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_ARENA_MAX")
 
 _applied: bool | None = None
 
 
 def keep_freed_memory() -> bool:
-    """Set glibc's mmap and trim thresholds once per process; True if they are set.
+    """Set glibc's mmap and trim thresholds and arena count once per process; True if set.
 
-    False, changing nothing, on another C library or when the user set either
-    threshold in the environment.
+    False, changing nothing, on another C library or when the user set any of
+    these in the environment.
     """
     global _applied
     if _applied is not None:
@@ -71,4 +81,5 @@ def keep_freed_memory() -> bool:
     # threshold is the one glibc can refuse (above 32 MiB), so it goes first
     if mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD):
         _applied = bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+        mallopt(_M_ARENA_MAX, len(os.sched_getaffinity(0)))  # one arena per core
     return _applied

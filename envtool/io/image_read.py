@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -15,7 +16,7 @@ from envtool.errors import ImageIOError
 from envtool.io._oiio import QuietStderr, oiio_name, read_problem
 from envtool.io.formats import COLORSPACES, check_choice
 
-__all__ = ["Colorspace", "Image", "read_image"]
+__all__ = ["Colorspace", "Image", "ImageStream", "read_image", "stream_image"]
 
 Colorspace = Literal["auto", "srgb", "linear", "data"]
 
@@ -174,6 +175,27 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
     a float file (``bits=16, is_float=True``) with three channels: the
     constant alpha channel OpenImageIO adds is not read.
     """
+    return stream_image(path, colorspace=colorspace).finish()
+
+
+def stream_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> ImageStream:
+    """Start reading an image file; its rows may still be arriving when this returns.
+
+    A Radiance HDR file whose float samples are used as stored (``colorspace``
+    ``"auto"``, ``"linear"`` or ``"data"``) is decoded on a thread, 64 rows at
+    a time, into the array ``stream.image.pixels``, so that the caller can work
+    on the top rows while the rest is decoded (:meth:`ImageStream.wait_rows`);
+    every other file is read whole before this returns. ``stream.finish()`` is
+    then exactly :func:`read_image`'s result. Errors of a file that cannot be
+    opened are raised here; those of its pixels (a truncated file) by
+    ``wait_rows`` and ``finish``.
+
+    Parameters and errors as :func:`read_image`.
+
+    Returns
+    -------
+    ImageStream
+    """
     check_choice("colorspace", colorspace, COLORSPACES)
     import OpenImageIO as oiio
 
@@ -218,17 +240,31 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
             is_float = basetype in ("half", "float", "double")
             native = basetype in ("uint8", "uint16")
             read_format = basetype if native else "float"
-            if file_format == "hdr":
-                stored = _read_in_strips(image_input, height, width, channels)
-            else:
-                stored = image_input.read_image(0, 0, 0, channels, read_format)
+            if file_format == "hdr" and basetype == "float" and colorspace != "srgb":
+                header = Image(
+                    pixels=np.empty((height, width, channels), np.float32),
+                    channel_names=tuple(spec.channelnames)[:channels],
+                    alpha_channel=None,  # RGBE holds three channels
+                    bits=32,
+                    is_float=True,
+                    path=name,
+                    colorspace="data" if colorspace == "data" else "linear",
+                    file_format=_describe(file_format, basetype, channels, False),
+                    always_finite=True,
+                )
+                stream = ImageStream(header, rows=0)
+                stream.decode_on_a_thread(image_input)
+                image_input = None  # the thread closes it
+                return stream
+            stored = image_input.read_image(0, 0, 0, channels, read_format)
             failed = stored is None or image_input.has_error
             message = image_input.geterror() if failed else ""
             if failed:
                 raise ImageIOError(read_problem(message or oiio.geterror(), opened=True), path=name)
             unassociated = bool(spec.get_int_attribute("oiio:UnassociatedAlpha", 0))
         finally:
-            image_input.close()
+            if image_input is not None:
+                image_input.close()
 
     stored = np.asarray(stored)
     if stored.ndim == 2:
@@ -252,7 +288,7 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
     pixels = _decode(
         stored, native=native, bits=bits, decode=decoded_as, alpha=alpha, unassociated=unassociated
     )
-    return Image(
+    image = Image(
         pixels=np.ascontiguousarray(pixels, dtype=np.float32),
         channel_names=names,
         alpha_channel=alpha,
@@ -263,30 +299,81 @@ def read_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") -> I
         file_format=_describe(file_format, basetype, channels, ultra_hdr),
         always_finite=not is_float or (file_format == "hdr" and basetype == "float"),
     )
+    return ImageStream(image, rows=image.height)
 
 
-#: scanlines per ``read_scanlines`` call of :func:`_read_in_strips`
+#: scanlines per ``read_scanlines`` call of :meth:`ImageStream.decode_on_a_thread`
 _STRIP_ROWS = 64
 
 
-def _read_in_strips(image_input, height: int, width: int, channels: int):
-    """A Radiance HDR file's float pixels, decoded strip by strip into one numpy array.
+class ImageStream:
+    """An image being read: ``image.pixels`` fills from the top while the caller works.
 
-    OpenImageIO's ``read_image`` hands back a buffer it allocated in 4 KiB
-    pages, and faulting those in costs more system time than decoding the
-    RGBE (measured on the 2-core VM with a 4096 x 2048 file: 25,000 page
-    faults, 0.16-0.38 s in all, against 3,000 and 0.12-0.14 s this way): numpy
-    asks for transparent huge pages for large arrays, and each strip's
-    buffer is reused. None if a strip fails (the caller reports the error).
+    Attributes
+    ----------
+    image : Image
+        Everything :func:`read_image` returns; the rows of ``image.pixels``
+        below those :meth:`wait_rows` has returned for may not be decoded yet.
     """
-    pixels = np.empty((height, width, channels), np.float32)
-    for top in range(0, height, _STRIP_ROWS):
-        bottom = min(height, top + _STRIP_ROWS)
-        strip = image_input.read_scanlines(0, 0, top, bottom, 0, 0, channels, "float")
-        if strip is None or image_input.has_error:
-            return None
-        pixels[top:bottom] = np.asarray(strip).reshape(bottom - top, width, channels)
-    return pixels
+
+    def __init__(self, image: Image, *, rows: int):
+        self.image = image
+        self._rows = rows
+        self._error: BaseException | None = None
+        self._ready = threading.Condition()
+        self._thread: threading.Thread | None = None
+
+    def wait_rows(self, rows: int) -> None:
+        """Return once rows ``0 .. rows - 1`` are decoded; the reader's error if it failed."""
+        rows = min(int(rows), self.image.height)
+        with self._ready:
+            self._ready.wait_for(lambda: self._rows >= rows or self._error is not None)
+            if self._error is not None:
+                raise self._error
+
+    def finish(self) -> Image:
+        """The whole image, once every row is decoded (or the reader's error)."""
+        self.wait_rows(self.image.height)
+        if self._thread is not None:
+            self._thread.join()
+        return self.image
+
+    def decode_on_a_thread(self, image_input) -> None:
+        """Decode the float scanlines of ``image_input`` (then close it) on a thread.
+
+        The strips land straight in ``image.pixels``, an array numpy allocated:
+        numpy asks for transparent huge pages for large arrays, where the
+        buffer OpenImageIO's ``read_image`` returns is faulted in 4 KiB at a
+        time (a 4096 x 2048 Radiance file: 25,000 page faults and 0.16-0.38 s
+        that way, 3,000 and 0.12-0.14 s in strips, on the project's 2-core VM).
+        """
+        self._thread = threading.Thread(
+            target=self._decode, args=(image_input,), name="envtool-decode", daemon=True
+        )
+        self._thread.start()
+
+    def _decode(self, image_input) -> None:
+        pixels = self.image.pixels
+        height, width, channels = pixels.shape
+        try:
+            for top in range(0, height, _STRIP_ROWS):
+                bottom = min(height, top + _STRIP_ROWS)
+                strip = image_input.read_scanlines(0, 0, top, bottom, 0, 0, channels, "float")
+                if strip is None or image_input.has_error:
+                    import OpenImageIO as oiio
+
+                    message = image_input.geterror() or oiio.geterror()
+                    raise ImageIOError(read_problem(message, opened=True), path=self.image.path)
+                pixels[top:bottom] = np.asarray(strip).reshape(bottom - top, width, channels)
+                with self._ready:
+                    self._rows = bottom
+                    self._ready.notify_all()
+        except BaseException as exc:  # noqa: BLE001 - raised again in the reading thread
+            with self._ready:
+                self._error = exc
+                self._ready.notify_all()
+        finally:
+            image_input.close()
 
 
 def _describe(file_format: str, basetype: str, channels: int, ultra_hdr: bool) -> str:

@@ -42,7 +42,7 @@ from envtool.io.formats import (
     WRITE_EXTENSIONS,
     check_write_options,
 )
-from envtool.io.image_read import Colorspace, Image, read_image
+from envtool.io.image_read import Colorspace, Image, ImageStream, read_image, stream_image
 from envtool.io.image_write import write_image
 
 __all__ = [
@@ -52,10 +52,12 @@ __all__ = [
     "FLOAT_TYPES",
     "HALF_MAX",
     "Image",
+    "ImageStream",
     "READ_EXTENSIONS",
     "RGBE_MAX",
     "WRITE_EXTENSIONS",
     "check_write_options",
     "read_image",
+    "stream_image",
     "write_image",
 ]

@@ -47,6 +47,7 @@ def run(input: str, output: str, o, progress=None):
     source = o.source
     if source == "auto" and plan.is_face_spec(input):
         source = "faces"
+    stream = None  # an image file still decoding, for lat-long sources
     if source in CUBE_LAYOUTS:
         layout = None if source == "faces" else source
         cube = cubes.read_cube(input, colorspace=o.colorspace, layout=layout)
@@ -58,13 +59,16 @@ def run(input: str, output: str, o, progress=None):
         always_finite = not in_float
         del cube
     else:
-        image = images.read_image(input, colorspace=o.colorspace)
+        # a Radiance file may still be decoding: the rows are waited for where used
+        stream = images.stream_image(input, colorspace=o.colorspace)
+        image = stream.image
         if source == "auto":
             source = plan.detect_source(input, image.pixels.shape[:2])
         if source in CUBE_LAYOUTS:
             from envtool.core.cube import layouts
 
-            pixels = layouts.unpack_layout(image.pixels, source)
+            pixels = layouts.unpack_layout(stream.finish().pixels, source)
+            stream = None  # the layout image goes, its faces stay
         else:
             plan.check_aspect(input, source, image.pixels.shape[:2])
             pixels = image.pixels
@@ -78,6 +82,8 @@ def run(input: str, output: str, o, progress=None):
     shape = tuple(pixels.shape[1:3] if is_cube_in else pixels.shape[:2])
     channels = int(pixels.shape[-1])
     fixed = 0
+    if stream is not None and not always_finite:
+        stream.finish()
     if not always_finite and count_nonfinite(pixels):
         fixed = int(np.count_nonzero((~np.isfinite(pixels)).any(axis=-1)))
         if not o.fix_nonfinite:
@@ -138,8 +144,11 @@ def run(input: str, output: str, o, progress=None):
         def callback(fraction: float) -> None:
             progress.advance(int(fraction * progress.total) - progress.done)
 
-    result, filter_used = _resample(pixels, source, target, size, o, callback)
-    del pixels
+    rows_ready = None if stream is None else stream.wait_rows
+    result, filter_used = _resample(pixels, source, target, size, o, callback, rows_ready)
+    if stream is not None:
+        stream.finish()  # every row was read: a truncated file fails here, before writing
+    del pixels, stream, rows_ready  # the source goes before the output is written
 
     # ---- exposure and tone curve
     clipped = _tone(result, alpha, o.exposure, o.tonemap, measure=low_dynamic_range)
@@ -222,8 +231,12 @@ def _write_container(output: str, faces: np.ndarray, o) -> int:
     return len(chain)
 
 
-def _resample(pixels, source: str, target: str, size: int, o, callback):
-    """The resampled array and the name of the filter that ran (each stage's)."""
+def _resample(pixels, source: str, target: str, size: int, o, callback, rows_ready=None):
+    """The resampled array and the name of the filter that ran (each stage's).
+
+    ``rows_ready``: for a lat-long, sphere or angular ``pixels`` still being
+    decoded, :meth:`envtool.io.images.ImageStream.wait_rows`.
+    """
     from envtool.core.cube.resize import resize_cube
 
     conv, filter_ = o.latlong_convention, o.filter
@@ -244,9 +257,17 @@ def _resample(pixels, source: str, target: str, size: int, o, callback):
     if target in CUBE_LAYOUTS:
         ratio = projections.source_ratio(shape, source, "cube", size)
         out = projections.projection_to_cube(
-            pixels, source, size, filter=filter_, convention=conv, progress=callback
+            pixels,
+            source,
+            size,
+            filter=filter_,
+            convention=conv,
+            progress=callback,
+            rows_ready=rows_ready,
         )
         return out, projections.choose_filter(filter_, ratio)[0]
+    if rows_ready is not None:
+        rows_ready(shape[0])
     n = projections.default_cube_size(shape, source)
     first = projections.choose_filter(filter_, projections.source_ratio(shape, source, "cube", n))
     faces = projections.projection_to_cube(pixels, source, n, filter=filter_, convention=conv)

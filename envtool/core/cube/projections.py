@@ -141,6 +141,7 @@ def projection_to_cube(
     filter: ResampleFilter = "auto",
     convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
     progress: Progress = None,
+    rows_ready: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Resample a lat-long, sphere or angular map into six cube faces.
 
@@ -156,6 +157,13 @@ def projection_to_cube(
         Lat-long convention (ignored for sphere and angular maps).
     progress : callable, optional
         Called with the finished fraction in ``[0, 1]``.
+    rows_ready : callable, optional
+        For a source still being decoded from the top: ``rows_ready(r)``
+        returns once rows ``0 .. r - 1`` of ``image`` hold their values. A
+        point-sampled lat-long map is resampled block by block, each block
+        after the rows it reads (the +Y face needs the top quarter, the side
+        faces the middle half), so the blocks start while the rest is decoded;
+        anything else waits for the whole image first.
 
     Returns
     -------
@@ -174,6 +182,9 @@ def projection_to_cube(
     tap = "bilinear" if method == "area" else method
     fine = n * k
     channels = img.shape[2]
+    streamed = rows_ready is not None and projection == "latlong" and k == 1
+    if rows_ready is not None and not streamed:
+        rows_ready(img.shape[0])
     if projection == "latlong" and method == "area" and is_signed_permutation(conv.to_canonical):
         from envtool.core.cube.area import latlong_to_cube_area
 
@@ -207,6 +218,23 @@ def projection_to_cube(
             faces[f, r0:r1] = np.einsum("aibjc,aibj->abc", block, weights[r0:r1])
 
     tasks = [(f, r0) for f in range(6) for r0 in range(0, n, rows_per_block)]
+    if streamed:
+        # the rows each block reads: down to its lowest tap (the row below the
+        # largest y, two below for bicubic's 4 x 4 taps); the blocks in that order
+        reach = {"nearest": 2, "bilinear": 2, "bicubic": 3}[tap]
+        needs = {
+            (f, r0): min(
+                img.shape[0], int(np.floor(tables[f][1][r0 : r0 + rows_per_block].max())) + reach
+            )
+            for f, r0 in tasks
+        }
+        tasks.sort(key=needs.__getitem__)
+        sample_block = run_block
+
+        def run_block(f: int, r0: int) -> None:
+            rows_ready(needs[f, r0])
+            sample_block(f, r0)
+
     parallel.run_parallel(run_block, tasks, progress)
     return faces
 
