@@ -116,8 +116,11 @@ def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
 
 
 def _sample_chunk(texels, height, width, x, y, filter, boundary):
-    """Lookups at the points ``(x, y)`` of one chunk; ``texels``: the image's pixels
-    as ``as_rows``."""
+    """Lookups at the points ``(x, y)`` of one chunk.
+
+    ``texels`` is the image's ``(H W, C)`` pixels as
+    :func:`envtool.core._shared.arrays.as_rows`.
+    """
     channels = texels.itemsize // 4
     if filter == "nearest":
         xi = np.floor(x + 0.5).astype(np.intp)
