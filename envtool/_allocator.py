@@ -6,32 +6,31 @@ gives the top of the heap back to the kernel once more than twice that is
 free there; the next temporary of the same size is then faulted in again, one
 4 KiB page at a time. envtool's commands allocate and free such temporaries in
 every row block and for every asset, and page faults are dear on a virtual
-machine: ``envtool check`` of 64 small assets took 146,000 page faults and
-0.54 s of system time in 1.9 s on the project's 2-core VM. With the mmap
-threshold fixed at 8 MiB and up to 32 MiB of freed heap kept, the same run
-takes 20,000 faults, 0.12 s of system time and 1.5 s; ``bake-normals`` of a
-4096 x 4096 16-bit PNG 117,000 faults and 1.05 s -> 35,000 and 0.9 s
-(docs/performance.md). Blocks of 8 MiB and more are still mapped on their own
-(numpy asks for transparent huge pages for those, so they fault in 2 MiB at
-a time) and returned when freed. The heap kept did not raise a peak
-measurably (ESO's 6000 x 3000 JPEG to six faces: 392-397 MB either way; a
-32 MiB mmap threshold raised it to 453 MB, for no fewer faults); it is held
-until the process exits.
+machine. Here the mmap threshold is fixed at its 32 MiB maximum, up to 32 MiB
+of freed heap is kept, and there is one arena per core (glibc gives each
+thread that meets a locked arena a new one, up to eight per core, each keeping
+its own freed memory; envtool's few threads allocate large blocks rarely).
+Blocks of 32 MiB and more are still mapped on their own (numpy asks for
+transparent huge pages for those, so they fault in 2 MiB at a time) and
+returned when freed.
 
-Arenas: glibc gives each thread that meets a locked arena a new one, up to
-eight per core, and each keeps its own freed memory. envtool's threads are
-few and allocate large blocks rarely, so one arena per core is enough, and a
-thread that allocates for a while beside the others (the decoder of a
-streamed Radiance read) leaves no arena of its own behind: ``convert`` of
-cmft's workload peaked at 310 MB with the default, 299 MB this way, in the
-same time.
+Measured on the project's 2-core VM (2026-12-16, medians of 3, glibc's
+defaults -> these): ``check`` of 64 small assets 155,000 -> 21,000 page faults,
+1.74 -> 1.35 s; ``bake-normals`` of a 4096 x 4096 16-bit PNG 117,000 -> 34,000,
+1.25 -> 0.93 s; cmft's workload 45,000 -> 25,000 faults. ``ibl``, ``preview
+normals`` and ``check`` of ESO's 6000 x 3000 JPEG take the same time either
+way. The price is memory held for reuse: ``convert`` of that JPEG (area
+filter) peaks at 443 MiB instead of 382 MiB, the area filter's freed working
+arrays staying in the heap; a fixed 8 MiB threshold avoided that but mapped
+the 8-32 MiB blocks of the IBL, preview and check code afresh every time. With
+the default arenas the decoder thread of a streamed Radiance read kept an
+arena of its own: cmft's workload peaked at 310 MB, 299 MB with one per core.
 
 Applied by the command-line tool (:mod:`envtool.cli.main`) and the fork server
 of its batch workers (:mod:`envtool._forkserver`), never on ``import envtool``:
 a program using the Python API keeps its own allocator settings. A user's
 ``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_`` or ``MALLOC_ARENA_MAX``
-wins. Other C
-libraries (musl, macOS, Windows) are left alone. See mallopt(3).
+wins. Other C libraries (musl, macOS, Windows) are left alone. See mallopt(3).
 """
 
 from __future__ import annotations
@@ -41,8 +40,8 @@ import sys
 
 __all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "keep_freed_memory"]
 
-#: blocks below this come from the heap and are reused once freed
-MMAP_THRESHOLD = 8 << 20
+#: blocks below this come from the heap and are reused once freed (glibc's maximum)
+MMAP_THRESHOLD = 32 << 20
 #: freed memory at the top of the heap kept for reuse instead of returned
 TRIM_THRESHOLD = 32 << 20
 
@@ -78,7 +77,7 @@ def keep_freed_memory() -> bool:
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
     # both or neither: setting either stops glibc moving both thresholds; the mmap
-    # threshold is the one glibc can refuse (above 32 MiB), so it goes first
+    # threshold is the one glibc can refuse (above its maximum), so it goes first
     if mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD):
         _applied = bool(mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD))
         mallopt(_M_ARENA_MAX, len(os.sched_getaffinity(0)))  # one arena per core

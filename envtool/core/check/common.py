@@ -21,8 +21,10 @@ __all__ = [
     "row_blocks",
 ]
 
-#: Samples per block when a rule walks a large array.
-BLOCK_SAMPLES = 1 << 22
+#: Samples per block when a rule walks a large array: a block's temporaries are
+#: 4 MiB (float32), so a few of them stay in cache and in reused heap memory
+#: (ESO's 6000 x 3000 JPEG: 4 Mi samples a block peaked at 370 MiB, these at 333)
+BLOCK_SAMPLES = 1 << 20
 
 
 def row_blocks(rows: int, samples_per_row: int):
