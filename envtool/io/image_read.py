@@ -368,7 +368,7 @@ class ImageStream:
                 with self._ready:
                     self._rows = bottom
                     self._ready.notify_all()
-        except BaseException as exc:  # noqa: BLE001 - raised again in the reading thread
+        except BaseException as exc:  # noqa: BLE001 - wait_rows raises it in the caller's thread
             with self._ready:
                 self._error = exc
                 self._ready.notify_all()

@@ -1,7 +1,10 @@
 """stream_image: a Radiance file decoded on a thread, the same image read_image returns."""
 
 import dataclasses
+import os
+import tempfile
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,6 +37,16 @@ def test_a_streamed_hdr_is_read_images_result(hdr_file):
     for colorspace in ("linear", "data"):
         streamed = images.stream_image(hdr_file, colorspace=colorspace).finish()
         assert streamed.colorspace == images.read_image(hdr_file, colorspace=colorspace).colorspace
+
+
+def test_a_non_utf8_name_streams_the_same_pixels(tmp_path, hdr_file):
+    # OpenImageIO is handed a temporary link, removed once the file is open
+    odd = tmp_path / os.fsdecode(b"sky\xff.hdr")
+    odd.write_bytes(hdr_file.read_bytes())
+    links_before = set(Path(tempfile.gettempdir()).glob("envtool-name-*"))
+    stream = images.stream_image(odd)
+    np.testing.assert_array_equal(stream.finish().pixels, images.read_image(hdr_file).pixels)
+    assert set(Path(tempfile.gettempdir()).glob("envtool-name-*")) == links_before
 
 
 def test_other_files_are_read_whole_before_stream_image_returns(tmp_path, hdr_file):
