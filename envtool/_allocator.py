@@ -10,9 +10,10 @@ machine. Here the mmap threshold is fixed at its 32 MiB maximum, up to 32 MiB
 of freed heap is kept, and there is one arena per core (glibc gives each
 thread that meets a locked arena a new one, up to eight per core, each keeping
 its own freed memory; envtool's few threads allocate large blocks rarely).
-Blocks of 32 MiB and more are still mapped on their own (numpy asks for
-transparent huge pages for those, so they fault in 2 MiB at a time) and
-returned when freed.
+Blocks of 32 MiB and more are still mapped on their own and returned when
+freed (numpy asks for transparent huge pages for its arrays of 4 MiB and more,
+which the kernel grants where THP is enabled, as in this VM's ``madvise``
+mode: they fault in 2 MiB at a time).
 
 Measured on the project's 2-core VM (2026-12-16, medians of 3, glibc's
 defaults -> these): ``check`` of 64 small assets 155,000 -> 21,000 page faults,
@@ -29,8 +30,9 @@ arena of its own: cmft's workload peaked at 310 MB, 299 MB with one per core.
 Applied by the command-line tool (:mod:`envtool.cli.main`) and the fork server
 of its batch workers (:mod:`envtool._forkserver`), never on ``import envtool``:
 a program using the Python API keeps its own allocator settings. A user's
-``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_`` or ``MALLOC_ARENA_MAX``
-wins. Other C libraries (musl, macOS, Windows) are left alone. See mallopt(3).
+``MALLOC_MMAP_THRESHOLD_``, ``MALLOC_TRIM_THRESHOLD_``, ``MALLOC_ARENA_MAX`` or
+``glibc.malloc`` tunable (``GLIBC_TUNABLES``) wins. Other C libraries (musl,
+macOS, Windows) are left alone. See mallopt(3).
 """
 
 from __future__ import annotations
@@ -63,7 +65,10 @@ def keep_freed_memory() -> bool:
     if _applied is not None:
         return _applied
     _applied = False
-    if not sys.platform.startswith("linux") or any(name in os.environ for name in _USER_SETTINGS):
+    user_set = any(name in os.environ for name in _USER_SETTINGS)
+    if user_set or "glibc.malloc." in os.environ.get("GLIBC_TUNABLES", ""):
+        return False
+    if not sys.platform.startswith("linux"):
         return False
     import ctypes
 

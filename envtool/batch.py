@@ -299,9 +299,10 @@ def _apply_chunk(func, chunk):
 def _chunks(order: list[int], workers: int, costs: list[float] | None) -> list[list[int]]:
     """``order`` cut into consecutive chunks, one round trip each.
 
-    At most 8 tasks and at least eight chunks per worker; with costs, a chunk
-    also ends before it would exceed a sixteenth of a worker's share, so the
-    costly tasks (first in ``order``) travel alone and the cheap ones together.
+    At most 8 tasks, and at least eight chunks per worker where there are that
+    many tasks; with costs, a chunk also ends before it would exceed a
+    sixteenth of a worker's share, so the costly tasks (first in ``order``)
+    travel alone and the cheap ones together.
     The lanes of :func:`envtool.local_workers.run_processes` finish at most
     one chunk apart, so the chunks are small: on 64 small assets on 2 cores the
     lanes ended 0.01-0.02 s apart instead of 0.03-0.06 s with half as many.

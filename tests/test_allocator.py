@@ -44,7 +44,9 @@ ROUNDS = textwrap.dedent(
 
 
 def _faults(mode: str, **env) -> tuple[str, int]:
-    environment = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
+    environment = {
+        k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_TUNABLES"))
+    }
     environment.update(env, PYTHONPATH=str(ROOT))
     out = subprocess.run(
         [sys.executable, "-c", ROUNDS, mode],
@@ -71,6 +73,8 @@ def test_freed_blocks_are_reused_without_page_faults():
 @pytest.mark.skipif(not GLIBC, reason="the settings are glibc's")
 def test_a_users_malloc_setting_wins():
     applied, _ = _faults("keep", MALLOC_TRIM_THRESHOLD_="131072")
+    assert applied == "False"
+    applied, _ = _faults("keep", GLIBC_TUNABLES="glibc.malloc.trim_threshold=131072")
     assert applied == "False"
 
 

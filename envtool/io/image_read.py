@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 
 from envtool.core.colour import premultiply, srgb_to_linear, unpremultiply
-from envtool.errors import ImageIOError
+from envtool.errors import EnvtoolError, ImageIOError
 from envtool.io._oiio import QuietStderr, oiio_name, read_problem
 from envtool.io.formats import COLORSPACES, check_choice
 
@@ -314,29 +314,49 @@ class ImageStream:
     image : Image
         Everything :func:`read_image` returns; the rows of ``image.pixels``
         below those :meth:`wait_rows` has returned for may not be decoded yet.
+
+    A caller that stops using a stream before :meth:`finish` calls
+    :meth:`close` (or uses it in a ``with`` block), so that the decoding
+    stops at the next strip.
     """
 
     def __init__(self, image: Image, *, rows: int):
         self.image = image
         self._rows = rows
         self._error: BaseException | None = None
+        self._stop = False
         self._ready = threading.Condition()
         self._thread: threading.Thread | None = None
+
+    def __enter__(self) -> ImageStream:
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        self.close()
+        return False
 
     def wait_rows(self, rows: int) -> None:
         """Return once rows ``0 .. rows - 1`` are decoded; the reader's error if it failed."""
         rows = min(int(rows), self.image.height)
         with self._ready:
             self._ready.wait_for(lambda: self._rows >= rows or self._error is not None)
-            if self._error is not None:
-                raise self._error
+            error = self._error
+        if error is not None:
+            raise _raised_anew(error)
 
     def finish(self) -> Image:
         """The whole image, once every row is decoded (or the reader's error)."""
-        self.wait_rows(self.image.height)
+        try:
+            self.wait_rows(self.image.height)
+        finally:
+            self.close()  # after an error or an interrupt, the decoding stops here
+        return self.image
+
+    def close(self) -> None:
+        """Stop the decoding at the next strip, and wait until its thread has ended."""
+        self._stop = True
         if self._thread is not None:
             self._thread.join()
-        return self.image
 
     def decode_on_a_thread(self, image_input) -> None:
         """Decode the float scanlines of ``image_input`` (then close it) on a thread.
@@ -346,9 +366,11 @@ class ImageStream:
         buffer OpenImageIO's ``read_image`` returns is faulted in 4 KiB at a
         time (a 4096 x 2048 Radiance file: 25,000 page faults and 0.16-0.38 s
         that way, 3,000 and 0.12-0.14 s in strips, on the project's 2-core VM).
+        Not a daemon thread: the interpreter must not exit while it is inside
+        OpenImageIO (that aborts the process).
         """
         self._thread = threading.Thread(
-            target=self._decode, args=(image_input,), name="envtool-decode", daemon=True
+            target=self._decode, args=(image_input,), name="envtool-decode"
         )
         self._thread.start()
 
@@ -357,6 +379,10 @@ class ImageStream:
         height, width, channels = pixels.shape
         try:
             for top in range(0, height, _STRIP_ROWS):
+                if self._stop:
+                    raise ImageIOError(
+                        f"reading was stopped at row {top} of {height}", path=self.image.path
+                    )
                 bottom = min(height, top + _STRIP_ROWS)
                 strip = image_input.read_scanlines(0, 0, top, bottom, 0, 0, channels, "float")
                 if strip is None or image_input.has_error:
@@ -370,10 +396,19 @@ class ImageStream:
                     self._ready.notify_all()
         except BaseException as exc:  # noqa: BLE001 - wait_rows raises it in the caller's thread
             with self._ready:
-                self._error = exc
+                # without its traceback, whose frame holds this stream and its pixels
+                self._error = exc.with_traceback(None)
                 self._ready.notify_all()
         finally:
             image_input.close()
+
+
+def _raised_anew(error: BaseException) -> BaseException:
+    # A new exception for each raise: the frames a raise attaches then never keep
+    # the stream (and its pixels) in a reference cycle with the stored error.
+    if isinstance(error, EnvtoolError):
+        return type(error)(error.message, path=error.path)
+    return error.with_traceback(None)
 
 
 def _describe(file_format: str, basetype: str, channels: int, ultra_hdr: bool) -> str:

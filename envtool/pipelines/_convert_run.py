@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from envtool.core._shared.arrays import count_nonfinite, fix_nonfinite
@@ -19,6 +21,12 @@ _SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
 def run(input: str, output: str, o, progress=None):
     """Convert ``input`` to ``output`` with the options ``o``; see ``convert``."""
+    # an image still decoding stops when the conversion fails or is interrupted
+    with contextlib.ExitStack() as open_streams:
+        return _run(input, output, o, progress, open_streams)
+
+
+def _run(input: str, output: str, o, progress, open_streams: contextlib.ExitStack):
     from envtool.core.cube.seams import check_cube_seams
     from envtool.io import cubes, images
     from envtool.io.atomic import check_writable, refuse_overwriting_inputs
@@ -60,7 +68,7 @@ def run(input: str, output: str, o, progress=None):
         del cube
     else:
         # a Radiance file may still be decoding: the rows are waited for where used
-        stream = images.stream_image(input, colorspace=o.colorspace)
+        stream = open_streams.enter_context(images.stream_image(input, colorspace=o.colorspace))
         image = stream.image
         if source == "auto":
             source = plan.detect_source(input, image.pixels.shape[:2])
@@ -69,6 +77,7 @@ def run(input: str, output: str, o, progress=None):
 
             pixels = layouts.unpack_layout(stream.finish().pixels, source)
             stream = None  # the layout image goes, its faces stay
+            open_streams.pop_all()  # (it is read: nothing to stop)
         else:
             plan.check_aspect(input, source, image.pixels.shape[:2])
             pixels = image.pixels
@@ -148,6 +157,7 @@ def run(input: str, output: str, o, progress=None):
     result, filter_used = _resample(pixels, source, target, size, o, callback, rows_ready)
     if stream is not None:
         stream.finish()  # every row was read: a truncated file fails here, before writing
+        open_streams.pop_all()
     del pixels, stream, rows_ready  # the source goes before the output is written
 
     # ---- exposure and tone curve

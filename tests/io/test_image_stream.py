@@ -22,21 +22,115 @@ def hdr_file(tmp_path):
     return path
 
 
-def test_a_streamed_hdr_is_read_images_result(hdr_file):
-    whole = images.read_image(hdr_file)
+def test_a_streamed_hdr_is_what_openimageio_decodes(hdr_file):
+    import OpenImageIO as oiio
+
+    reference = oiio.ImageInput.open(str(hdr_file))
+    expected = np.asarray(reference.read_image(0, 0, 0, 3, "float")).reshape(200, 400, 3)
+    reference.close()
     stream = images.stream_image(hdr_file)
     stream.wait_rows(70)
-    np.testing.assert_array_equal(stream.image.pixels[:70], whole.pixels[:70])
+    np.testing.assert_array_equal(stream.image.pixels[:70], expected[:70])
     image = stream.finish()
     assert image is stream.image
-    np.testing.assert_array_equal(image.pixels, whole.pixels)
+    np.testing.assert_array_equal(image.pixels, expected)
     fields = dataclasses.asdict(image)
-    expected = dataclasses.asdict(whole)
-    fields.pop("pixels"), expected.pop("pixels")
-    assert fields == expected
-    for colorspace in ("linear", "data"):
-        streamed = images.stream_image(hdr_file, colorspace=colorspace).finish()
-        assert streamed.colorspace == images.read_image(hdr_file, colorspace=colorspace).colorspace
+    fields.pop("pixels")
+    assert fields == {
+        "channel_names": ("R", "G", "B"),
+        "alpha_channel": None,
+        "bits": 32,
+        "is_float": True,
+        "path": str(hdr_file),
+        "colorspace": "linear",
+        "file_format": "float Radiance HDR, 3 channels",
+        "always_finite": True,
+    }
+    assert images.stream_image(hdr_file, colorspace="data").finish().colorspace == "data"
+    assert images.read_image(hdr_file, colorspace="linear").colorspace == "linear"
+
+
+class _StripsOnCue:
+    """An ImageInput stand-in that hands out each strip when the test says so."""
+
+    def __init__(self, rows: int, width: int):
+        self.rows, self.width = rows, width
+        self.cues = [threading.Event() for _ in range(0, rows, 64)]
+        self.has_error = False
+        self.closed = threading.Event()
+
+    def read_scanlines(self, subimage, miplevel, top, bottom, z, chbegin, chend, fmt):
+        self.cues[top // 64].wait(timeout=10)
+        rows = np.arange(top, bottom, dtype=np.float32)[:, None, None]
+        return np.broadcast_to(rows, (bottom - top, self.width, chend)).copy()
+
+    def geterror(self):
+        return ""
+
+    def close(self):
+        self.closed.set()
+
+
+def _stream_on_cue(rows=200, width=8):
+    from envtool.io.image_read import Image, ImageStream
+
+    fake = _StripsOnCue(rows, width)
+    pixels = np.full((rows, width, 3), np.nan, np.float32)
+    stream = ImageStream(
+        Image(pixels, ("R", "G", "B"), None, 32, True, "cue.hdr", "linear"), rows=0
+    )
+    stream.decode_on_a_thread(fake)
+    return stream, fake
+
+
+def _returns_within(call, seconds: float) -> bool:
+    done = threading.Event()
+    threading.Thread(target=lambda: (call(), done.set()), daemon=True).start()
+    return done.wait(seconds)
+
+
+def test_wait_rows_returns_once_its_rows_are_in_and_not_before():
+    stream, fake = _stream_on_cue()
+    assert not _returns_within(lambda: stream.wait_rows(1), 0.2)  # nothing decoded yet
+    fake.cues[0].set()
+    assert _returns_within(lambda: stream.wait_rows(64), 5)
+    np.testing.assert_array_equal(stream.image.pixels[:64, 0, 0], np.arange(64))
+    assert np.isnan(stream.image.pixels[64:]).all()  # rows 64.. not touched yet
+    assert not _returns_within(lambda: stream.wait_rows(65), 0.2)
+    for cue in fake.cues[1:]:
+        cue.set()
+    image = stream.finish()
+    np.testing.assert_array_equal(image.pixels[:, 3, 1], np.arange(200))
+    assert fake.closed.is_set()
+
+
+def test_close_stops_the_decoding_at_the_next_strip():
+    stream, fake = _stream_on_cue()
+    fake.cues[0].set()
+    stream.wait_rows(64)
+    closing = threading.Thread(target=stream.close)
+    closing.start()
+    fake.cues[1].set()  # the strip being read ends; the next one is never asked for
+    closing.join(timeout=5)
+    assert not closing.is_alive() and fake.closed.is_set()
+    assert np.isnan(stream.image.pixels[128:]).all()
+    with pytest.raises(ImageIOError, match="stopped at row 128"):
+        stream.wait_rows(200)
+
+
+def test_a_conversion_that_fails_before_resampling_stops_its_read(tmp_path):
+    from click.testing import CliRunner
+
+    from envtool.cli.main import cli
+
+    source = tmp_path / "wide.hdr"
+    images.write_image(source, np.ones((512, 1024, 3), np.float32))
+    result = CliRunner().invoke(
+        cli, ["convert", str(source), "-o", str(tmp_path / "o_{face}.hdr"), "--tonemap", "agx"]
+    )
+    assert result.exit_code == 2 and "--tonemap agx" in result.output
+    assert not [t for t in threading.enumerate() if t.name == "envtool-decode"]
+    assert not list(tmp_path.glob("o_*"))
 
 
 def test_a_non_utf8_name_streams_the_same_pixels(tmp_path, hdr_file):
@@ -90,8 +184,13 @@ def _filling(truth: np.ndarray):
 
 @pytest.mark.parametrize("filter_", ["nearest", "bilinear", "bicubic", "area"])
 @pytest.mark.parametrize("convention", ["cmft", "blender", "openexr"])
-def test_a_cube_from_rows_still_arriving_reads_no_row_before_it_waited(filter_, convention):
-    # NaN in a row not handed out yet would reach the faces
+def test_a_cube_from_rows_still_arriving_reads_no_row_before_it_waited(
+    filter_, convention, monkeypatch
+):
+    # NaN in a row not handed out yet would reach the faces; small blocks on one
+    # thread, so that each block's own wait is what is tested
+    monkeypatch.setattr(projections, "_BLOCK_SAMPLES", 32 * 4)
+    monkeypatch.setenv("ENVTOOL_THREADS", "1")
     truth = smooth_latlong(64).astype(np.float32)
     expected = projections.latlong_to_cube(truth, 32, filter=filter_, convention=convention)
     image, rows_ready, asked = _filling(truth)

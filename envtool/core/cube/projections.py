@@ -171,6 +171,11 @@ def projection_to_cube(
         ``faces[f, i, j]`` samples the direction
         ``conventions.face_directions(N)[f, i, j]``.
     """
+    if rows_ready is not None:
+        arriving = np.asarray(image)
+        if not (arriving.dtype == np.float32 and arriving.flags.c_contiguous):
+            rows_ready(arriving.shape[0])  # copied below: the whole source first
+            rows_ready = None
     img = _check_image(image)
     if projection not in PROJECTIONS:
         raise ParameterError(
