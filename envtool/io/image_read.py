@@ -240,18 +240,30 @@ def stream_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") ->
             is_float = basetype in ("half", "float", "double")
             native = basetype in ("uint8", "uint16")
             read_format = basetype if native else "float"
-            if file_format == "hdr" and basetype == "float" and colorspace != "srgb":
-                header = Image(
-                    pixels=np.empty((height, width, channels), np.float32),
-                    channel_names=tuple(spec.channelnames)[:channels],
-                    alpha_channel=None,  # RGBE holds three channels
-                    bits=32,
-                    is_float=True,
-                    path=name,
-                    colorspace="data" if colorspace == "data" else "linear",
-                    file_format=_describe(file_format, basetype, channels, False),
-                    always_finite=True,
-                )
+            bits = {"uint8": 8, "uint16": 16, "half": 16, "float": 32, "double": 64}.get(
+                basetype, 8 * spec.format.size()
+            )
+            has_alpha = channels > 1 and 0 <= spec.alpha_channel < channels
+            alpha = spec.alpha_channel if has_alpha else None
+            if colorspace == "data":
+                decoded_as = "data"
+            elif colorspace == "srgb" or (colorspace == "auto" and not is_float):
+                decoded_as = "srgb"
+            else:
+                decoded_as = "linear"
+            fields = dict(
+                channel_names=tuple(spec.channelnames)[:channels],
+                alpha_channel=alpha,
+                bits=int(bits),
+                is_float=is_float,
+                path=name,
+                colorspace=decoded_as,
+                file_format=_describe(file_format, basetype, channels, ultra_hdr),
+                always_finite=not is_float or (file_format == "hdr" and basetype == "float"),
+            )
+            if file_format == "hdr" and basetype == "float" and decoded_as != "srgb":
+                # float samples used as stored: decoded straight into the final array
+                header = Image(pixels=np.empty((height, width, channels), np.float32), **fields)
                 stream = ImageStream(header, rows=0)
                 stream.decode_on_a_thread(image_input)
                 image_input = None  # the thread closes it
@@ -270,35 +282,10 @@ def stream_image(path: str | os.PathLike, *, colorspace: Colorspace = "auto") ->
     if stored.ndim == 2:
         stored = stored[:, :, np.newaxis]
     stored = stored.reshape(height, width, channels)
-    bits = {"uint8": 8, "uint16": 16, "half": 16, "float": 32, "double": 64}.get(
-        basetype, 8 * spec.format.size()
-    )
-    alpha = spec.alpha_channel if 0 <= spec.alpha_channel < channels else None
-    names = tuple(spec.channelnames)[:channels]
-    if channels == 1:
-        alpha = None
-
-    if colorspace == "data":
-        decoded_as = "data"
-    elif colorspace == "srgb" or (colorspace == "auto" and not is_float):
-        decoded_as = "srgb"
-    else:
-        decoded_as = "linear"
-
     pixels = _decode(
         stored, native=native, bits=bits, decode=decoded_as, alpha=alpha, unassociated=unassociated
     )
-    image = Image(
-        pixels=np.ascontiguousarray(pixels, dtype=np.float32),
-        channel_names=names,
-        alpha_channel=alpha,
-        bits=int(bits),
-        is_float=is_float,
-        path=name,
-        colorspace=decoded_as,
-        file_format=_describe(file_format, basetype, channels, ultra_hdr),
-        always_finite=not is_float or (file_format == "hdr" and basetype == "float"),
-    )
+    image = Image(pixels=np.ascontiguousarray(pixels, dtype=np.float32), **fields)
     return ImageStream(image, rows=image.height)
 
 
