@@ -194,3 +194,13 @@ def meshes(generated, height_pair) -> dict:
     out["ply"] = folder / "panel.ply"
     out["ply"].write_text("\n".join(header + rows) + "\n")
     return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A local Dask cluster of two single-threaded worker processes, one per test module."""
+    distributed = pytest.importorskip("distributed", reason="dask[distributed] not installed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as c:
+        yield c

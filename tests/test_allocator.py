@@ -43,19 +43,22 @@ ROUNDS = textwrap.dedent(
 )
 
 
-def _faults(mode: str, **env) -> tuple[str, int]:
+def _python(code: str, *args: str, **env: str) -> list[str]:
+    # a fresh interpreter without the caller's allocator settings, plus ``env``
     environment = {
         k: v for k, v in os.environ.items() if not k.startswith(("MALLOC_", "GLIBC_TUNABLES"))
     }
     environment.update(env, PYTHONPATH=str(ROOT))
-    out = subprocess.run(
-        [sys.executable, "-c", ROUNDS, mode],
-        capture_output=True,
-        text=True,
-        check=True,
-        env=environment,
-    ).stdout.split()
-    return out[0], int(out[1])
+    run = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, env=environment
+    )
+    assert run.returncode == 0, run.stderr
+    return run.stdout.split()
+
+
+def _faults(mode: str, **env) -> tuple[str, int]:
+    applied, faults = _python(ROUNDS, mode, **env)
+    return applied, int(faults)
 
 
 @pytest.mark.skipif(not GLIBC, reason="the settings are glibc's; other C libraries are left alone")
@@ -90,9 +93,4 @@ def test_the_cli_applies_it_and_the_api_does_not():
         print(before, a._applied)
         """
     )
-    environment = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
-    environment["PYTHONPATH"] = str(ROOT)
-    out = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, check=True, env=environment
-    ).stdout.split()
-    assert out == ["None", str(GLIBC)]
+    assert _python(probe) == ["None", str(GLIBC)]

@@ -79,15 +79,6 @@ def test_bad_options():
         batch.run_tasks(slow_square, [1], executor="ray")
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed", reason="dask[distributed] not installed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as c:
-        yield c
-
-
 def test_dask_cluster_gives_the_same_reports(folder, cluster):
     tasks = discovery.find_assets([folder])
     local = batch.run_tasks(check_asset, tasks)

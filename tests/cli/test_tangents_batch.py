@@ -131,15 +131,6 @@ def test_report_in_a_batch_names_each_input(tmp_path, three):
     assert "--report)" not in result.stdout
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    distributed = pytest.importorskip("distributed", reason="dask[distributed] not installed")
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as c:
-        yield c
-
-
 def test_dask_executor_writes_the_same_files(tmp_path, three, cluster):
     local = run(*three, "-o", tmp_path / "local" / "{stem}.glb", "--json")
     remote = run(
