@@ -59,7 +59,7 @@ __all__ = [
 FILTERS: tuple[str, ...] = ("nearest", "bilinear", "bicubic")
 
 #: points per inner chunk: keeps temporaries in cache and memory flat
-CHUNK = 1 << 16
+CHUNK = 1 << 13
 
 
 def _wrap_rows(yi: np.ndarray, xi: np.ndarray, height: int, width: int, boundary: str):
@@ -85,11 +85,9 @@ def _bilinear_taps(yi, xi, height, width, boundary):
     only the few taps across the seam, a pole or an edge go through
     ``_wrap_rows``.
     """
-    if boundary == "latlong":
-        xi = np.mod(xi, width)
-        special = (xi >= width - 1) | (yi < 0) | (yi >= height - 1)
-    else:
-        special = (xi < 0) | (xi >= width - 1) | (yi < 0) | (yi >= height - 1)
+    # (for "latlong", a column outside the image is wrapped there: no division
+    # for the common case)
+    special = (xi < 0) | (xi >= width - 1) | (yi < 0) | (yi >= height - 1)
     i00 = yi * width + xi
     i01 = i00 + 1
     i10 = i00 + width
@@ -102,6 +100,11 @@ def _bilinear_taps(yi, xi, height, width, boundary):
         i10[k] = _wrap_rows(ys + 1, xs, height, width, boundary)
         i11[k] = _wrap_rows(ys + 1, xs + 1, height, width, boundary)
     return i00, i01, i10, i11
+
+
+def _per_channel(weights: np.ndarray, channels: int) -> np.ndarray:
+    """``(n,)`` weights as ``(n, channels)``, each repeated along its row."""
+    return np.repeat(weights[:, None], channels, axis=1)
 
 
 def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -128,8 +131,10 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary):
         return gather_rows(texels, _wrap_rows(yi, xi, height, width, boundary), (channels,))
     x0 = np.floor(x)
     y0 = np.floor(y)
-    fx = (x - x0).astype(np.float32)[:, None]
-    fy = (y - y0).astype(np.float32)[:, None]
+    # the fractions repeated per channel: the lerps below then run over whole
+    # contiguous blocks instead of broadcasting over rows of ``channels`` items
+    fx = _per_channel((x - x0).astype(np.float32, copy=False), channels)
+    fy = _per_channel((y - y0).astype(np.float32, copy=False), channels)
     xi = x0.astype(np.intp)
     yi = y0.astype(np.intp)
     if filter == "bilinear":
