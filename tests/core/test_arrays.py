@@ -1,9 +1,10 @@
-"""Row gathers of ``envtool.core._shared.arrays`` against numpy's fancy indexing."""
+"""``envtool.core._shared.arrays``: row gathers against numpy's fancy indexing, the median
+against ``np.median``."""
 
 import numpy as np
 import pytest
 
-from envtool.core._shared.arrays import as_rows, gather_rows
+from envtool.core._shared.arrays import as_rows, gather_rows, median
 
 
 @pytest.mark.parametrize("row_shape", [(), (1,), (3,), (4,), (4, 3)])
@@ -27,3 +28,12 @@ def test_as_rows_of_a_strided_or_float64_table_gathers_its_values():
 def test_gather_rows_refuses_an_index_outside_the_table():
     with pytest.raises(IndexError):
         gather_rows(as_rows(np.zeros((4, 3), np.float32)), np.array([4]), (3,))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("shape", [(1,), (2,), (7,), (10,), (4097,), (4098,), (9, 12)])
+def test_median_is_numpys(shape, dtype):
+    rng = np.random.default_rng(shape[0])
+    values = (rng.random(shape) * 50).astype(dtype)
+    values.reshape(-1)[: values.size // 3] = values.flat[0]  # ties
+    assert median(values) == float(np.median(values))

@@ -217,11 +217,3 @@ def test_read_normal_map_decodes_unit_vectors_zero_as_up_and_counts_bad_texels(t
     write_image(path, random_codes, float_type="float")
     with pytest.raises(InvalidInputError, match="2 texels of the normal map are NaN"):
         common.read_normal_map(path, "opengl")
-
-
-@pytest.mark.parametrize("count", [1, 2, 7, 10, 4097])
-def test_the_exposure_median_is_numpys(count):
-    rng = np.random.default_rng(count)
-    values = (rng.random(count, dtype=np.float32) * 50).astype(np.float32)
-    values[: count // 3] = values[0]  # ties
-    assert common._median(values) == float(np.median(values))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite", "as_rows", "gather_rows"]
+__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite", "median", "as_rows", "gather_rows"]
 
 
 def unit_vectors(v) -> np.ndarray:
@@ -77,6 +77,21 @@ def fix_nonfinite(values) -> np.ndarray:
         plane[np.isneginf(plane)] = good.min()
         plane[np.isnan(plane)] = good.astype(np.float64).mean()
     return out
+
+
+def median(values: np.ndarray) -> float:
+    """``np.median`` of an array without NaN (all of it, flattened), by partition.
+
+    The same value: the middle element, or the mean of the two middle ones in
+    the array's precision. ``np.median`` itself imports ``numpy.ma`` on first
+    use, 11-14 ms of every command that measures an exposure.
+    """
+    values = np.ravel(values)
+    middle = values.size // 2
+    if values.size % 2:
+        return float(np.partition(values, middle)[middle])
+    low, high = np.partition(values, (middle - 1, middle))[middle - 1 : middle + 1]
+    return float((low + high) / values.dtype.type(2.0))
 
 
 def as_rows(table: np.ndarray) -> np.ndarray:

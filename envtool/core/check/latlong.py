@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envtool.core._shared.arrays import median
 from envtool.core.check.common import (
     allowed_size_result,
     count_negative,
@@ -50,7 +51,7 @@ def _exposure(x: np.ndarray, keep: list[int], lut: np.ndarray | None) -> float:
         sample = lut[_codes(sample, lut)]
     sample = np.maximum(sample.astype(np.float64), 0.0)
     sample = np.where(np.isfinite(sample), sample, 0.0).mean(axis=-1)
-    m = float(np.median(sample))
+    m = median(sample)
     if not m > 0:
         m = float(sample.mean())
     return m if m > 0 else 1.0

@@ -65,6 +65,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from envtool.core._shared.arrays import median
 from envtool.core.conventions import FACE_NAMES
 from envtool.core.cube.topology import CubeCorner, CubeEdge, cube_corners, cube_edges
 from envtool.errors import InvalidInputError
@@ -105,7 +106,7 @@ def _exposure(x: np.ndarray, keep: list[int] | None = None) -> float:
     step = max(1, flat.shape[0] // 65536)
     sample = flat[::step] if keep is None else flat[::step][:, keep]
     lum = np.maximum(sample.astype(np.float64), 0.0).mean(axis=-1)
-    m = float(np.median(lum))
+    m = median(lum)
     if not m > 0:
         m = float(lum.mean())
     return m if m > 0 else 1.0

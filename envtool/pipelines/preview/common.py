@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from envtool.core._shared import arrays
 from envtool.core.colour import MAX_EXPOSURE_EV, TONEMAP_CURVES
 from envtool.errors import InvalidInputError, ParameterError
 
@@ -67,22 +68,10 @@ def auto_exposure_ev(radiance: np.ndarray) -> float:
     luminance = luminance[np.isfinite(luminance)]
     if luminance.size == 0:
         return 0.0
-    median = _median(luminance)
+    median = arrays.median(luminance)
     if not median > 0:
         return 0.0
     return round(math.log2(MIDDLE_GREY / median), 2)
-
-
-def _median(values: np.ndarray) -> float:
-    """``np.median`` of a float32 vector, by partition (``np.median`` imports numpy.ma).
-
-    The same value: the middle element, or the float32 mean of the two middle ones.
-    """
-    middle = values.size // 2
-    if values.size % 2:
-        return float(np.partition(values, middle)[middle])
-    low, high = np.partition(values, (middle - 1, middle))[middle - 1 : middle + 1]
-    return float((low + high) / np.float32(2.0))
 
 
 def check_exposure(exposure) -> float | None:
