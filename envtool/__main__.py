@@ -1,3 +1,3 @@
-from envtool.cli.main import cli
+from envtool.cli.main import main
 
-cli()
+main()

@@ -122,5 +122,52 @@ def cli():
     install_signal_cleanup()
 
 
-def main():  # pragma: no cover - console entry for ``python -m envtool``
-    sys.exit(cli())
+def main() -> None:
+    """The console entry (``envtool`` and ``python -m envtool``): run the command, then end.
+
+    The interpreter's teardown after the command (every module's objects
+    freed one by one, numpy's, OpenImageIO's and click's among them) takes
+    30-60 ms that no user waits for gladly, so the process ends with
+    :func:`os._exit` instead, once the exit handlers have run and the standard
+    streams are flushed. Whenever anything is still running (a thread of a
+    library, say) the ordinary exit is taken.
+    """
+    try:
+        cli.main()
+    except SystemExit as exc:
+        code = exc.code
+    else:  # pragma: no cover - click's standalone mode always exits
+        code = 0
+    end_process(code)
+
+
+def end_process(code) -> None:
+    """Exit with ``code`` (as :func:`sys.exit` takes it), skipping the interpreter's teardown.
+
+    The teardown is skipped only when this thread is the last one and
+    :mod:`atexit` can run its handlers here (envtool's own removes unfinished
+    temporary files); otherwise, or if flushing the standard streams fails
+    (a closed pipe), :func:`sys.exit` ends the process the ordinary way.
+    """
+    import atexit
+    import os
+    import threading
+
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_handlers is None or threading.active_count() > 1:
+        sys.exit(code)
+    if code is None:
+        status = 0
+    elif isinstance(code, int):
+        status = code & 0xFF
+    else:  # sys.exit("message") semantics
+        print(code, file=sys.stderr)
+        status = 1
+    run_exit_handlers()
+    try:
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except Exception:  # noqa: BLE001 - let the ordinary exit report it
+        sys.exit(code)
+    os._exit(status)

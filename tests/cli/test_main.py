@@ -41,3 +41,41 @@ def test_the_installed_command_exits_with_the_code():
         text=True,
     )
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and out.stdout == ""
+
+
+# end_process: the exit handlers run and the streams are flushed, the interpreter's
+# teardown is skipped (a module global's __del__ would print during it), and with
+# another thread still running the ordinary exit waits for it
+END_PROCESS = """
+import atexit, sys, threading, time
+from envtool.cli.main import end_process
+
+class Teardown:
+    def __del__(self):
+        print("teardown ran", flush=True)
+
+kept = Teardown()
+atexit.register(print, "handler ran")
+if sys.argv[1] == "thread":
+    threading.Thread(target=lambda: (time.sleep(0.2), print("thread ended"))).start()
+print("buffered", end=" ")
+sys.stderr.write("to stderr")
+end_process(int(sys.argv[2]))
+"""
+
+
+@pytest.mark.parametrize("code", [0, 3])
+def test_end_process_runs_the_exit_handlers_and_skips_the_teardown(code):
+    run = subprocess.run(
+        [sys.executable, "-c", END_PROCESS, "alone", str(code)], capture_output=True, text=True
+    )
+    assert run.returncode == code
+    assert run.stdout == "buffered handler ran\n" and run.stderr == "to stderr"
+
+
+def test_end_process_with_a_thread_running_exits_the_ordinary_way():
+    run = subprocess.run(
+        [sys.executable, "-c", END_PROCESS, "thread", "4"], capture_output=True, text=True
+    )
+    assert run.returncode == 4
+    assert run.stdout.split("\n")[:3] == ["buffered thread ended", "handler ran", "teardown ran"]
