@@ -20,13 +20,40 @@ starts no thread until it decodes, and the workers set its pool to one thread
 The server keeps freed memory for reuse as the command does
 (:func:`envtool._allocator.keep_freed_memory`); its workers inherit that.
 
+When the command ends, the server sees its pipe close and exits; it then
+skips the interpreter's teardown (30-40 ms of freeing numpy's and
+OpenImageIO's objects, while the command's output pipe, which it holds too,
+stays open) once the other exit handlers have run, as the command does
+(:func:`envtool.cli.main.end_process`).
+
 Never imported by the command's own process, whose environment it would change.
 """
 
+import atexit
 import os
+import sys
 
 from envtool._allocator import keep_freed_memory
 
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "ENVTOOL_THREADS"):
     os.environ.setdefault(_name, "1")
 keep_freed_memory()
+
+_SERVER = os.getpid()
+
+
+def _end_without_teardown() -> None:
+    # registered before the modules the server preloads after this one, so it
+    # runs after their exit handlers; the workers forked from the server
+    # inherit it, but they end with os._exit and never run exit handlers
+    if os.getpid() != _SERVER:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(0)
+
+
+atexit.register(_end_without_teardown)

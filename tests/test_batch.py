@@ -231,6 +231,56 @@ def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
     assert seen["workers"] == [[1, 1]]  # threads after a matmul, resampler threads
 
 
+PROBE = """
+import atexit, os
+
+class _Teardown:
+    # what __del__ needs is bound now: the teardown clears module globals first
+    def __init__(self):
+        self.path, self.line, self.open = os.environ["PROBE_FILE"], f"teardown {os.getpid()}", open
+
+    def __del__(self):
+        with self.open(self.path, "a") as f:
+            f.write(self.line + "\\n")
+
+kept = _Teardown()
+
+def _handler():
+    with open(os.environ["PROBE_FILE"], "a") as f:
+        f.write(f"handler {os.getpid()}\\n")
+
+atexit.register(_handler)
+"""
+
+
+def test_the_fork_server_runs_its_exit_handlers_and_skips_the_teardown(tmp_path):
+    import subprocess
+    import sys
+    import textwrap
+
+    from _paths import ROOT
+
+    (tmp_path / "teardown_probe.py").write_text(PROBE)
+    probe = tmp_path / "probe.txt"
+    code = textwrap.dedent(
+        """
+        from multiprocessing import forkserver
+        from envtool import batch
+        out = batch.run_tasks(abs, [-1] * 8, jobs=2, preload=("teardown_probe",))
+        assert out == [1] * 8
+        print(forkserver._forkserver._forkserver_pid)
+        """
+    )
+    # (on PYTHONPATH: Python 3.11's fork server does not take its parent's sys.path)
+    path = os.pathsep.join((str(ROOT), str(tmp_path)))
+    env = dict(os.environ, PYTHONPATH=path, PROBE_FILE=str(probe))
+    # run() returns once stdout closes: the fork server holds it until it has exited
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    server = done.stdout.split()[-1]
+    assert probe.read_text().split("\n")[:-1] == [f"handler {server}"]
+
+
 def write_for_a_long_time(path):
     import time
 
