@@ -604,100 +604,42 @@ def workloads_markdown(groups: dict, info: dict) -> str:
 
 
 def plot(rows: list[dict], sizes: tuple[int, int], source: str, path: Path) -> None:
-    """Seconds (x) against relative RMSE (y), log axes, one panel per face size."""
-    from envtool.io.images import write_image
-    from envtool.io.sheets import text_coverage, text_width
+    """Seconds (x) against relative RMSE (y), log axes, one panel per face size (matplotlib)."""
+    import matplotlib
 
-    panel_w, panel_h, margin_l, margin_b, margin_t = 520, 400, 70, 50, 40
-    width = 2 * (panel_w + margin_l) + 60
-    height = panel_h + margin_b + margin_t + 80
-    canvas = np.ones((height, width, 3), np.float32)
-    colours = {"envtool": (0.10, 0.35, 0.80), "py360convert": (0.85, 0.30, 0.10)}
-    shapes = {
-        "nearest": "square",
-        "bilinear": "disc",
-        "bicubic": "diamond",
-        "area": "triangle",
-        "auto": "ring",
-    }
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-    def text(x, y, string, colour=(0, 0, 0), scale=2, centre=False):
-        mask = text_coverage([string], 8 * scale)
-        if centre:
-            x -= text_width(string, 8 * scale) // 2
-        h, w = mask.shape
-        x0, y0 = max(0, x), max(0, y)
-        x1, y1 = min(width, x + w), min(height, y + h)
-        if x1 <= x0 or y1 <= y0:
-            return
-        m = mask[y0 - y : y1 - y, x0 - x : x1 - x, None]
-        canvas[y0:y1, x0:x1] = canvas[y0:y1, x0:x1] * (1 - m) + np.asarray(colour) * m
-
-    def marker(cx, cy, shape, colour, r=7):
-        yy, xx = np.mgrid[-r - 1 : r + 2, -r - 1 : r + 2]
-        if shape == "square":
-            inside = (np.abs(xx) <= r - 1) & (np.abs(yy) <= r - 1)
-        elif shape == "diamond":
-            inside = np.abs(xx) + np.abs(yy) <= r + 1
-        elif shape == "triangle":
-            inside = (yy <= r - 1) & (yy >= -r + 1) & (np.abs(xx) <= (yy + r) * 0.6)
-        elif shape == "ring":
-            rr = np.hypot(xx, yy)
-            inside = (rr <= r + 1) & (rr >= r - 2.5)
-        else:
-            inside = np.hypot(xx, yy) <= r
-        ys, xs = np.nonzero(inside)
-        ys, xs = ys + cy - r - 1, xs + cx - r - 1
-        ok = (ys >= 0) & (ys < height) & (xs >= 0) & (xs < width)
-        canvas[ys[ok], xs[ok]] = colour
-
-    for p, size in enumerate(sizes):
-        data = [r for r in rows if r["size"] == size]
-        secs = np.array([r["seconds"] for r in data])
-        errs = np.array([r["rmse"] for r in data])
-        lx0 = math.floor(math.log10(secs.min()) - 0.05)
-        lx1 = math.ceil(math.log10(secs.max()) + 0.05)
-        ly0 = math.floor(math.log10(errs.min()) - 0.05)
-        ly1 = math.ceil(math.log10(errs.max()) + 0.05)
-        lx1, ly1 = max(lx1, lx0 + 1), max(ly1, ly0 + 1)
-        ox = margin_l + p * (panel_w + margin_l + 20)
-        oy = margin_t + 30
-
-        def to_px(s, e, ox=ox, oy=oy, lx0=lx0, lx1=lx1, ly0=ly0, ly1=ly1):
-            x = ox + (math.log10(s) - lx0) / (lx1 - lx0) * panel_w
-            y = oy + panel_h - (math.log10(e) - ly0) / (ly1 - ly0) * panel_h
-            return int(round(x)), int(round(y))
-
-        canvas[oy : oy + panel_h + 1, ox : ox + panel_w + 1] = 0.97
-        for k in range(lx0, lx1 + 1):  # vertical grid lines at decades of seconds
-            x, _ = to_px(10.0**k, 10.0**ly0)
-            canvas[oy : oy + panel_h, x] = 0.8
-            text(x, oy + panel_h + 8, f"{10.0**k:g}", centre=True)
-        for k in range(ly0, ly1 + 1):
-            _, y = to_px(10.0**lx0, 10.0**k)
-            canvas[y, ox : ox + panel_w] = 0.8
-            label = f"1E{k}"
-            text(ox - 8 - text_width(label, 8 * 2), y - 7, label)
-        canvas[oy + panel_h, ox : ox + panel_w + 1] = 0
-        canvas[oy : oy + panel_h + 1, ox] = 0
-        text(ox + panel_w // 2, oy - 30, f"{source} TO {size} FACES", scale=2, centre=True)
-        text(ox + panel_w // 2, oy + panel_h + 30, "SECONDS (BEST OF 3)", scale=2, centre=True)
-        for r in data:
-            x, y = to_px(r["seconds"], r["rmse"])
-            marker(x, y, shapes[r["method"]], colours[r["library"]])
-    # legend and y-axis title
-    y = height - 36
-    text(10, 6, "RMSE / RMS(TRUTH)", scale=2)
-    x = 10
-    for lib, colour in colours.items():
-        text(x, y, lib.upper(), colour=colour, scale=2)
-        x += text_width(lib.upper(), 8 * 2) + 20
-    for method, shape in shapes.items():
-        marker(x + 7, y + 7, shape, (0.2, 0.2, 0.2))
-        text(x + 20, y, method.upper(), scale=2)
-        x += text_width(method.upper(), 8 * 2) + 40
+    colours = {"envtool": "#1f5bcc", "py360convert": "#d94c1a"}
+    markers = {"nearest": "s", "bilinear": "o", "bicubic": "D", "area": "^", "auto": "*"}
+    figure, axes = plt.subplots(1, len(sizes), figsize=(11, 4.4), layout="constrained")
+    for ax, size in zip(np.atleast_1d(axes), sizes, strict=True):
+        for r in (r for r in rows if r["size"] == size):
+            ax.loglog(
+                r["seconds"],
+                r["rmse"],
+                marker=markers[r["method"]],
+                color=colours[r["library"]],
+                markersize=11 if r["method"] == "auto" else 8,
+                markerfacecolor="none" if r["method"] == "auto" else colours[r["library"]],
+                linestyle="none",
+            )
+        ax.set_title(f"{source} to {size} faces")
+        ax.set_xlabel("seconds (best of 3)")
+        ax.set_ylabel("RMSE / RMS(truth)")
+        ax.grid(True, which="both", alpha=0.3)
+    handles = [
+        plt.Line2D([], [], color=c, marker="o", linestyle="none", label=name)
+        for name, c in colours.items()
+    ] + [
+        plt.Line2D([], [], color="0.3", marker=m, linestyle="none", label=method)
+        for method, m in markers.items()
+    ]
+    figure.legend(handles=handles, loc="outside lower center", ncols=len(handles), frameon=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_image(path, np.clip(canvas, 0, 1), bits=8, colorspace="data")
+    # no timestamp or version in the file: the same figures give the same bytes
+    figure.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(figure)
 
 
 # --------------------------------------------------------------- report
@@ -802,7 +744,7 @@ def report(
     lines += [
         f"![seconds against RMSE per method](img/{plot_name})",
         "",
-        "(Plot drawn with numpy by the benchmark itself; matplotlib is not installed.)",
+        "(Plotted with matplotlib, the `bench` extra: `pip install -e '.[bench]'`.)",
         "",
     ]
     o = orient
@@ -1117,7 +1059,7 @@ def write_outputs(args, sizes, suffix: str, results: dict) -> None:
     args.repeat_used = results["repeat"]
     conv = {size: results["convergence"][str(size)] for size in sizes}
     energy = {int(k): v for k, v in results["truth_energy"].items()}
-    plot(results["rows"], sizes, f"{w}X{h}", img_dir / plot_name)
+    plot(results["rows"], sizes, f"{w}x{h}", img_dir / plot_name)
     text = report(
         results["machine"],
         args,
