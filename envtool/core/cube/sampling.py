@@ -204,15 +204,73 @@ def sample_pixels(
     x = np.asarray(x)
     y = np.asarray(y)
     shape = np.broadcast_shapes(x.shape, y.shape)
-    xs = np.broadcast_to(x, shape).reshape(-1)
-    ys = np.broadcast_to(y, shape).reshape(-1)
     if out is None:
         out = np.empty(shape + (channels,), np.float32)
+    x_rows = np.broadcast_to(x, shape)
+    if filter == "bilinear" and len(shape) == 2 and x_rows.strides[0] == 0:
+        # every row looks up the same columns (a cube's side face in a lat-long map)
+        if _bilinear_by_columns(texels, height, width, x_rows[0], y, boundary, out):
+            return out
+    xs = x_rows.reshape(-1)
+    ys = np.broadcast_to(y, shape).reshape(-1)
     res = out.reshape(-1, channels)
     for start in range(0, xs.shape[0], CHUNK):
         sl = slice(start, start + CHUNK)
         res[sl] = _sample_chunk(texels, height, width, xs[sl], ys[sl], filter, boundary)
     return out
+
+
+def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
+    """Bilinear lookups at ``(x[j], y[i, j])``: every row at the same columns.
+
+    The column taps and fractions are worked out once for all rows, so a
+    chunk costs its four gathers and lerps and little else; the lerps are those
+    of :func:`_sample_chunk`, in the same order, so the values are the same to
+    the bit. Returns False, having written nothing, where a tap row leaves a
+    lat-long map across a pole (the general path turns those taps by half a
+    revolution).
+    """
+    rows, n = out.shape[:2]
+    channels = texels.itemsize // 4
+    y = np.broadcast_to(y, (rows, n))
+    x0 = np.floor(x)
+    fx = _per_channel((x - x0).astype(np.float32, copy=False), channels)
+    xi = x0.astype(np.intp)
+    if boundary == "latlong":
+        lowest, highest = np.floor(y.min()), np.floor(y.max())
+        if not (lowest >= 0 and highest <= height - 2):
+            return False
+        left, right = np.mod(xi, width), np.mod(xi + 1, width)
+    else:
+        left, right = np.clip(xi, 0, width - 1), np.clip(xi + 1, 0, width - 1)
+    step = max(1, CHUNK // n)
+    for r0 in range(0, rows, step):
+        block = y[r0 : r0 + step]
+        y0 = np.floor(block)
+        fy = _per_channel((block - y0).astype(np.float32, copy=False).reshape(-1), channels)
+        fy = fy.reshape(*block.shape, channels)
+        yi = y0.astype(np.intp)
+        if boundary == "latlong":
+            upper = yi * width
+            lower = upper + width
+        else:
+            upper = np.clip(yi, 0, height - 1) * width
+            lower = np.clip(yi + 1, 0, height - 1) * width
+        shape = (*block.shape, channels)
+        top = texels.take(upper + left).view(np.float32).reshape(shape)
+        b = texels.take(upper + right).view(np.float32).reshape(shape)
+        b -= top
+        b *= fx
+        top += b
+        bot = texels.take(lower + left).view(np.float32).reshape(shape)
+        d = texels.take(lower + right).view(np.float32).reshape(shape)
+        d -= bot
+        d *= fx
+        bot += d
+        bot -= top
+        bot *= fy
+        np.add(top, bot, out=out[r0 : r0 + step])
+    return True
 
 
 def projection_pixel_coordinates(

@@ -35,6 +35,34 @@ def test_latlong_boundary_wraps_the_seam_and_crosses_the_pole():
     assert out[0, 0] == pytest.approx(image[0, 2, 0])
 
 
+@pytest.mark.parametrize("boundary", ["latlong", "clamp"])
+@pytest.mark.parametrize("rows", ["inside", "past a pole"])
+def test_rows_at_the_same_columns_give_the_general_lookups_to_the_bit(boundary, rows):
+    # x broadcast along the rows (a side face in a lat-long map) takes the
+    # column path; the same x written out row by row takes the general one
+    height, width = 16, 20
+    image = RNG.standard_normal((height, width, 3)).astype(np.float32)
+    x = np.float32([-3.2, -0.5, -0.01, 0.0, 0.3, 9.5, 18.7, 18.999, 19.0, 19.5, 21.25, 40.1])
+    y = RNG.uniform(0.0, height - 1.001, (5, x.size)).astype(np.float32)
+    if rows == "past a pole":
+        y[2, 3] = -0.7  # latlong: the general path turns this tap by half a revolution
+        y[4, 0] = height - 0.6
+    columns = np.broadcast_to(x, y.shape)
+    assert columns.strides[0] == 0
+    written_out = np.ascontiguousarray(columns)
+    fast = S.sample_pixels(image, columns, y, filter="bilinear", boundary=boundary)
+    general = S.sample_pixels(image, written_out, y, filter="bilinear", boundary=boundary)
+    np.testing.assert_array_equal(fast.view(np.uint32), general.view(np.uint32))
+    # and both are the lerps of the four taps, the seam wrapped (latlong) or clamped
+    i, j = 1, 7  # x = 18.7: columns 18 and 19
+    x0, y0 = int(np.floor(x[j])), int(np.floor(y[i, j]))
+    fx, fy = x[j] - x0, y[i, j] - y0
+    taps = image[y0 : y0 + 2, x0 : x0 + 2]
+    top = taps[0, 0] + (taps[0, 1] - taps[0, 0]) * fx
+    bottom = taps[1, 0] + (taps[1, 1] - taps[1, 0]) * fx
+    np.testing.assert_allclose(fast[i, j], top + (bottom - top) * fy, rtol=1e-6)
+
+
 def test_gpu_padding_reads_adjacent_edge_texels_and_averages_corners():
     n = 5
     faces = RNG.random((6, n, n, 2)).astype(np.float32)
