@@ -58,8 +58,10 @@ __all__ = [
 
 FILTERS: tuple[str, ...] = ("nearest", "bilinear", "bicubic")
 
-#: points per inner chunk: keeps temporaries in cache and memory flat
-CHUNK = 1 << 13
+#: points per inner chunk: bounds the temporaries to a few MiB, and keeps each
+#: numpy operation long enough that two threads do not queue for the GIL
+#: between operations (8192 points ran faster on one thread, slower on two)
+CHUNK = 1 << 16
 
 
 def _wrap_rows(yi: np.ndarray, xi: np.ndarray, height: int, width: int, boundary: str):
