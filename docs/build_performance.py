@@ -27,37 +27,40 @@ Every quality knob has a measured cost and a measured error. The figures below
 were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
 on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
-section below it. All sections but *Exact area filter* and *`envtool tangents` (core
-`vertex_tangents`)* were rerun on
-2026-12-16 between 10:14 and 10:27 UTC, with nothing else running (load 0.7-1.6,
-the benchmarks' own processes): even so the same process varies by 10-30% from
-run to run on this virtual machine, in CPU time as well as wall time, so
-targets near their limit are given with every run that measured them. Compute
-timings are best of 3 in one process.
+section below it. On 2026-12-16 the sections *Whole processes*, *Lat-long to
+cube*, *`envtool check`* and *`envtool preview`* were rerun between 11:36 and
+11:45 UTC, with nothing else running but in a slow spell of the virtual machine:
+py360convert's own script, measured in the same runs, took 2.0-3.2 s against
+1.65-1.77 s at 10:14, so their absolute figures sit above the morning's and the
+ratios to tools measured beside them are what compares. The other sections are
+from 10:14-10:27 UTC the same day, or older where they say so. The same process
+varies by 10-30% from run to run on this machine, in CPU time as well as wall
+time, so targets near their limit are given with every run that measured them.
+Compute timings are best of 3 in one process.
 
 ## Targets
 
 | command | target | measured | |
 |---|---|---|---|
-| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.168 s vs 0.887 s = 0.19 x (10:18, load 1.3) | PASS |
+| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.210 s vs 1.347 s = 0.16 x (11:37, slow spell; 0.19 x at 10:18) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
 | convert | whole process 4096x2048 -> 1024 under 600 MiB | 293 MiB (cmft's workload, *Whole processes* below) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | medians of 5: 0.52 s (0.92 s CPU) at 10:14, 0.67 s (1.16 s CPU) at 10:21; `bench_convert` at 10:18: 0.57 s, 0.48 s with `--no-check`; 293 MiB: 1.3-1.6 x | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 0.80-0.85 s vs 1.65-1.77 s = 0.46-0.48 x (three runs, 10:14-10:21) | PASS |
-| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 1.78-2.11 s, 2.9-3.4 s CPU, 444 MiB (10:14-10:21) | PASS |
-| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.03-0.04 s above (medians of 7) | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | medians of 5: 0.70 s (1.21 s CPU) at 11:38, 0.81 s (1.33 s CPU) at 11:43, single runs 0.57-1.07 s; `bench_convert` at 11:37: 0.76 s, 0.68 s with `--no-check`; 292-293 MiB; 0.52-0.67 s at 10:14-10:21 | FAIL (time) |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 1.05 s vs 2.63 s = 0.40 x, 1.08 s vs 2.35 s = 0.46 x, 1.08 s vs 2.75 s = 0.39 x (11:37-11:43) | PASS |
+| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.49 s, 2.66 s (medians of 5), 444 MiB (11:38-11:43) | PASS |
+| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.23 s; sobel 0.27, scharr 0.28, prewitt 0.27 s (10:23, load 1.2) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 365 MiB (float EXR) and 197 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
-| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 0.87-1.00 s, 1.2-1.4 s CPU, 179-187 MiB (10:14-10:24) | PASS |
+| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.25 s, 1.27 s (11:38-11:43), 179 MiB; 0.87-1.00 s at 10:14-10:24 | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB (2026-12-13) | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 1.3 s (2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.90 s vs 2.71 s = 0.70 x (425 vs 367 MiB; 10:25, load 1.1) | PASS |
-| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.049-0.051 s (10:17, load 1.6) | PASS |
-| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.25 s | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 1.67-2.31 s wall, 2.0-2.6 s CPU, 494 MiB (medians, 10:14-10:21) | PASS |
-| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.94x wall (1.47x at 09:57), cube --against 1.44x, tangents of a 20k-triangle OBJ 1.83x (1.80x at 09:57), panel.gltf 1.56x, normals 512 1.55x, Metal08 1.65x, ibl 1.07x (medians of 3, 10:17) | PASS |
-| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.08-1.29 s, 1.3-1.5 s CPU, 332 MiB (three runs, 10:14-10:21) | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.41 s -> 0.97 s = 1.45 x (`bench_check`, 10:16), 1.49 x (10:21), 1.19 x (10:14, two slow `--jobs 2` runs of five); the shared assets: 1.76 x, 1.66 x, 1.57 x | FAIL on the 64 small assets; the shared assets pass in two runs of three |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.050-0.059 s (11:42) | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.27 s | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 2.36 s, 2.07 s, 2.55 s (medians, 11:38-11:43), 494 MiB | PASS |
+| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.57x, cube --against 1.29x, tangents of a 20k-triangle OBJ 1.95x (1.83x at 10:17), panel.gltf 1.59x, normals 512 1.73x, Metal08 1.91x, ibl 1.06x (medians of 3, 11:42) | PASS |
+| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.53 s, 1.44 s, 1.46 s, 332-333 MiB (three runs, 11:38-11:44) | PASS |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.56 x (11:39), 1.78 x (`bench_check`, 11:40), 1.49 x (11:44); the shared assets: 1.73 x, 1.71 x, 1.57 x | FAIL on the 64 small assets in two runs of three; the shared assets pass in two of three |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.38 s vs 4.08 s = 0.34 x (CPU 0.21 x); 0.67 % vs 2.54 % mean error (10:25) | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
@@ -65,26 +68,33 @@ The whole-process targets of issue 14 are measured together by
 `benchmarks/bench_whole.py`: the section *Whole processes* right below. Two are
 not met.
 
-**cmft's pace** on its own workload: 0.52-0.67 s (medians of 5 in two runs)
-against cmft's quoted 0.41 s. Where the time goes, stage by stage in one
-process: about 0.12 s of start-up before the file is opened (Python, numpy
-0.08 s, click, OpenImageIO); the RGBE decode, 0.12-0.14 s on one core, now
-overlapped with the resampling (`envtool.io.images.stream_image` decodes on a
-thread into the final array while `projection_to_cube` resamples each block
-once its rows are in, the +Y face first); about 0.3 s of CPU of bilinear
-lookups on two threads (each texel's four neighbours gathered whole, a
-`take` of 12-byte items); 0.1 s encoding the six RGBE faces on two threads
-beside the 0.06 s seam check. The start-up and numpy's
-per-operation cost are what is left: compiled lookups (an extension or a new
-dependency) would be the next step, not more numpy.
+**cmft's pace** on its own workload: 0.70-0.81 s in the slow spell (medians
+of 5; 0.52-0.67 s this morning) against cmft's quoted 0.41 s. Where the time
+goes, stage by stage in one process (timestamps inside the command, 11:20-11:30
+UTC): 0.10-0.12 s of start-up before the command runs (Python, numpy 0.07-0.10
+s, click, OpenImageIO) and 0.04 s more before the file is open (the command's
+modules); the RGBE decode, 0.15 s on a core of its own, 0.21-0.29 s while the
+resampling threads share the cores with it; the bilinear lookups run behind the
+decode and end 0.1-0.25 s after it (0.16-0.29 s of CPU on one thread for the
+six faces, 0.32-0.40 s before today's changes to the samplers); then 0.12-0.16
+s writing the six RGBE faces on two threads beside the 0.06 s seam check. The
+interpreter's teardown after the command, 35-60 ms, is gone (the process ends
+with `os._exit` once its exit handlers have run). Start-up plus decode already
+take 0.25-0.3 s; the rest of the work is about 0.5 s of CPU on two cores, so
+0.41 s would need compiled lookups and encoders, not more numpy. Two things
+measured and left out: giving the decoder a core to itself until it is done
+(30 alternating runs each: 0.693 s against 0.671 s without, no gain), and
+inner chunks of 8192 points (faster on one thread, slower on two: the threads
+then queue for the GIL between short numpy operations).
 
-**`check --jobs 2` on 64 small assets**: 1.45-1.49 x `--jobs 1`. Both got
-faster today (`--jobs 1` 1.8 -> 1.4 s, `--jobs 2` 1.1 -> 1.0 s), and so the
-ratio fell: `--jobs 1` already runs part of its work on the second core
-(its CPU seconds exceed its wall seconds by 10-15%), both lanes of `--jobs 2`
-pay about 0.2 s of imports, and the all-process CPU of `--jobs 2` over two
-cores bounds its wall time at about 0.9 s, 1.6 x at best. On the larger shared
-assets the same split reaches 1.57-1.76 x.
+**`check --jobs 2` on 64 small assets**: 1.49-1.78 x `--jobs 1` in three runs
+(1.45-1.49 x this morning). The fork server of `--jobs 2` no longer tears its
+interpreter down after the command (it held the command's output open 30-40 ms
+longer), and the command does not either. What is left is structural:
+`--jobs 1` already runs part of its work on the second core (its CPU seconds
+exceed its wall seconds by 10-15%), both lanes of `--jobs 2` pay about 0.2 s of
+imports, and the all-process CPU of `--jobs 2` over two cores bounds its wall
+time close to what it measures (2.29 s of CPU against 1.23 s of wall at 11:44).
 
 **Memory kept for reuse.** The command-line tool (not the Python API) sets
 glibc's allocator to keep freed memory instead of faulting it in again
