@@ -79,6 +79,17 @@ def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
     }
 
 
+def small_assets_verdict(rows) -> str:
+    """The sentence that opens the note on the small assets' speed-up, as measured."""
+    speedup = next(s for label, how, _, s in rows if label.startswith("64") and s)[0]
+    if speedup < 1.6:
+        return f"Why the speed-up stays under 1.6x on the small assets ({speedup:.2f}x here):"
+    return (
+        f"Why the speed-up on the small assets ({speedup:.2f}x here) is not higher, and "
+        "falls under 1.6x in some runs:"
+    )
+
+
 def main() -> None:
     from _machine import cpu_model
     from _paths import ASSETS
@@ -146,7 +157,7 @@ def main() -> None:
         "first-use costs (OpenImageIO's plug-ins, first calls) and two processes sharing "
         "the caches. Run from a tree without `.pyc` files (`PYTHONDONTWRITEBYTECODE`), "
         "each process also compiles envtool's modules (about 0.1 s). "
-        "Why the speed-up stays under 1.6x on the small assets: `--jobs 1` is not one core's "
+        f"{small_assets_verdict(rows)} `--jobs 1` is not one core's "
         "work (its CPU seconds exceed its wall seconds: OpenImageIO's decoding threads, the "
         "code lookups and resamplers on envtool's threads), and both lanes of `--jobs 2` pay "
         "the imports; since the CLI keeps freed memory for reuse instead of faulting it in "
