@@ -37,3 +37,7 @@ def test_median_is_numpys(shape, dtype):
     values = (rng.random(shape) * 50).astype(dtype)
     values.reshape(-1)[: values.size // 3] = values.flat[0]  # ties
     assert median(values) == float(np.median(values))
+
+
+def test_the_median_of_nothing_is_nan():
+    assert np.isnan(median(np.zeros(0, np.float32)))

@@ -84,9 +84,12 @@ def median(values: np.ndarray) -> float:
 
     The same value: the middle element, or the mean of the two middle ones in
     the array's precision. ``np.median`` itself imports ``numpy.ma`` on first
-    use, 11-14 ms of every command that measures an exposure.
+    use, 11-14 ms of every command that measures an exposure. NaN for no
+    values, as ``np.median`` gives (without its warning).
     """
     values = np.ravel(values)
+    if values.size == 0:
+        return float("nan")
     middle = values.size // 2
     if values.size % 2:
         return float(np.partition(values, middle)[middle])

@@ -87,8 +87,8 @@ def _bilinear_taps(yi, xi, height, width, boundary):
     only the few taps across the seam, a pole or an edge go through
     ``_wrap_rows``.
     """
-    # (for "latlong", a column outside the image is wrapped there: no division
-    # for the common case)
+    # a lat-long column outside the image is one of the special taps, wrapped
+    # by _wrap_rows: no integer division for the common case
     special = (xi < 0) | (xi >= width - 1) | (yi < 0) | (yi >= height - 1)
     i00 = yi * width + xi
     i01 = i00 + 1
