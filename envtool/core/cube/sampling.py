@@ -41,6 +41,7 @@ import numpy as np
 
 from envtool.core import conventions
 from envtool.core._shared.arrays import as_rows, gather_rows
+from envtool.core._shared.parallel import worker_count
 
 #: option names, checked at run time (the CLI passes plain strings)
 Filter = str  # "nearest", "bilinear" or "bicubic"
@@ -58,10 +59,17 @@ __all__ = [
 
 FILTERS: tuple[str, ...] = ("nearest", "bilinear", "bicubic")
 
-#: points per inner chunk: bounds the temporaries to a few MiB, and keeps each
-#: numpy operation long enough that two threads do not queue for the GIL
-#: between operations (8192 points ran faster on one thread, slower on two)
+#: points per inner chunk where several threads may share the lookups: bounds
+#: the temporaries to a few MiB, and keeps each numpy operation long enough that
+#: the threads do not queue for the GIL between operations
 CHUNK = 1 << 16
+#: points per inner chunk where one thread does them all (ENVTOOL_THREADS=1, as
+#: in a batch's processes): the temporaries stay in the core's L2 cache
+CHUNK_ONE_THREAD = 1 << 13
+
+
+def _chunk() -> int:
+    return CHUNK_ONE_THREAD if worker_count() == 1 else CHUNK
 
 
 def _wrap_rows(yi: np.ndarray, xi: np.ndarray, height: int, width: int, boundary: str):
@@ -216,8 +224,9 @@ def sample_pixels(
     xs = x_rows.reshape(-1)
     ys = np.broadcast_to(y, shape).reshape(-1)
     res = out.reshape(-1, channels)
-    for start in range(0, xs.shape[0], CHUNK):
-        sl = slice(start, start + CHUNK)
+    chunk = _chunk()
+    for start in range(0, xs.shape[0], chunk):
+        sl = slice(start, start + chunk)
         res[sl] = _sample_chunk(texels, height, width, xs[sl], ys[sl], filter, boundary)
     return out
 
@@ -245,7 +254,7 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
         left, right = np.mod(xi, width), np.mod(xi + 1, width)
     else:
         left, right = np.clip(xi, 0, width - 1), np.clip(xi + 1, 0, width - 1)
-    step = max(1, CHUNK // n)
+    step = max(1, _chunk() // n)
     for r0 in range(0, rows, step):
         block = y[r0 : r0 + step]
         y0 = np.floor(block)

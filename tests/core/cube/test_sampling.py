@@ -63,6 +63,24 @@ def test_rows_at_the_same_columns_give_the_general_lookups_to_the_bit(boundary, 
     np.testing.assert_allclose(fast[i, j], top + (bottom - top) * fy, rtol=1e-6)
 
 
+@pytest.mark.parametrize("columns", [False, True])
+def test_one_thread_chunks_give_the_same_bits(monkeypatch, columns):
+    # one thread works in shorter chunks than several (CHUNK_ONE_THREAD): the
+    # lookups are per point, so the chunking must not show in the values
+    image = RNG.standard_normal((64, 128, 3)).astype(np.float32)
+    # (rows past a pole send the column path back to the general one)
+    y = RNG.uniform(0.0, 62.9, (120, 900)) if columns else RNG.uniform(-2.0, 66.0, (120, 900))
+    y = y.astype(np.float32)
+    x = RNG.uniform(-5.0, 140.0, 900 if columns else (120, 900)).astype(np.float32)
+    assert y.size > S.CHUNK > S.CHUNK_ONE_THREAD
+    results = []
+    for threads in ("1", "2"):
+        monkeypatch.setenv("ENVTOOL_THREADS", threads)
+        monkeypatch.setattr("os.sched_getaffinity", lambda pid: {0, 1}, raising=False)
+        results.append(S.sample_pixels(image, x, y, filter="bilinear", boundary="latlong"))
+    np.testing.assert_array_equal(results[0].view(np.uint32), results[1].view(np.uint32))
+
+
 def test_gpu_padding_reads_adjacent_edge_texels_and_averages_corners():
     n = 5
     faces = RNG.random((6, n, n, 2)).astype(np.float32)
