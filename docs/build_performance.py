@@ -75,17 +75,18 @@ UTC): 0.10-0.12 s of start-up before the command runs (Python, numpy 0.07-0.10
 s, click, OpenImageIO) and 0.04 s more before the file is open (the command's
 modules); the RGBE decode, 0.15 s on a core of its own, 0.21-0.29 s while the
 resampling threads share the cores with it; the bilinear lookups run behind the
-decode and end 0.1-0.25 s after it (0.16-0.29 s of CPU on one thread for the
-six faces, 0.32-0.40 s before today's changes to the samplers); then 0.12-0.16
+decode and end 0.1-0.25 s after it (the six faces alone, in one process:
+0.201 s on one thread and 0.182 s on two, against 0.310 s and 0.190 s before
+today's changes to the samplers, medians of 5 at 11:58); then 0.12-0.16
 s writing the six RGBE faces on two threads beside the 0.06 s seam check. The
 interpreter's teardown after the command, 35-60 ms, is gone (the process ends
 with `os._exit` once its exit handlers have run). Start-up plus decode already
 take 0.25-0.3 s; the rest of the work is about 0.5 s of CPU on two cores, so
-0.41 s would need compiled lookups and encoders, not more numpy. Two things
-measured and left out: giving the decoder a core to itself until it is done
-(30 alternating runs each: 0.693 s against 0.671 s without, no gain), and
-inner chunks of 8192 points (faster on one thread, slower on two: the threads
-then queue for the GIL between short numpy operations).
+0.41 s would need compiled lookups and encoders, not more numpy. Measured
+and left out: giving the decoder a core to itself until it is done (30
+alternating runs each: 0.693 s against 0.671 s without, no gain). Inner chunks
+of 8192 points are used only where one thread does all the lookups: on two
+threads the threads then queue for the GIL between short numpy operations.
 
 **`check --jobs 2` on 64 small assets**: 1.49-1.78 x `--jobs 1` in three runs
 (1.45-1.49 x this morning). The fork server of `--jobs 2` no longer tears its
