@@ -29,7 +29,7 @@ on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
 section below it. On 2026-12-16 the sections *Whole processes*, *Lat-long to
 cube*, *`envtool check`* and *`envtool preview`* were rerun between 11:36 and
-11:45 UTC, with nothing else running but in a slow spell of the virtual machine:
+12:00 UTC, with nothing else running but in a slow spell of the virtual machine:
 py360convert's own script, measured in the same runs, took 2.0-3.2 s against
 1.65-1.77 s at 10:14, so their absolute figures sit above the morning's and the
 ratios to tools measured beside them are what compares. The other sections are
@@ -45,22 +45,22 @@ Compute timings are best of 3 in one process.
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.210 s vs 1.347 s = 0.16 x (11:37, slow spell; 0.19 x at 10:18) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
 | convert | whole process 4096x2048 -> 1024 under 600 MiB | 293 MiB (cmft's workload, *Whole processes* below) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | medians of 5: 0.70 s (1.21 s CPU) at 11:38, 0.81 s (1.33 s CPU) at 11:43, single runs 0.57-1.07 s; `bench_convert` at 11:37: 0.76 s, 0.68 s with `--no-check`; 292-293 MiB; 0.52-0.67 s at 10:14-10:21 | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 1.05 s vs 2.63 s = 0.40 x, 1.08 s vs 2.35 s = 0.46 x, 1.08 s vs 2.75 s = 0.39 x (11:37-11:43) | PASS |
-| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.49 s, 2.66 s (medians of 5), 444 MiB (11:38-11:43) | PASS |
-| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7) | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | medians of 5: 0.70 s (1.21 s CPU) at 11:38, 0.81 s (1.33 s CPU) at 11:43, 0.67 s (1.13 s CPU) at 11:57, single runs 0.57-1.07 s; `bench_convert` at 11:37: 0.76 s, 0.68 s with `--no-check`; 292-293 MiB; 0.52-0.67 s at 10:14-10:21 | FAIL (time) |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 1.05 s vs 2.63 s = 0.40 x, 1.08 s vs 2.35 s = 0.46 x, 1.08 s vs 2.75 s = 0.39 x, 0.90 s vs 2.21 s = 0.41 x (11:37-11:58) | PASS |
+| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.49 s, 2.66 s, 2.86 s (medians of 5), 443-444 MiB (11:38-11:58) | PASS |
+| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.04 s above (medians of 7) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.23 s; sobel 0.27, scharr 0.28, prewitt 0.27 s (10:23, load 1.2) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 365 MiB (float EXR) and 197 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
-| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.25 s, 1.27 s (11:38-11:43), 179 MiB; 0.87-1.00 s at 10:14-10:24 | PASS |
+| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.25 s, 1.27 s, 1.05 s (11:38-11:57), 179 MiB; 0.87-1.00 s at 10:14-10:24 | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB (2026-12-13) | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 1.3 s (2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.90 s vs 2.71 s = 0.70 x (425 vs 367 MiB; 10:25, load 1.1) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.050-0.059 s (11:42) | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.27 s | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 2.36 s, 2.07 s, 2.55 s (medians, 11:38-11:43), 494 MiB | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 2.36 s, 2.07 s, 2.55 s, 2.43 s (medians, 11:38-11:59), 494 MiB | PASS |
 | preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.57x, cube --against 1.29x, tangents of a 20k-triangle OBJ 1.95x (1.83x at 10:17), panel.gltf 1.59x, normals 512 1.73x, Metal08 1.91x, ibl 1.06x (medians of 3, 11:42) | PASS |
-| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.53 s, 1.44 s, 1.46 s, 332-333 MiB (three runs, 11:38-11:44) | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.56 x (11:39), 1.78 x (`bench_check`, 11:40), 1.49 x (11:44); the shared assets: 1.73 x, 1.71 x, 1.57 x | FAIL on the 64 small assets in two runs of three; the shared assets pass in two of three |
+| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.53 s, 1.44 s, 1.46 s, 1.34 s, 1.59 s, 332-333 MiB (five runs, 11:38-12:00) | PASS |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.56 x (11:39), 1.78 x (`bench_check`, 11:40), 1.49 x (11:44), 1.60 x (11:58), 1.49 x (`bench_check`, 11:59); the shared assets: 1.73 x, 1.71 x, 1.57 x, 1.61 x, 1.79 x | FAIL on the 64 small assets in three runs of five (median 1.56 x); the shared assets pass in four of five |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.38 s vs 4.08 s = 0.34 x (CPU 0.21 x); 0.67 % vs 2.54 % mean error (10:25) | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
@@ -88,8 +88,8 @@ alternating runs each: 0.693 s against 0.671 s without, no gain). Inner chunks
 of 8192 points are used only where one thread does all the lookups: on two
 threads the threads then queue for the GIL between short numpy operations.
 
-**`check --jobs 2` on 64 small assets**: 1.49-1.78 x `--jobs 1` in three runs
-(1.45-1.49 x this morning). The fork server of `--jobs 2` no longer tears its
+**`check --jobs 2` on 64 small assets**: 1.49-1.78 x `--jobs 1` in five runs,
+median 1.56 x (1.45-1.49 x this morning). The fork server of `--jobs 2` no longer tears its
 interpreter down after the command (it held the command's output open 30-40 ms
 longer), and the command does not either. What is left is structural:
 `--jobs 1` already runs part of its work on the second core (its CPU seconds
