@@ -243,6 +243,22 @@ def test_nonfinite_pixels_refused_with_a_count_or_fixed(tmp_path):
     assert np.isfinite(read(tmp_path / "out_px.exr")).all()
 
 
+def test_texels_near_the_float32_range_convert_to_finite_faces_without_warnings(tmp_path):
+    # 3e38 beside -3e38 (legal float EXR values): a float32 blend of the two
+    # overflows; the faces must still be finite, pass the seam check, and
+    # the process print no numpy warning
+    pixels = np.ones((64, 128, 3), np.float32)
+    pixels[30:34, 60:64] = 3e38
+    pixels[30:34, 64:68] = -3e38
+    img = write(tmp_path / "huge.exr", pixels)
+    r = run("convert", img, "-o", tmp_path / "out_{face}.exr", "--float", "float", "--size", "128")
+    assert r.exit_code == 0, r.output
+    assert "Warning" not in r.stderr and "overflow" not in r.stderr
+    faces = [read(tmp_path / f"out_{f}.exr") for f in C.FACE_TOKENS]
+    assert all(np.isfinite(f).all() for f in faces)
+    assert max(float(np.abs(f).max()) for f in faces) <= 3e38 * (1 + 1e-6)
+
+
 def test_output_equal_to_input(tmp_path):
     img = write(tmp_path / "ll.exr", np.ones((8, 16, 3)))
     before = sha(img)

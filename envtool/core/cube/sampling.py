@@ -128,13 +128,18 @@ def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
     return w0, w1, w2, w3
 
 
-def _sample_chunk(texels, height, width, x, y, filter, boundary):
+def _sample_chunk(texels, height, width, x, y, filter, boundary, precision=np.float32):
     """Lookups at the points ``(x, y)`` of one chunk.
 
     ``texels`` is the image's ``(H W, C)`` pixels as
-    :func:`envtool.core._shared.arrays.as_rows`.
+    :func:`envtool.core._shared.arrays.as_rows`. ``precision``: the type the
+    taps are blended in (float64 where float32 overflowed, see ``sample_pixels``).
     """
     channels = texels.itemsize // 4
+
+    def taps(index):
+        return gather_rows(texels, index, (channels,)).astype(precision, copy=False)
+
     if filter == "nearest":
         xi = np.floor(x + 0.5).astype(np.intp)
         yi = np.floor(y + 0.5).astype(np.intp)
@@ -143,19 +148,19 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary):
     y0 = np.floor(y)
     # the fractions repeated per channel: the lerps below then run over whole
     # contiguous blocks instead of broadcasting over rows of ``channels`` items
-    fx = _per_channel((x - x0).astype(np.float32, copy=False), channels)
-    fy = _per_channel((y - y0).astype(np.float32, copy=False), channels)
+    fx = _per_channel((x - x0).astype(precision, copy=False), channels)
+    fy = _per_channel((y - y0).astype(precision, copy=False), channels)
     xi = x0.astype(np.intp)
     yi = y0.astype(np.intp)
     if filter == "bilinear":
         i00, i01, i10, i11 = _bilinear_taps(yi, xi, height, width, boundary)
-        top = gather_rows(texels, i00, (channels,))
-        b = gather_rows(texels, i01, (channels,))
+        top = taps(i00)
+        b = taps(i01)
         b -= top
         b *= fx
         top += b
-        bot = gather_rows(texels, i10, (channels,))
-        d = gather_rows(texels, i11, (channels,))
+        bot = taps(i10)
+        d = taps(i11)
         d -= bot
         d *= fx
         bot += d
@@ -166,12 +171,12 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary):
     if filter == "bicubic":
         wx = _catmull_rom(fx)
         wy = _catmull_rom(fy)
-        out = np.zeros((x.shape[0], channels), np.float32)
+        out = np.zeros((x.shape[0], channels), precision)
         for a in range(4):
             row = np.zeros_like(out)
             for b in range(4):
                 idx = _wrap_rows(yi + (a - 1), xi + (b - 1), height, width, boundary)
-                row += gather_rows(texels, idx, (channels,)) * wx[b]
+                row += taps(idx) * wx[b]
             out += row * wy[a]
         return out
     from envtool.errors import ParameterError
@@ -217,21 +222,55 @@ def sample_pixels(
     if out is None:
         out = np.empty(shape + (channels,), np.float32)
     x_rows = np.broadcast_to(x, shape)
-    if filter == "bilinear" and len(shape) == 2 and x_rows.strides[0] == 0:
-        # every row looks up the same columns (a cube's side face in a lat-long map)
-        if _bilinear_by_columns(texels, height, width, x_rows[0], y, boundary, out):
-            return out
-    xs = x_rows.reshape(-1)
-    ys = np.broadcast_to(y, shape).reshape(-1)
-    res = out.reshape(-1, channels)
-    chunk = _chunk()
-    for start in range(0, xs.shape[0], chunk):
-        sl = slice(start, start + chunk)
-        res[sl] = _sample_chunk(texels, height, width, xs[sl], ys[sl], filter, boundary)
+    overflow = _Overflow()
+    # a blend of finite texels near the float32 range (3e38 beside -3e38, say)
+    # can overflow in float32: numpy reports it to ``overflow``, and that
+    # chunk is blended again in float64 and saturated to the float32 range
+    with np.errstate(over="call", invalid="call", call=overflow):
+        if filter == "bilinear" and len(shape) == 2 and x_rows.strides[0] == 0:
+            # every row looks up the same columns (a cube's side face in a lat-long map)
+            if _bilinear_by_columns(texels, height, width, x_rows[0], y, boundary, out, overflow):
+                return out
+        xs = x_rows.reshape(-1)
+        ys = np.broadcast_to(y, shape).reshape(-1)
+        res = out.reshape(-1, channels)
+        chunk = _chunk()
+        for start in range(0, xs.shape[0], chunk):
+            sl = slice(start, start + chunk)
+            overflow.seen = False
+            res[sl] = _sample_chunk(texels, height, width, xs[sl], ys[sl], filter, boundary)
+            if overflow.seen:
+                res[sl] = _exactly(texels, height, width, xs[sl], ys[sl], filter, boundary)
     return out
 
 
-def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
+class _Overflow:
+    """numpy's floating-point error callback: notes that an operation overflowed."""
+
+    def __init__(self):
+        self.seen = False
+
+    def __call__(self, kind: str, flag: int) -> None:
+        self.seen = True
+
+
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _exactly(texels, height, width, x, y, filter, boundary) -> np.ndarray:
+    """The chunk's lookups blended in float64, saturated to the float32 range.
+
+    A finite blend beyond float32 (bicubic overshoot next to 3e38) becomes
+    +-3.4e38, as an exposure saturates; NaN and infinity from non-finite
+    texels stay what they are.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        exact = _sample_chunk(texels, height, width, x, y, filter, boundary, np.float64)
+        saturated = np.clip(exact, -_FLOAT32_MAX, _FLOAT32_MAX)
+        return np.where(np.isfinite(exact), saturated, exact).astype(np.float32)
+
+
+def _bilinear_by_columns(texels, height, width, x, y, boundary, out, overflow) -> bool:
     """Bilinear lookups at ``(x[j], y[i, j])``: every row at the same columns.
 
     The column taps and fractions are worked out once for all rows, so a
@@ -239,7 +278,8 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
     of :func:`_sample_chunk`, in the same order, so the values are the same to
     the bit. Returns False, having written nothing, where a tap row leaves a
     lat-long map across a pole (the general path turns those taps by half a
-    revolution).
+    revolution). A chunk of rows whose blend overflowed (``overflow.seen``)
+    is done again by :func:`_exactly`.
     """
     rows, n = out.shape[:2]
     channels = texels.itemsize // 4
@@ -256,6 +296,7 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
         left, right = np.clip(xi, 0, width - 1), np.clip(xi + 1, 0, width - 1)
     step = max(1, _chunk() // n)
     for r0 in range(0, rows, step):
+        overflow.seen = False
         block = y[r0 : r0 + step]
         y0 = np.floor(block)
         fy = _per_channel((block - y0).astype(np.float32, copy=False).reshape(-1), channels)
@@ -281,6 +322,10 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out) -> bool:
         bot -= top
         bot *= fy
         np.add(top, bot, out=out[r0 : r0 + step])
+        if overflow.seen:
+            xs = np.broadcast_to(x, block.shape).reshape(-1)
+            exact = _exactly(texels, height, width, xs, block.reshape(-1), "bilinear", boundary)
+            out[r0 : r0 + step] = exact.reshape(shape)
     return True
 
 

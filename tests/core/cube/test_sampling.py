@@ -1,5 +1,7 @@
 """Samplers: pixel lookups, lat-long boundaries, seamless cube lookups."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -79,6 +81,37 @@ def test_one_thread_chunks_give_the_same_bits(monkeypatch, columns):
         monkeypatch.setattr("os.sched_getaffinity", lambda pid: {0, 1}, raising=False)
         results.append(S.sample_pixels(image, x, y, filter="bilinear", boundary="latlong"))
     np.testing.assert_array_equal(results[0].view(np.uint32), results[1].view(np.uint32))
+
+
+@pytest.mark.parametrize("columns", [False, True])
+def test_blends_of_texels_near_the_float32_range_stay_finite(columns):
+    # 3e38 beside -3e38: b - a overflows float32; those chunks are blended
+    # again in float64, silently, and come out as the exact lerp
+    big = np.float32(3e38)
+    image = np.ones((6, 8, 1), np.float32)
+    image[2:4, 3] = big
+    image[2:4, 4] = -big
+    y = np.full((3, 5), 2.5, np.float32)
+    x = np.float32([3.0, 3.25, 3.5, 3.9, 6.0])
+    xs = x if columns else np.ascontiguousarray(np.broadcast_to(x, y.shape))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "overflow encountered" on stderr
+        out = S.sample_pixels(image, xs, y, filter="bilinear", boundary="latlong")[..., 0]
+    expected = 3e38 + (-6e38) * (x.astype(np.float64) - 3.0)
+    expected[-1] = 1.0
+    np.testing.assert_allclose(out, np.broadcast_to(expected, y.shape), rtol=1e-6)
+
+
+def test_a_bicubic_overshoot_beyond_float32_saturates_and_non_finite_texels_stay():
+    big = np.float32(3.3e38)
+    image = np.zeros((8, 8, 1), np.float32)
+    image[:, 4:] = big  # Catmull-Rom rings above the step: beyond float32
+    image[0, 0] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = S.sample_pixels(image, [4.25, 0.0], [4.0, 0.0], filter="bicubic")[:, 0]
+    assert out[0] == np.finfo(np.float32).max  # 1.07 x 3.3e38 in float64, saturated
+    assert np.isnan(out[1])  # a NaN texel is still NaN
 
 
 def test_gpu_padding_reads_adjacent_edge_texels_and_averages_corners():
