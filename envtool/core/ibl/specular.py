@@ -271,14 +271,17 @@ def _fis_level(
     omega_sample = 1.0 / (h.shape[0] * pdf_l)
     lods = np.maximum(0.5 * np.log2(omega_sample / omega_texel) + settings.lod_bias, 0.0)
     t, b = _frames(dirs)
+    # the weights normalised first: the sum is then a convex combination of
+    # the lookups, which cannot overflow float32 however bright they are
+    weights = (nol / nol.sum()).astype(np.float32)
     acc = np.zeros((dirs.shape[0], chain.channels), np.float32)
     for k in range(count):
         a = np.float32(2.0 * h[k, 2] * h[k, 0])
         c = np.float32(2.0 * h[k, 2] * h[k, 1])
         e = np.float32(nol[k])
         ldir = t * a + b * c + dirs * e
-        acc += np.float32(nol[k]) * chain.lookup_lod(ldir, lods[k])
-    return acc / np.float32(nol.sum())
+        acc += weights[k] * chain.lookup_lod(ldir, lods[k])
+    return acc
 
 
 def prefilter_specular(
@@ -331,11 +334,29 @@ def prefilter_specular(
                 f"quality reference at {n}x{n} needs {work:.2g} weight evaluations (the limit is "
                 f"{REFERENCE_MAX_WORK:.0e}); use a smaller --size or quality high"
             )
+    # radiance near the float32 range (3e38 is a legal EXR value) can overflow
+    # the float32 sums of a level: those texels saturate, silently, as an
+    # exposure does (_saturate)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _prefilter_levels(faces, quality, settings, sizes, progress)
+
+
+def _saturate(values: np.ndarray) -> np.ndarray:
+    """``values`` with +-inf replaced by +-3.4e38, in place (float32)."""
+    return np.nan_to_num(values, copy=False, nan=np.nan, posinf=_FLOAT32_MAX, neginf=-_FLOAT32_MAX)
+
+
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _prefilter_levels(faces, quality, settings, sizes, progress) -> list[np.ndarray]:
+    n, count = sizes[0], len(sizes)
     if quality == "reference":
         background, peak_dirs, peak_energy = faces, np.zeros((0, 3), np.float32), None
     else:
         background, peak_dirs, peak_energy = split_peaks(faces)
-    chain_levels = area_mip_chain(background)
+    chain_levels = area_mip_chain(background)  # level 0 may be the caller's array: kept
+    chain_levels[1:] = [_saturate(level) for level in chain_levels[1:]]
     chain = None
     rough = level_roughness(count)
     result = [faces.copy()]
@@ -351,7 +372,7 @@ def prefilter_specular(
             level = _fis_level(chain, dirs, alpha, settings)
         if peak_dirs.shape[0]:
             level += _peaks_level(dirs, peak_dirs, peak_energy, alpha)
-        result.append(level.reshape(6, sizes[i], sizes[i], -1))
+        result.append(_saturate(level).reshape(6, sizes[i], sizes[i], -1))
         if progress is not None:
             progress(i / max(count - 1, 1))
     return result

@@ -1,5 +1,7 @@
 """GGX prefiltering against analytic answers (Funk-Hecke), constancy, energy, seams and suns."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -90,6 +92,22 @@ def test_a_sun_of_1e5_leaves_no_fireflies():
         assert ratio.max() < 1.5, (i, ratio.max())
         if rough[i] >= 0.5:
             assert _relative_rmse(levels[i], truth) < 0.05, i
+
+
+@pytest.mark.parametrize("quality", S.QUALITIES)
+def test_radiance_near_the_float32_range_prefilters_to_finite_levels(quality):
+    # 3e38 texels (legal float EXR values): float32 sums of weighted texels
+    # overflowed to inf; the levels must stay finite (a sum beyond float32
+    # saturates at 3.4e38), the texels far from the patch untouched
+    env = np.full((6, 16, 16, 3), 1.0, np.float32)
+    env[4, 4:12, 4:12] = 3e38
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "overflow encountered" either
+        levels = S.prefilter_specular(env, quality=quality)
+    for level in levels:
+        assert np.isfinite(level).all()
+    assert levels[-1].max() > 1e36  # the bright patch still dominates the roughest level
+    np.testing.assert_allclose(levels[1][5, 4], 1.0, rtol=1e-3)  # -Z, opposite +Z's patch
 
 
 def test_area_mips_keep_the_energy_and_the_chain_ends_at_one_texel():
