@@ -29,7 +29,7 @@ on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
 section below it. On 2026-12-16 the sections *Whole processes*, *Lat-long to
 cube*, *`envtool check`* and *`envtool preview`* were rerun between 11:36 and
-12:00 UTC, with nothing else running but in a slow spell of the virtual machine:
+12:00 UTC, *`envtool ibl`* at 12:18, with nothing else running but in a slow spell of the virtual machine:
 py360convert's own script, measured in the same runs, took 2.0-3.2 s against
 1.65-1.77 s at 10:14, so their absolute figures sit above the morning's and the
 ratios to tools measured beside them are what compares. The other sections are
@@ -61,7 +61,7 @@ Compute timings are best of 3 in one process.
 | preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.57x, cube --against 1.29x, tangents of a 20k-triangle OBJ 1.95x (1.83x at 10:17), panel.gltf 1.59x, normals 512 1.73x, Metal08 1.91x, ibl 1.06x (medians of 3, 11:42) | PASS |
 | check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.53 s, 1.44 s, 1.46 s, 1.34 s, 1.59 s, 332-333 MiB (five runs, 11:38-12:00) | PASS |
 | check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.56 x (11:39), 1.78 x (`bench_check`, 11:40), 1.49 x (11:44), 1.60 x (11:58), 1.49 x (`bench_check`, 11:59); the shared assets: 1.73 x, 1.71 x, 1.57 x, 1.61 x, 1.79 x | FAIL on the 64 small assets in three runs of five (median 1.56 x); the shared assets pass in four of five |
-| ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.38 s vs 4.08 s = 0.34 x (CPU 0.21 x); 0.67 % vs 2.54 % mean error (10:25) | PASS |
+| ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.97 s vs 4.73 s = 0.42 x (CPU 0.26 x) at 12:18, 1.38 s vs 4.08 s = 0.34 x at 10:25; 0.67 % vs 2.54 % mean error, unchanged by the overflow fix (alternating runs of `ibl` on the sample against the morning's code: 1.75 s vs 1.70 s, medians of 6) | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 The whole-process targets of issue 14 are measured together by
