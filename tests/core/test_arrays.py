@@ -1,10 +1,12 @@
 """``envtool.core._shared.arrays``: row gathers against numpy's fancy indexing, the median
-against ``np.median``."""
+against ``np.median``, the non-finite count."""
+
+import warnings
 
 import numpy as np
 import pytest
 
-from envtool.core._shared.arrays import as_rows, gather_rows, median
+from envtool.core._shared.arrays import as_rows, count_nonfinite, gather_rows, median
 
 
 @pytest.mark.parametrize("row_shape", [(), (1,), (3,), (4,), (4, 3)])
@@ -41,3 +43,10 @@ def test_median_is_numpys(shape, dtype):
 
 def test_the_median_of_nothing_is_nan():
     assert np.isnan(median(np.zeros(0, np.float32)))
+
+
+def test_counting_infinities_of_both_signs_warns_of_nothing():
+    values = np.array([1.0, np.inf, -np.inf, np.nan], np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert count_nonfinite(values) == 3

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 
 from click.testing import CliRunner
@@ -30,8 +31,19 @@ def snapshot(folder: Path) -> dict[str, str]:
 
 
 def run(args: list[str], folder: Path):
-    """Run ``envtool ARGS`` in-process; return the click result."""
-    return CliRunner().invoke(cli, [str(a) for a in args], prog_name="envtool")
+    """Run ``envtool ARGS`` in-process; return the click result.
+
+    ``result.warnings`` lists the Python warnings the run emitted (numpy's
+    "overflow encountered", say): in a real process each is more lines on
+    stderr, so the promise allows none.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = CliRunner().invoke(cli, [str(a) for a in args], prog_name="envtool")
+    result.warnings = [
+        f"{w.category.__name__}: {w.message} ({w.filename}:{w.lineno})" for w in caught
+    ]
+    return result
 
 
 #: the one stderr line of a refusal; ``check`` reports assets that fail as a verdict
@@ -52,6 +64,7 @@ def assert_refused(args: list[str], folder: Path, *, codes=(1, 2), needle: str |
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(PREFIXES), (args, lines)
     assert "Traceback" not in result.output
+    assert not result.warnings, (args, result.warnings)
     if needle is not None:
         assert needle.lower() in lines[0].lower(), (args, lines[0])
     after = snapshot(folder)
@@ -67,6 +80,7 @@ def assert_ok_or_refused(args: list[str], folder: Path):
         raise AssertionError(f"traceback for {args}") from result.exception
     after = snapshot(folder)
     assert not [p for p in after if ".tmp-" in p], (args, after)
+    assert not result.warnings, (args, result.warnings)
     if result.exit_code == 0:
         for path, digest in before.items():
             assert after.get(path) == digest, (args, path)

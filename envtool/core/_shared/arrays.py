@@ -39,9 +39,11 @@ def count_nonfinite(values) -> int:
     a = np.asarray(values)
     if not np.issubdtype(a.dtype, np.floating):
         return 0
-    # one float64 sum is finite exactly when every sample is (no float32 sum overflows it)
-    if np.isfinite(a.sum(dtype=np.float64)):
-        return 0
+    # one float64 sum is finite exactly when every sample is (no float32 sum overflows
+    # it); +inf beside -inf makes it NaN, which numpy would warn about
+    with np.errstate(invalid="ignore"):
+        if np.isfinite(a.sum(dtype=np.float64)):
+            return 0
     return int(a.size - np.count_nonzero(np.isfinite(a)))
 
 

@@ -312,7 +312,8 @@ def _build(document, corners, v, vt, vn, material_names, materials) -> None:
         vertex = mine[first]
         faces = ids.reshape(-1, 3)
         p = positions[vertex[:, 0]]
-        local = (p - origin).astype(np.float32)
+        with np.errstate(over="ignore"):  # beyond float32 becomes inf: refused by the checks
+            local = (p - origin).astype(np.float32)
         attributes = {"POSITION": add_accessor(document, local, target=34962, bounds=True)}
         smooth = angle_weighted_normals(p, faces)
         n = normals[np.maximum(vertex[:, 2], 0)] if len(normals) else smooth
