@@ -84,7 +84,10 @@ with `os._exit` once its exit handlers have run). Start-up plus decode already
 take 0.25-0.3 s; the rest of the work is about 0.5 s of CPU on two cores, so
 0.41 s would need compiled lookups and encoders, not more numpy. Measured
 and left out: giving the decoder a core to itself until it is done (30
-alternating runs each: 0.693 s against 0.671 s without, no gain). Inner chunks
+alternating runs each: 0.693 s against 0.671 s without, no gain), and writing
+each face on a thread as soon as its last block is done (20 alternating runs:
+0.708 s against 0.632 s without: the writer takes the CPU the decoder and the
+lookups need). Inner chunks
 of 8192 points are used only where one thread does all the lookups: on two
 threads the threads then queue for the GIL between short numpy operations.
 
