@@ -6,7 +6,7 @@ import contextlib
 
 import numpy as np
 
-from envtool.core._shared.arrays import count_nonfinite, fix_nonfinite
+from envtool.core._shared.arrays import FLOAT32_MAX, count_nonfinite, fix_nonfinite
 from envtool.core.cube import projections
 from envtool.errors import InvalidInputError, ParameterError
 from envtool.pipelines import _convert_plan as plan
@@ -14,7 +14,6 @@ from envtool.pipelines._convert_plan import CUBE_LAYOUTS
 
 #: pixels toned per block (bounds the temporaries whatever the output size)
 _TONE_BLOCK = 1 << 18
-_FLOAT32_MAX = np.finfo(np.float32).max
 #: output extensions that keep 16 bits from a 16-bit integer input
 _SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
@@ -319,7 +318,7 @@ def _tone_blocks(result: np.ndarray, alpha, exposure: float, curve, *, measure: 
         if exposure:
             values = values * scale
             # an exposure never makes a finite texel infinite: it saturates at the float32 range
-            np.clip(values, -_FLOAT32_MAX, _FLOAT32_MAX, out=values)
+            np.clip(values, -FLOAT32_MAX, FLOAT32_MAX, out=values)
         if measure:
             above += int(np.count_nonzero((values > 1).any(axis=1)))
             if curve is not None:

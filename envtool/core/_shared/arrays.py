@@ -4,7 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["unit_vectors", "count_nonfinite", "fix_nonfinite", "median", "as_rows", "gather_rows"]
+__all__ = [
+    "FLOAT32_MAX",
+    "unit_vectors",
+    "count_nonfinite",
+    "fix_nonfinite",
+    "saturate",
+    "median",
+    "as_rows",
+    "gather_rows",
+]
+
+#: the largest finite float32, where results beyond float32 saturate (+-3.4e38)
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def unit_vectors(v) -> np.ndarray:
@@ -79,6 +91,11 @@ def fix_nonfinite(values) -> np.ndarray:
         plane[np.isneginf(plane)] = good.min()
         plane[np.isnan(plane)] = good.astype(np.float64).mean()
     return out
+
+
+def saturate(values: np.ndarray) -> np.ndarray:
+    """``values`` with +-inf replaced by +-``FLOAT32_MAX``, in place; NaN stays NaN."""
+    return np.nan_to_num(values, copy=False, nan=np.nan, posinf=FLOAT32_MAX, neginf=-FLOAT32_MAX)
 
 
 def median(values: np.ndarray) -> float:

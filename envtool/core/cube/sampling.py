@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from envtool.core import conventions
-from envtool.core._shared.arrays import as_rows, gather_rows
+from envtool.core._shared.arrays import FLOAT32_MAX, as_rows, gather_rows
 from envtool.core._shared.parallel import worker_count
 
 #: option names, checked at run time (the CLI passes plain strings)
@@ -254,9 +254,6 @@ class _Overflow:
         self.seen = True
 
 
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
-
-
 def _exactly(texels, height, width, x, y, filter, boundary) -> np.ndarray:
     """The chunk's lookups blended in float64, saturated to the float32 range.
 
@@ -266,7 +263,7 @@ def _exactly(texels, height, width, x, y, filter, boundary) -> np.ndarray:
     """
     with np.errstate(over="ignore", invalid="ignore"):
         exact = _sample_chunk(texels, height, width, x, y, filter, boundary, np.float64)
-        saturated = np.clip(exact, -_FLOAT32_MAX, _FLOAT32_MAX)
+        saturated = np.clip(exact, -FLOAT32_MAX, FLOAT32_MAX)
         return np.where(np.isfinite(exact), saturated, exact).astype(np.float32)
 
 

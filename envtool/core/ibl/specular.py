@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from envtool.core import conventions
+from envtool.core._shared.arrays import saturate
 from envtool.core.ibl import ggx
 from envtool.core.ibl.chain import CubeChain, area_mip_chain
 from envtool.errors import ParameterError
@@ -336,17 +337,9 @@ def prefilter_specular(
             )
     # radiance near the float32 range (3e38 is a legal EXR value) can overflow
     # the float32 sums of a level: those texels saturate, silently, as an
-    # exposure does (_saturate)
+    # exposure does (``arrays.saturate``)
     with np.errstate(over="ignore", invalid="ignore"):
         return _prefilter_levels(faces, quality, settings, sizes, progress)
-
-
-def _saturate(values: np.ndarray) -> np.ndarray:
-    """``values`` with +-inf replaced by +-3.4e38, in place (float32)."""
-    return np.nan_to_num(values, copy=False, nan=np.nan, posinf=_FLOAT32_MAX, neginf=-_FLOAT32_MAX)
-
-
-_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def _prefilter_levels(faces, quality, settings, sizes, progress) -> list[np.ndarray]:
@@ -356,7 +349,7 @@ def _prefilter_levels(faces, quality, settings, sizes, progress) -> list[np.ndar
     else:
         background, peak_dirs, peak_energy = split_peaks(faces)
     chain_levels = area_mip_chain(background)  # level 0 may be the caller's array: kept
-    chain_levels[1:] = [_saturate(level) for level in chain_levels[1:]]
+    chain_levels[1:] = [saturate(level) for level in chain_levels[1:]]
     chain = None
     rough = level_roughness(count)
     result = [faces.copy()]
@@ -372,7 +365,7 @@ def _prefilter_levels(faces, quality, settings, sizes, progress) -> list[np.ndar
             level = _fis_level(chain, dirs, alpha, settings)
         if peak_dirs.shape[0]:
             level += _peaks_level(dirs, peak_dirs, peak_energy, alpha)
-        result.append(_saturate(level).reshape(6, sizes[i], sizes[i], -1))
+        result.append(saturate(level).reshape(6, sizes[i], sizes[i], -1))
         if progress is not None:
             progress(i / max(count - 1, 1))
     return result
