@@ -6,7 +6,14 @@ import warnings
 import numpy as np
 import pytest
 
-from envtool.core._shared.arrays import as_rows, count_nonfinite, gather_rows, median
+from envtool.core._shared.arrays import (
+    FLOAT32_MAX,
+    as_rows,
+    count_nonfinite,
+    gather_rows,
+    median,
+    saturate,
+)
 
 
 @pytest.mark.parametrize("row_shape", [(), (1,), (3,), (4,), (4, 3)])
@@ -50,3 +57,11 @@ def test_counting_infinities_of_both_signs_warns_of_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert count_nonfinite(values) == 3
+
+
+def test_saturate_turns_infinities_into_the_float32_extremes_in_place():
+    values = np.array([np.inf, -np.inf, np.nan, 2.5, -3e38], np.float32)
+    same = saturate(values)
+    assert same is values
+    assert values[0] == FLOAT32_MAX == np.finfo(np.float32).max and values[1] == -FLOAT32_MAX
+    assert np.isnan(values[2]) and values[3] == 2.5 and values[4] == np.float32(-3e38)

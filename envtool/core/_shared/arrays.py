@@ -1,4 +1,5 @@
-"""Array helpers every domain uses: unit vectors, the one non-finite policy, row gathers."""
+"""Array helpers every domain uses: unit vectors, the one non-finite policy, saturation at
+the float32 range, a median, row gathers."""
 
 from __future__ import annotations
 
