@@ -131,5 +131,5 @@ def as_rows(table: np.ndarray) -> np.ndarray:
 
 
 def gather_rows(rows: np.ndarray, index: np.ndarray, row_shape: tuple[int, ...]) -> np.ndarray:
-    """``table[index]`` for ``rows = as_rows(table)``: float32 ``(len(index), *row_shape)``."""
-    return rows.take(index).view(np.float32).reshape(index.shape[0], *row_shape)
+    """``table[index]`` for ``rows = as_rows(table)``: float32 ``(*index.shape, *row_shape)``."""
+    return rows.take(index).view(np.float32).reshape(*index.shape, *row_shape)

@@ -117,6 +117,24 @@ def _per_channel(weights: np.ndarray, channels: int) -> np.ndarray:
     return np.repeat(weights[:, None], channels, axis=1)
 
 
+def _blend(top, right, bottom, bottom_right, fx, fy, out=None):
+    """The bilinear blend of a point's four taps, computed in its taps' arrays.
+
+    ``top + fy (bottom - top)`` of the two rows' ``left + fx (right - left)``,
+    always in this order, so that every path gives the same bits; written to
+    ``out`` (or ``top``) and returned.
+    """
+    right -= top
+    right *= fx
+    top += right
+    bottom_right -= bottom
+    bottom_right *= fx
+    bottom += bottom_right
+    bottom -= top
+    bottom *= fy
+    return np.add(top, bottom, out=top if out is None else out)
+
+
 def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
     # Keys (1981) cubic convolution, a = -1/2, taps at offsets -1, 0, 1, 2.
     t2 = t * t
@@ -154,20 +172,7 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary, precision=np.fl
     yi = y0.astype(np.intp)
     if filter == "bilinear":
         i00, i01, i10, i11 = _bilinear_taps(yi, xi, height, width, boundary)
-        top = taps(i00)
-        b = taps(i01)
-        b -= top
-        b *= fx
-        top += b
-        bot = taps(i10)
-        d = taps(i11)
-        d -= bot
-        d *= fx
-        bot += d
-        bot -= top
-        bot *= fy
-        top += bot
-        return top
+        return _blend(taps(i00), taps(i01), taps(i10), taps(i11), fx, fy)
     if filter == "bicubic":
         wx = _catmull_rom(fx)
         wy = _catmull_rom(fy)
@@ -305,24 +310,17 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out, overflow) -
         else:
             upper = np.clip(yi, 0, height - 1) * width
             lower = np.clip(yi + 1, 0, height - 1) * width
-        shape = (*block.shape, channels)
-        top = texels.take(upper + left).view(np.float32).reshape(shape)
-        b = texels.take(upper + right).view(np.float32).reshape(shape)
-        b -= top
-        b *= fx
-        top += b
-        bot = texels.take(lower + left).view(np.float32).reshape(shape)
-        d = texels.take(lower + right).view(np.float32).reshape(shape)
-        d -= bot
-        d *= fx
-        bot += d
-        bot -= top
-        bot *= fy
-        np.add(top, bot, out=out[r0 : r0 + step])
+
+        taps = [  # top left, top right, bottom left, bottom right
+            gather_rows(texels, row + col, (channels,))
+            for row in (upper, lower)
+            for col in (left, right)
+        ]
+        _blend(*taps, fx, fy, out=out[r0 : r0 + step])
         if overflow.seen:
             xs = np.broadcast_to(x, block.shape).reshape(-1)
             exact = _exactly(texels, height, width, xs, block.reshape(-1), "bilinear", boundary)
-            out[r0 : r0 + step] = exact.reshape(shape)
+            out[r0 : r0 + step] = exact.reshape(*block.shape, channels)
     return True
 
 
