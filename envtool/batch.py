@@ -10,7 +10,7 @@ worker sees under the same path (an NFS/SMB share, a mounted bucket).
 Results come back in the order of the tasks whatever order they finish in, so
 a report is the same byte for byte however it was computed. Given a ``cost``
 per task, the costliest start first; small tasks are sent in chunks of up to 8
-(at least four chunks per worker), so that one round trip carries several
+(at least eight chunks per worker), so that one round trip carries several
 assets.
 
 Executors
