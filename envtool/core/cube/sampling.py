@@ -117,22 +117,17 @@ def _per_channel(weights: np.ndarray, channels: int) -> np.ndarray:
     return np.repeat(weights[:, None], channels, axis=1)
 
 
-def _blend(top, right, bottom, bottom_right, fx, fy, out=None):
-    """The bilinear blend of a point's four taps, computed in its taps' arrays.
+def _lerp(a, b, t, out=None):
+    """``a + t (b - a)`` computed in ``b`` and written to ``out`` (or ``a``), returned.
 
-    ``top + fy (bottom - top)`` of the two rows' ``left + fx (right - left)``,
-    always in this order, so that every path gives the same bits; written to
-    ``out`` (or ``top``) and returned.
+    The bilinear lookups are three of these (each row's pair across, then the
+    two rows down), in this order in every path, so that every path gives the
+    same bits; a row is blended as soon as its two taps are gathered, while
+    they are still in the cache.
     """
-    right -= top
-    right *= fx
-    top += right
-    bottom_right -= bottom
-    bottom_right *= fx
-    bottom += bottom_right
-    bottom -= top
-    bottom *= fy
-    return np.add(top, bottom, out=top if out is None else out)
+    b -= a
+    b *= t
+    return np.add(a, b, out=a if out is None else out)
 
 
 def _catmull_rom(t: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -172,7 +167,8 @@ def _sample_chunk(texels, height, width, x, y, filter, boundary, precision=np.fl
     yi = y0.astype(np.intp)
     if filter == "bilinear":
         i00, i01, i10, i11 = _bilinear_taps(yi, xi, height, width, boundary)
-        return _blend(taps(i00), taps(i01), taps(i10), taps(i11), fx, fy)
+        top = _lerp(taps(i00), taps(i01), fx)
+        return _lerp(top, _lerp(taps(i10), taps(i11), fx), fy)
     if filter == "bicubic":
         wx = _catmull_rom(fx)
         wy = _catmull_rom(fy)
@@ -296,6 +292,10 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out, overflow) -
         left, right = np.mod(xi, width), np.mod(xi + 1, width)
     else:
         left, right = np.clip(xi, 0, width - 1), np.clip(xi + 1, 0, width - 1)
+
+    def tap(index):
+        return gather_rows(texels, index, (channels,))
+
     step = max(1, _chunk() // n)
     for r0 in range(0, rows, step):
         overflow.seen = False
@@ -310,13 +310,8 @@ def _bilinear_by_columns(texels, height, width, x, y, boundary, out, overflow) -
         else:
             upper = np.clip(yi, 0, height - 1) * width
             lower = np.clip(yi + 1, 0, height - 1) * width
-
-        taps = [  # top left, top right, bottom left, bottom right
-            gather_rows(texels, row + col, (channels,))
-            for row in (upper, lower)
-            for col in (left, right)
-        ]
-        _blend(*taps, fx, fy, out=out[r0 : r0 + step])
+        top = _lerp(tap(upper + left), tap(upper + right), fx)
+        _lerp(top, _lerp(tap(lower + left), tap(lower + right), fx), fy, out=out[r0 : r0 + step])
         if overflow.seen:
             xs = np.broadcast_to(x, block.shape).reshape(-1)
             exact = _exactly(texels, height, width, xs, block.reshape(-1), "bilinear", boundary)
