@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import sys
 
-# the same one OpenBLAS thread the preview command sets for itself
+# the same one OpenBLAS thread every envtool command sets for itself (envtool/_blas.py)
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import functools  # noqa: E402

@@ -37,7 +37,7 @@ import tempfile
 import time
 from pathlib import Path
 
-# the renders are timed here under the one OpenBLAS thread `envtool preview` sets
+# the renders are timed here under the one OpenBLAS thread envtool's commands set
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402

@@ -110,6 +110,17 @@ Medians of 3, glibc's defaults -> these: `check` of the 64 assets 155,000 ->
 the ESO JPEG the same. The price: `convert` of the ESO JPEG (area filter)
 peaks at 444 MiB instead of 382 MiB, the area filter's freed working arrays
 staying in the heap.
+
+**One BLAS thread.** numpy's OpenBLAS starts a thread per core on import, and
+each spins for about 0.1 s of CPU before it sleeps, at start-up and after every
+BLAS call; envtool makes no BLAS call worth a second thread. The command-line
+tool asks for one (`envtool/_blas.py`; a user's `OPENBLAS_NUM_THREADS` wins, the
+Python API is left alone). Alternating fresh processes at 12:50-12:56 UTC, main
+before -> after: cmft's workload 0.619 -> 0.570 s (1.07 -> 0.90 s of CPU, 16
+runs each); `bake-normals` of the 4096^2 16-bit PNG 0.92 -> 0.86 s (1.24 -> 1.05
+s of CPU); `check` of the 64 assets 1.40 -> 1.38 s with `--jobs 1` and 0.92 ->
+0.90 s with `--jobs 2`; `ibl` of the sample 1.61 s either way (1.98 -> 1.62 s of
+CPU).
 """
 
 

@@ -34,8 +34,9 @@ import os
 import sys
 
 from envtool._allocator import keep_freed_memory
+from envtool._blas import BLAS_THREAD_VARIABLES
 
-for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "ENVTOOL_THREADS"):
+for _name in (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS"):
     os.environ.setdefault(_name, "1")
 keep_freed_memory()
 

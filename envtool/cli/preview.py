@@ -22,19 +22,11 @@ Exit codes: 0 ok, 1 a failed gate or bad input, 2 usage error.
 
 from __future__ import annotations
 
-import os
 import time
 
-# One OpenBLAS thread unless the user asks for more, set before numpy's first import
-# (envtool.cli.options imports it): the previews do no large matrix products, and
-# OpenBLAS's idle workers spin, costing 0.08 s of CPU at start-up and, measured on
-# 2 cores, 3.1 s of 5.8 s CPU of preview ibl, 0.7 s of 2.9 s of preview normals of a
-# 2K pair (wall time the same or shorter)
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import click
 
-import click  # noqa: E402
-
-from envtool.cli import options  # noqa: E402
+from envtool.cli import options
 
 __all__ = ["preview"]
 

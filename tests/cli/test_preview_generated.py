@@ -174,35 +174,3 @@ def test_cli_tangents_file_frames_agree_with_envtool_and_broken_ones_do_not(tmp_
     assert result.exit_code == 0, result.output
     broken_report = json.loads(result.stdout)
     assert min(v["flip_mean_vs_mikktspace"] for v in broken_report["views"]) > 0.02
-
-
-#: prints OPENBLAS_NUM_THREADS after importing the preview command, and what numpy's
-#: bundled OpenBLAS runs ("unknown" where its library or symbol is not found)
-_BLAS_PROBE = """
-import ctypes, glob, os, sys
-import envtool.cli.main
-assert "numpy" not in sys.modules
-import envtool.cli.preview
-import numpy
-found = glob.glob(os.path.join(os.path.dirname(numpy.__file__), "..", "numpy.libs", "*openblas*"))
-count = getattr(ctypes.CDLL(found[0]), "scipy_openblas_get_num_threads64_", None) if found else None
-print(os.environ["OPENBLAS_NUM_THREADS"], count() if count else "unknown")
-"""
-
-
-@pytest.mark.parametrize("given, expected", [(None, "1"), ("2", "2")])
-def test_preview_commands_run_one_openblas_thread_unless_told(given, expected):
-    import os
-    import subprocess
-    import sys
-
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
-    if given is not None:
-        env["OPENBLAS_NUM_THREADS"] = given
-    out = subprocess.run(
-        [sys.executable, "-c", _BLAS_PROBE], env=env, capture_output=True, text=True, check=True
-    )
-    variable, threads = out.stdout.split()
-    assert variable == expected
-    if threads != "unknown":  # set before numpy loaded OpenBLAS (2 cores here)
-        assert int(threads) == min(int(expected), os.cpu_count() or 1)

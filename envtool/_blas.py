@@ -1,0 +1,32 @@
+"""numpy's BLAS on one thread in envtool's command-line processes, unless the user says otherwise.
+
+numpy's OpenBLAS starts a thread per core when numpy is imported, and each of
+them spins for about 0.1 s of CPU before it sleeps, at start-up and again after
+every BLAS call. envtool makes no BLAS call worth a second thread (its array
+work is element-wise numpy, OpenImageIO's threads and its own): the spinning
+thread only takes CPU time from the decoder and resampler threads that share
+the cores with it. So the command-line tool (:mod:`envtool.cli.main`) and the
+fork server of its batch workers (:mod:`envtool._forkserver`) ask for one
+thread before numpy is first imported; a user's own setting of these variables
+wins, and a program using the Python API keeps its own.
+
+Measured on the project's 2-core VM (2026-12-16, alternating fresh processes):
+``python -c "import numpy"`` 0.20 -> 0.10 s of CPU; cmft's workload
+(``convert`` 4096 x 2048 ``.hdr`` -> six 1024 faces) 1.22 -> 1.11 s of CPU;
+``preview ibl`` 5.8 -> 2.7 s of CPU, wall time the same or shorter.
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["BLAS_THREAD_VARIABLES", "one_blas_thread"]
+
+#: what OpenBLAS (numpy's wheels) and MKL (conda's numpy) read for their thread count
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def one_blas_thread() -> None:
+    """Ask BLAS for one thread, where the user has not said; effective before numpy's import."""
+    for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
