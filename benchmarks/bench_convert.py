@@ -21,7 +21,9 @@ What it measures (issue 2, item 10):
    run), peak traced heap, RMSE over all texels and in a 2-texel band along
    every face edge relative to the truth's RMS, and the energy error.
 5. The whole ``envtool convert`` process and a py360convert script on the same
-   EXR: wall seconds and peak RSS (``/usr/bin/time -v``).
+   EXR: wall seconds and peak RSS (``/usr/bin/time -v``). Issue 14's
+   whole-process workloads (cmft's, py360convert's, ESO's) are
+   ``bench_whole.py``'s.
 6. py360convert's face order and orientation, found from its source and
    verified with a direction-encoding map, and its sub-texel offset.
 """
@@ -389,217 +391,6 @@ def whole_process(source_exr: Path, sizes: tuple[int, int], work: Path) -> dict:
     return results
 
 
-# ------------------------------------------------- whole process, workloads
-
-#: the brief's cmft figure on this machine (cmft built from its public source;
-#: no cmft binary is available here now), 4096x2048 .hdr -> six 1024 .hdr faces
-CMFT_ANCHOR = {"wall": 0.41, "rss_mib": 227, "date": "2026-12-13"}
-ESO = "equirect_ldr/eso0932a_milky_way_6000x3000.jpg"
-
-
-def _timed(command: list[str]) -> dict:
-    """One run under /usr/bin/time -v: wall seconds, peak RSS MiB, exit status."""
-    time_bin = "/usr/bin/time"
-    if Path(time_bin).exists():
-        run = subprocess.run([time_bin, "-v", *command], capture_output=True, text=True)
-        rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", run.stderr)
-        wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\S+)", run.stderr)
-        user = re.search(r"User time \(seconds\): (\S+)", run.stderr)
-        system = re.search(r"System time \(seconds\): (\S+)", run.stderr)
-        seconds = 0.0
-        for part in wall.group(1).split(":") if wall else []:
-            seconds = seconds * 60 + float(part)
-        return {
-            "ok": run.returncode == 0,
-            "wall": seconds,
-            "cpu": float(user.group(1)) + float(system.group(1)) if user and system else math.nan,
-            "rss_mib": int(rss.group(1)) / 1024 if rss else math.nan,
-            "stderr": run.stderr[-1500:] if run.returncode else "",
-        }
-    import resource  # pragma: no cover - no GNU time
-
-    start = time.perf_counter()
-    run = subprocess.run(command, capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # max over children
-    return {
-        "ok": run.returncode == 0,
-        "wall": wall,
-        "cpu": math.nan,
-        "rss_mib": peak,
-        "stderr": run.stderr,
-    }
-
-
-def _median_runs(commands: dict, repeat: int, prepare) -> dict:
-    """Each command ``repeat`` times, alternating; medians of wall time and peak RSS."""
-    runs = {name: [] for name in commands}
-    for _ in range(repeat):
-        for name, command in commands.items():
-            prepare(name)
-            runs[name].append(_timed(command))
-    out = {}
-    for name, items in runs.items():
-        out[name] = {
-            "ok": all(r["ok"] for r in items),
-            "wall": float(np.median([r["wall"] for r in items])),
-            "wall_all": [round(r["wall"], 2) for r in items],
-            "cpu": float(np.median([r.get("cpu", math.nan) for r in items])),
-            "rss_mib": float(np.median([r["rss_mib"] for r in items])),
-            "stderr": next((r["stderr"] for r in items if not r["ok"]), ""),
-            "command": " ".join(
-                os.path.relpath(p, ROOT) if p.startswith(str(ROOT)) else p for p in commands[name]
-            )
-            .replace(sys.executable + " -m envtool", "envtool")
-            .replace(sys.executable, "python"),
-        }
-    return out
-
-
-def workloads(source: np.ndarray, exr: Path, work: Path, repeat: int = 3) -> dict:
-    """cmft's, py360convert's and the ESO workload as whole processes, and ``--help``.
-
-    Medians of ``repeat`` alternating runs (``--help``: of 7), each under
-    ``/usr/bin/time -v``; the load average is recorded before each group.
-    """
-    envtool = [sys.executable, "-m", "envtool"]
-    hdr = work / f"source_cmft_{source.shape[1]}x{source.shape[0]}.hdr"
-    if not hdr.exists():
-        from envtool.io.images import write_image
-
-        write_image(hdr, source)
-    out = work / "out_workloads"
-
-    def prepare(name):
-        shutil.rmtree(out, ignore_errors=True)
-        out.mkdir(parents=True)
-
-    groups = {}
-    groups["cmft"] = {
-        "load": load(),
-        "runs": _median_runs(
-            {
-                "envtool": [*envtool, "convert", str(hdr), "-o", str(out / "{face}.hdr"), "-q"],
-                "envtool --no-check": [
-                    *envtool,
-                    "convert",
-                    str(hdr),
-                    "-o",
-                    str(out / "{face}.hdr"),
-                    "-q",
-                    "--no-check",
-                ],
-            },
-            repeat,
-            prepare,
-        ),
-    }
-    groups["py360convert"] = {
-        "load": load(),
-        "runs": _median_runs(
-            {
-                "envtool": [*envtool, "convert", str(exr), "-o", str(out / "{face}.exr"), "-q"],
-                "py360convert script": [
-                    sys.executable,
-                    str(ROOT / "benchmarks" / "_py360_e2c.py"),
-                    str(exr),
-                    str(out),
-                    "1024",
-                ],
-            },
-            repeat,
-            prepare,
-        ),
-    }
-    assets = Path(os.environ.get("ENVTOOL_SHARED_ASSETS", ROOT.parent / "shared" / "assets"))
-    eso = assets / ESO
-    if eso.exists():
-        groups["eso"] = {
-            "load": load(),
-            "runs": _median_runs(
-                {"envtool": [*envtool, "convert", str(eso), "-o", str(out / "{face}.png"), "-q"]},
-                repeat,
-                prepare,
-            ),
-        }
-    groups["help"] = {
-        "load": load(),
-        "runs": _median_runs(
-            {
-                "envtool --help": [*envtool, "--help"],
-                "python -c pass": [sys.executable, "-c", "pass"],
-            },
-            7,
-            lambda name: None,
-        ),
-    }
-    return groups
-
-
-def workloads_markdown(groups: dict, info: dict) -> str:
-    """The whole-process table of ``workloads``, with the targets of issue 14."""
-    lines = [
-        "### Whole process: cmft's, py360convert's and the ESO workload",
-        "",
-        f"Medians of {len(next(iter(groups['cmft']['runs'].values()))['wall_all'])} alternating "
-        f"runs each under `/usr/bin/time -v` (wall seconds, peak RSS), {info['date']}, "
-        f"{info['cpu']}, 2 cores, 24 GiB, shared with other engineers (load average before "
-        "each group in the table). The cmft figure is the brief's (cmft built from its public "
-        f"source, measured on this machine on {CMFT_ANCHOR['date']}); no cmft binary is "
-        "available here now, so it is quoted, not re-measured.",
-        "",
-        "| workload | command | wall s (median; all runs) | CPU s | peak RSS MiB | load (1/5/15 min) |",
-        "|---|---|---:|---:|---:|---|",
-    ]
-    names = {
-        "cmft": "4096x2048 .hdr -> six 1024 .hdr (cmft's)",
-        "py360convert": "4096x2048 float EXR -> six 1024 half EXR (py360convert's)",
-        "eso": "ESO 6000x3000 JPEG -> six 1024 PNG",
-        "help": "start-up",
-    }
-    for key, group in groups.items():
-        for m in group["runs"].values():
-            status = "" if m["ok"] else " (FAILED)"
-            walls = ", ".join(f"{w:.2f}" for w in m["wall_all"])
-            cpu = m.get("cpu", math.nan)
-            lines.append(
-                f"| {names[key]} | `{m['command']}`{status} | {m['wall']:.2f} ({walls}) | "
-                f"{cpu:.2f} | {m['rss_mib']:.0f} | {group['load']} |"
-            )
-        if key == "cmft":
-            lines.append(
-                f"| {names[key]} | cmft (the brief's figure, {CMFT_ANCHOR['date']}) | "
-                f"{CMFT_ANCHOR['wall']:.2f} | - | {CMFT_ANCHOR['rss_mib']} | - |"
-            )
-    lines += ["", "| target (issue 14) | measured | verdict |", "|---|---|---|"]
-    c = groups["cmft"]["runs"]["envtool"]
-    lines.append(
-        f"| cmft's workload at most 1.0x cmft ({CMFT_ANCHOR['wall']} s) and 300 MiB | "
-        f"{c['wall']:.2f} s = {c['wall'] / CMFT_ANCHOR['wall']:.2f}x, {c['rss_mib']:.0f} MiB | "
-        f"{verdict(c['wall'] <= CMFT_ANCHOR['wall'] and c['rss_mib'] <= 300)} |"
-    )
-    e, q = (
-        groups["py360convert"]["runs"]["envtool"],
-        groups["py360convert"]["runs"]["py360convert script"],
-    )
-    lines.append(
-        f"| py360convert's workload at most 0.5x its script | {e['wall']:.2f} s / {q['wall']:.2f} s "
-        f"= {e['wall'] / q['wall']:.2f}x | {verdict(e['wall'] <= 0.5 * q['wall'])} |"
-    )
-    if "eso" in groups:
-        m = groups["eso"]["runs"]["envtool"]
-        lines.append(
-            f"| ESO JPEG to 1024 PNG faces at most 4 s and 700 MiB | {m['wall']:.2f} s, "
-            f"{m['rss_mib']:.0f} MiB | {verdict(m['wall'] <= 4 and m['rss_mib'] <= 700)} |"
-        )
-    h, p = groups["help"]["runs"]["envtool --help"], groups["help"]["runs"]["python -c pass"]
-    lines.append(
-        f"| `envtool --help` at most 0.15 s above `python -c pass` | {h['wall']:.2f} s - "
-        f"{p['wall']:.2f} s = {h['wall'] - p['wall']:.2f} s | {verdict(h['wall'] - p['wall'] <= 0.15)} |"
-    )
-    return "\n".join(lines) + "\n"
-
-
 # ----------------------------------------------------------------- plot
 
 
@@ -795,6 +586,7 @@ def report(
             "| command | wall seconds | CPU seconds | peak RSS MiB | measured with |",
             "|---|---:|---:|---:|---|",
         ]
+        # results saved by older runs also hold the workloads that bench_whole.py now measures
         for m in (v for k, v in process.items() if k != "workloads"):
             status = "" if m["ok"] else " (FAILED)"
             cpu = f"{m['cpu']:.1f}" if m["cpu"] is not None else "-"
@@ -891,11 +683,6 @@ def main() -> None:
         action="store_true",
         help="rewrite the fragment and the plot from the last run's results",
     )
-    parser.add_argument(
-        "--workloads-only",
-        action="store_true",
-        help="re-measure only the whole-process workloads table (keeps the last run's rest)",
-    )
     args = parser.parse_args()
     if args.quick:
         args.height, sizes, repeat = 512, (256, 32), args.repeat or 1
@@ -907,16 +694,6 @@ def main() -> None:
         suffix = ""
     if args.report_only:
         rewrite_report(args, sizes, suffix)
-        return
-    if args.workloads_only:
-        results = json.loads((WORK / f"results{suffix}.json").read_text())
-        h, w = args.height, 2 * args.height
-        key = f"{_truth.VERSION}_{w}x{h}"
-        source = np.load(WORK / f"source_{key}.npy")
-        results["machine"]["date"] = machine()["date"]
-        results["process"]["workloads"] = workloads(source, WORK / f"source_{key}.exr", WORK)
-        (WORK / f"results{suffix}.json").write_text(json.dumps(results, indent=1))
-        write_outputs(args, sizes, suffix, results)
         return
     start_all = time.perf_counter()
     info = machine()
@@ -1027,13 +804,6 @@ def main() -> None:
         for name, m in process.items():
             if not m["ok"]:
                 log(f"{name} FAILED:\n{m['stderr']}")
-        log(f"workloads, load {load()}")
-        groups = workloads(source, exr, WORK)
-        for group in groups.values():
-            for name, m in group["runs"].items():
-                if not m["ok"]:
-                    log(f"{name} FAILED:\n{m['stderr']}")
-        process["workloads"] = groups
 
     results = {
         "machine": info,
@@ -1074,9 +844,6 @@ def write_outputs(args, sizes, suffix: str, results: dict) -> None:
         results["elapsed"],
         plot_name,
     )
-    workload_groups = (results["process"] or {}).get("workloads")
-    if workload_groups:
-        text = text.rstrip("\n") + "\n\n" + workloads_markdown(workload_groups, results["machine"])
     out = out_dir / f"_perf_convert{suffix}.md"
     out.write_text(text)
     log(f"wrote {out} and {img_dir / plot_name}")

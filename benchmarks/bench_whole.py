@@ -158,6 +158,18 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
                     str(faces),
                     "-q",
                 ],
+                # what the seam check (on by default) costs in this workload
+                "envtool --no-check": [
+                    *ENVTOOL,
+                    "convert",
+                    str(inputs["hdr"]),
+                    "-o",
+                    str(out / "{face}.hdr"),
+                    "--size",
+                    str(faces),
+                    "-q",
+                    "--no-check",
+                ],
             },
             "limit": {"wall": CMFT_SECONDS, "rss": 300},
         },
@@ -271,6 +283,8 @@ def judge(group: dict, result: dict) -> tuple[str, str]:
         lim = group["limit"]
         ok = all(first[k] <= v for k, v in lim.items())
         text = f"{first['wall']:.2f} s ({first['cpu']:.2f} s CPU), {first['rss']:.0f} MiB"
+        for name, other in list(result.items())[1:]:  # variants beside the judged command
+            text += f"; `{name}` {other['wall']:.2f} s ({other['cpu']:.2f} s CPU)"
         if "rss" in lim and first["wall"] > lim["wall"] and first["rss"] <= lim["rss"]:
             return text, "FAIL on time"
         return text, "PASS" if ok else "FAIL"
