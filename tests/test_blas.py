@@ -30,10 +30,18 @@ envtool.convert, envtool.check  # imports numpy
 """
 
 
+#: what OpenBLAS and MKL read, in this order (an earlier test may have set one here:
+#: distributed sets OMP_NUM_THREADS in the environment of the process that starts it)
+_THREAD_VARIABLES = (
+    "OPENBLAS_NUM_THREADS",
+    "GOTO_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+)
+
+
 def _probe(setup: str, given: str | None) -> tuple[str, str]:
-    env = {
-        k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    }
+    env = {k: v for k, v in os.environ.items() if k not in _THREAD_VARIABLES}
     if given is not None:
         env["OPENBLAS_NUM_THREADS"] = given
     out = subprocess.run(
