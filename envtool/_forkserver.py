@@ -31,10 +31,10 @@ Never imported by the command's own process, whose environment it would change.
 
 import atexit
 import os
-import sys
 
 from envtool._allocator import keep_freed_memory
 from envtool._blas import BLAS_THREAD_VARIABLES
+from envtool._streams import flush_standard_streams
 
 for _name in (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS"):
     os.environ.setdefault(_name, "1")
@@ -49,11 +49,7 @@ def _end_without_teardown() -> None:
     # inherit it, but they end with os._exit and never run exit handlers
     if os.getpid() != _SERVER:
         return
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (AttributeError, OSError, ValueError):
-            pass
+    flush_standard_streams()
     os._exit(0)
 
 

@@ -155,6 +155,8 @@ def end_process(code) -> None:
     import os
     import threading
 
+    from envtool._streams import flush_standard_streams
+
     run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
     if run_exit_handlers is None or threading.active_count() > 1:
         sys.exit(code)
@@ -166,10 +168,6 @@ def end_process(code) -> None:
         print(code, file=sys.stderr)
         status = 1
     run_exit_handlers()
-    try:
-        for stream in (sys.stdout, sys.stderr):
-            if stream is not None:
-                stream.flush()
-    except Exception:  # noqa: BLE001 - let the ordinary exit report it
+    if not flush_standard_streams():  # let the ordinary exit report it
         sys.exit(code)
     os._exit(status)
