@@ -12,8 +12,10 @@ wins, and a program using the Python API keeps its own.
 
 Measured on the project's 2-core VM (2026-12-16, alternating fresh processes):
 ``python -c "import numpy"`` 0.20 -> 0.10 s of CPU; cmft's workload
-(``convert`` 4096 x 2048 ``.hdr`` -> six 1024 faces) 1.22 -> 1.11 s of CPU;
-``preview ibl`` 5.8 -> 2.7 s of CPU, wall time the same or shorter.
+(``convert`` 4096 x 2048 ``.hdr`` -> six 1024 faces) 0.62 -> 0.57 s and 1.07 ->
+0.90 s of CPU (16 runs each); ``ibl`` of the sample 1.98 -> 1.62 s of CPU and
+``preview ibl`` 5.8 -> 2.7 s, wall time the same or shorter. Figures with
+dates: docs/performance.md, *One BLAS thread*.
 """
 
 from __future__ import annotations

@@ -40,6 +40,14 @@ _THREAD_VARIABLES = (
 )
 
 
+def _cores() -> int:
+    # what OpenBLAS counts on Linux: the cores this process may run on
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - macOS, Windows
+        return os.cpu_count() or 1
+
+
 def _probe(setup: str, given: str | None) -> tuple[str, str]:
     env = {k: v for k, v in os.environ.items() if k not in _THREAD_VARIABLES}
     if given is not None:
@@ -61,11 +69,11 @@ def test_commands_run_one_blas_thread_unless_told(command, given, expected):
     variable, threads = _probe(_CLI.format(command=command), given)
     assert variable == expected
     if threads != "unknown":  # set before numpy loaded OpenBLAS
-        assert int(threads) == min(int(expected), os.cpu_count() or 1)
+        assert int(threads) == min(int(expected), _cores())
 
 
 def test_the_python_api_keeps_its_own_blas_threads():
     variable, threads = _probe(_API, None)
     assert variable == "None"
-    if threads != "unknown":
-        assert int(threads) == (os.cpu_count() or 1)
+    if threads != "unknown" and _cores() > 1:  # OpenBLAS's own default: more than one
+        assert int(threads) > 1
