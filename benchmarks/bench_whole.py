@@ -124,6 +124,16 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
         shutil.rmtree(out, ignore_errors=True)
         out.mkdir(parents=True)
 
+    cmft_workload = [
+        *ENVTOOL,
+        "convert",
+        str(inputs["hdr"]),
+        "-o",
+        str(out / "{face}.hdr"),
+        "--size",
+        str(faces),
+        "-q",
+    ]
     groups = [
         {
             "name": "`bake-normals` 4096^2 16-bit PNG -> 16-bit PNG",
@@ -148,28 +158,9 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
             "name": "`convert` cmft's workload: 4096x2048 `.hdr` -> six 1024 `.hdr`",
             "target": f"<= 1.0 x cmft ({CMFT_SECONDS} s, the issue's figure), <= 300 MiB",
             "commands": {
-                "envtool": [
-                    *ENVTOOL,
-                    "convert",
-                    str(inputs["hdr"]),
-                    "-o",
-                    str(out / "{face}.hdr"),
-                    "--size",
-                    str(faces),
-                    "-q",
-                ],
+                "envtool": cmft_workload,
                 # what the seam check (on by default) costs in this workload
-                "envtool --no-check": [
-                    *ENVTOOL,
-                    "convert",
-                    str(inputs["hdr"]),
-                    "-o",
-                    str(out / "{face}.hdr"),
-                    "--size",
-                    str(faces),
-                    "-q",
-                    "--no-check",
-                ],
+                "envtool --no-check": [*cmft_workload, "--no-check"],
             },
             "limit": {"wall": CMFT_SECONDS, "rss": 300},
         },
