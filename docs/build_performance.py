@@ -28,8 +28,8 @@ were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
 on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
 section below it. On 2026-12-16 the sections *Whole processes*, *Lat-long to
-cube*, *`envtool preview`* and *`envtool ibl`* were rerun between 13:06 and
-13:13 UTC and *`envtool check`* at 13:30, with nothing else running (load
+cube* and *`envtool ibl`* were rerun between 13:06 and 13:13 UTC, *`envtool
+check`* at 13:30 and *`envtool preview`* at 13:32, with nothing else running (load
 0.7-1.2); the
 other sections are from 10:14-10:27 UTC the same day, or older where they say
 so. The same process varies by 10-30% from run to run on this machine, in CPU
@@ -58,10 +58,10 @@ are best of 3 in one process.
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB (2026-12-13) | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 1.3 s (2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.90 s vs 2.71 s = 0.70 x (425 vs 367 MiB; 10:25, load 1.1) | PASS |
-| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.049-0.050 s (13:10) | PASS |
-| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.26 s | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 1.90 s (`bench_whole`, 13:06), 2.39 s (`bench_preview`, 13:10), 494 MiB | PASS |
-| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | cube 1.98x, cube --against 1.36x, tangents of a 20k-triangle OBJ 1.37x, panel.gltf 1.85x, normals 512 1.44x, Metal08 1.45x, ibl 1.11x (medians of 3, 13:10). `preview cube` is at the limit: its six renders got faster today (0.39 -> 0.32 s) and the rest of its process (start-up, reading the faces, the sheet) did not | PASS |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.048-0.072 s (13:32; 0.049-0.050 s at 13:10) | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.36 s (13:32; 0.26 s at 13:10) | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 1.90 s (`bench_whole`, 13:06), 2.39 s and 2.61 s (`bench_preview`, 13:10 and 13:32), 494 MiB | PASS |
+| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 13:32 (and at 13:10): cube 1.73x (1.98x), cube --against 1.43x (1.36x), tangents of a 20k-triangle OBJ 1.82x (1.37x), panel.gltf 1.65x (1.85x), normals 512 1.43x (1.44x), Metal08 1.94x (1.45x), ibl 1.24x (1.11x). Each moves by up to 0.5x between runs (the six renders of `preview cube` took 0.32 s at 13:10 and 0.47 s at 13:32); none reached 2x | PASS |
 | check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.24 s (`bench_whole`, 13:06), 1.08 s and 1.34 s (`bench_check`, 13:09 and 13:30), 332-333 MiB | PASS |
 | check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.49 x (`bench_whole`, medians of 5, 13:06), 1.46 x twice (`bench_check`, medians of 3, 13:09 and 13:30), 1.59 x (medians of 9 alternating runs, 13:15; single pairs 1.51-1.88 x); the shared assets: 1.63 x (13:06), 1.80 x (13:09), 1.77 x (13:30) | FAIL on the 64 small assets; the shared assets pass |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.65 s vs 4.20 s = 0.39 x (CPU 1.65 vs 7.95 s = 0.21 x) at 13:11; 0.67 % vs 2.54 % mean error | PASS |
