@@ -27,13 +27,13 @@ Every quality knob has a measured cost and a measured error. The figures below
 were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
 on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
-section below it. On 2026-12-16 the sections *Whole processes*, *Lat-long to
-cube* and *`envtool ibl`* were rerun between 13:06 and 13:13 UTC, *`envtool
-check`* at 13:30 and *`envtool preview`* at 13:32, with nothing else running (load
-0.7-1.2); the
-other sections are from 10:14-10:27 UTC the same day, or older where they say
-so. The same process varies by 10-30% from run to run on this machine, in CPU
-time as well as wall time, and by more in its slow spells, when touching fresh
+section below it. Every section was rerun on 2026-12-16 between 13:06 and
+13:39 UTC, one script after another with nothing else running (load 0.7-1.4):
+*Whole processes*, *Lat-long to cube* and *`envtool ibl`* at 13:06-13:13,
+*`envtool check`* at 13:30, *`envtool preview`* at 13:32, the area filter,
+`bake-normals` and the tangents sections at 13:33-13:39. The same process
+varies by 10-30% from run to run on this machine, in CPU time as well as wall
+time, and by more in its slow spells, when touching fresh
 memory is slow: allocating and filling 300 MiB took 0.06-0.3 s in four runs
 of five at 13:01 and 0.8-1.0 s in the other (the kernel's page clearing was 3%
 of the samples of one run of cmft's workload and 31% of another). So targets near
@@ -52,12 +52,12 @@ are best of 3 in one process.
 | convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 1.11 s vs 2.65 s = 0.42 x (`bench_whole`, 13:06), 1.20 s vs 2.65 s = 0.45 x (`bench_convert`, 13:09) | PASS |
 | convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s (median of 5, 13:06; runs 2.30-2.83 s), 444 MiB | PASS |
 | convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.03 s above (medians of 7, 13:07) | PASS |
-| bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.23 s; sobel 0.27, scharr 0.28, prewitt 0.27 s (10:23, load 1.2) | PASS |
+| bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.31 s; sobel 0.36, scharr 0.36, prewitt 0.35 s (13:35, load 1.4; 0.23-0.28 s at 10:23) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 365 MiB (float EXR) and 197 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
-| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.14 s (median of 5, 13:06; runs 0.94-1.27 s), 179 MiB | PASS |
-| tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.4-6.0 s, 1.07 GiB (2026-12-13) | PASS |
-| tangents | Lengyel 1M triangles <= 2 s | 1.3 s (2026-12-13) | PASS |
-| tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.90 s vs 2.71 s = 0.70 x (425 vs 367 MiB; 10:25, load 1.1) | PASS |
+| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 1.14 s (`bench_whole`, median of 5, 13:06; runs 0.94-1.27 s), 1.09 s (`bench_normals`, median of 3, 13:35), 178-179 MiB | PASS |
+| tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.80 s plain, 4.04 s mirrored (best of 2, 13:39), 1.07 GiB traced; 3.4-6.0 s on 2026-12-13 | PASS |
+| tangents | Lengyel 1M triangles <= 2 s | 0.96-1.01 s (13:39; 1.3 s on 2026-12-13) | PASS |
+| tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.71 s vs 3.06 s = 0.56 x (425 vs 367 MiB; 13:36, load 1.2; 0.70 x at 10:25) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.048-0.072 s (13:32; 0.049-0.050 s at 13:10) | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.36 s (13:32; 0.26 s at 13:10) | PASS |
 | preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 1.90 s (`bench_whole`, 13:06), 2.39 s and 2.61 s (`bench_preview`, 13:10 and 13:32), 494 MiB | PASS |
