@@ -3,7 +3,8 @@
 Helpers of :mod:`envtool.core.cube.projections`: the canonical lat-long
 coordinates of every texel centre are computed once per face size and mapped
 to any preset convention whose matrix is a signed permutation by flips and
-transpositions of the faces.
+transpositions of the faces; a face's source pixel coordinates are scaled from
+them a block of rows at a time (:class:`FaceCoordinates`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,13 @@ import numpy as np
 
 from envtool.core import conventions
 
-__all__ = ["canonical_to_world", "face_in_canonical", "is_signed_permutation", "latlong_face_xy"]
+__all__ = [
+    "FaceCoordinates",
+    "canonical_to_world",
+    "face_in_canonical",
+    "is_signed_permutation",
+    "latlong_face_xy",
+]
 
 
 def _canonical_face_uv(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -89,11 +96,46 @@ def is_signed_permutation(m: np.ndarray) -> bool:
     )
 
 
+class FaceCoordinates:
+    """Source pixel coordinates ``(x, y)`` of one face's texel centres, a block of rows at a time.
+
+    Holds the face's lat-long ``(u, v)`` tables (views of the canonical ones,
+    shared between faces) and scales only the rows asked for, where six
+    full-size ``x`` and ``y`` tables would stay allocated for as long as the
+    resampling lasts.
+    """
+
+    def __init__(self, u: np.ndarray, v: np.ndarray, shape: tuple[int, int], edge_inclusive: bool):
+        self._u, self._v = u, v
+        self._height, self._width = shape
+        self._edge_inclusive = edge_inclusive
+        # a side face: u depends on the column only (a broadcast view), so x is one row
+        self._x_row = self._x(u[:1]) if u.strides[0] == 0 else None
+
+    def _x(self, u: np.ndarray) -> np.ndarray:
+        if self._edge_inclusive:
+            return np.asarray(np.mod(u, np.float32(1.0)) * np.float32(self._width - 1), np.float32)
+        return np.asarray(u * np.float32(self._width) - np.float32(0.5), np.float32)
+
+    def y(self, rows: slice) -> np.ndarray:
+        """``y`` of the texels in ``rows``."""
+        v = self._v[rows]
+        if self._edge_inclusive:
+            return np.asarray(v * np.float32(self._height - 1), np.float32)
+        return np.asarray(v * np.float32(self._height) - np.float32(0.5), np.float32)
+
+    def rows(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        """``(x, y)`` of the texels in ``rows``; on a side face ``x`` is one row, broadcast."""
+        y = self.y(rows)
+        if self._x_row is not None:
+            return np.broadcast_to(self._x_row, y.shape), y
+        return self._x(self._u[rows]), y
+
+
 def latlong_face_xy(
     n: int, shape: tuple[int, int], conv: conventions.LatLongConvention
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Source pixel coordinates ``(x, y)`` of every texel centre of the six faces."""
-    height, width = shape
+) -> list[FaceCoordinates]:
+    """Source pixel coordinates of every texel centre of the six faces, per face."""
     if is_signed_permutation(conv.to_canonical):
         canonical = _canonical_face_uv(n)
         uv = []
@@ -109,21 +151,4 @@ def latlong_face_xy(
     else:  # any other orthogonal matrix: direct trigonometry
         dirs = conventions.face_directions(n, dtype=np.float64)
         uv = [conventions.directions_to_latlong(dirs[f], conv) for f in range(6)]
-    out = []
-    y_of: dict[int, np.ndarray] = {}  # the side faces share one v table: scale it once
-    for u, v in uv:
-        rows_alike = u.strides[0] == 0  # a side face: u depends on the column only
-        if rows_alike:
-            u = u[:1]
-        if conv.edge_inclusive:
-            x = np.mod(u, np.float32(1.0)) * np.float32(width - 1)
-            y = v * np.float32(height - 1)
-        else:
-            x = u * np.float32(width) - np.float32(0.5)
-            if id(v) not in y_of:
-                y_of[id(v)] = v * np.float32(height) - np.float32(0.5)
-            y = y_of[id(v)]
-        if rows_alike:
-            x = np.broadcast_to(x, v.shape)
-        out.append((np.asarray(x, np.float32), np.asarray(y, np.float32)))
-    return out
+    return [FaceCoordinates(u, v, shape, conv.edge_inclusive) for u, v in uv]

@@ -213,7 +213,7 @@ def projection_to_cube(
         # without sub-texels, lookups land in the output directly
         block = faces[f, r0:r1] if k == 1 else np.empty(((r1 - r0) * k, fine, channels), np.float32)
         if projection == "latlong":
-            x, y = tables[f][0][fine_rows], tables[f][1][fine_rows]
+            x, y = tables[f].rows(fine_rows)
             sampling.sample_pixels(img, x, y, filter=tap, boundary=boundary, out=block)
         else:
             d = _face_block_directions(f, fine_rows, fine)
@@ -227,12 +227,10 @@ def projection_to_cube(
         # the rows each block reads: down to its lowest tap (the row below the
         # largest y, two below for bicubic's 4 x 4 taps); the blocks in that order
         reach = {"nearest": 2, "bilinear": 2, "bicubic": 3}[tap]
-        needs = {
-            (f, r0): min(
-                img.shape[0], int(np.floor(tables[f][1][r0 : r0 + rows_per_block].max())) + reach
-            )
-            for f, r0 in tasks
+        lowest = {
+            (f, r0): float(tables[f].y(slice(r0, r0 + rows_per_block)).max()) for f, r0 in tasks
         }
+        needs = {task: min(img.shape[0], int(np.floor(y)) + reach) for task, y in lowest.items()}
         tasks.sort(key=needs.__getitem__)
         sample_block = run_block
 
