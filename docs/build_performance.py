@@ -28,9 +28,10 @@ were measured on this project's 2-core development machine (Intel Xeon, 24 GiB)
 on 2026-12-13 and 2026-12-16 (a figure names its date and load where it
 matters) by the scripts in `benchmarks/`, one per command, each writing the
 section below it. Every section was rerun on 2026-12-16 between 13:06 and
-13:39 UTC, one script after another with nothing else running (load 0.7-1.4):
+13:57 UTC, one script after another with nothing else running (load 0.7-1.5):
 *Lat-long to cube* and *`envtool ibl`* at 13:06-13:13, *Whole processes* at
-13:06 and again at 13:41 (the section shows the second run),
+13:06, 13:41 and 13:57 (the section shows the last run, after the face-table
+change below),
 *`envtool check`* at 13:30, *`envtool preview`* at 13:32, the area filter,
 `bake-normals` and the tangents sections at 13:33-13:39. The same process
 varies by 10-30% from run to run on this machine, in CPU time as well as wall
@@ -48,23 +49,23 @@ are best of 3 in one process.
 |---|---|---|---|
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.176 s vs 0.972 s = 0.18 x (13:08; 0.16 x at 11:37, 0.19 x at 10:18) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
-| convert | whole process 4096x2048 -> 1024 under 600 MiB | 292 MiB (cmft's workload, *Whole processes* below) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.534 s, median of 15 runs on their own at 13:14 (0.84 s CPU; the fastest 0.49 s) = 1.30 x; `bench_whole`: 0.54 s at 13:41 (0.86 s CPU; 0.51 s with `--no-check`) and 0.69 s at 13:06 (1.14 s CPU; runs 0.65-0.86 s; the same with `--no-check`); 292 MiB. Before today's one-BLAS-thread change: 0.67-0.81 s (medians of 5, 11:38-11:57) | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | 0.85 s vs 2.10 s = 0.40 x and 1.11 s vs 2.65 s = 0.42 x (`bench_whole`, 13:41 and 13:06), 1.20 s vs 2.65 s = 0.45 x (`bench_convert`, 13:09) | PASS |
-| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.51 s and 2.68 s (medians of 5, 13:41 and 13:06; runs 2.30-2.83 s at 13:06), 444-445 MiB | PASS |
-| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, 13:07 and 13:43) | PASS |
+| convert | whole process 4096x2048 -> 1024 under 600 MiB | 284 MiB (cmft's workload, *Whole processes* below; 292 MiB before the face tables were scaled by blocks) | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.534 s, median of 15 runs on their own at 13:14 (0.84 s CPU; the fastest 0.49 s) = 1.30 x; `bench_whole` (medians of 5): 0.69 s at 13:06, 0.54 s at 13:41, 0.73 s at 13:57 in a slow spell (1.19 s CPU; 0.51-0.69 s with `--no-check`); 284-292 MiB. Before today's one-BLAS-thread change: 0.67-0.81 s (medians of 5, 11:38-11:57) | FAIL (time) |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57); `bench_convert`: 0.45 x (13:09) | PASS |
+| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s (medians of 5, 13:06, 13:41, 13:57), 444-445 MiB | PASS |
+| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, three runs) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.31 s; sobel 0.36, scharr 0.36, prewitt 0.35 s (13:35, load 1.4; 0.23-0.28 s at 10:23) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 365 MiB (float EXR) and 197 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
-| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | 0.86 s and 1.14 s (`bench_whole`, medians of 5, 13:41 and 13:06), 1.09 s (`bench_normals`, median of 3, 13:35), 178-179 MiB | PASS |
+| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | `bench_whole`: 1.14 s, 0.86 s, 0.95 s (medians of 5, 13:06, 13:41, 13:57); `bench_normals`: 1.09 s (13:35); 178-179 MiB | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.80 s plain, 4.04 s mirrored (best of 2, 13:39), 1.07 GiB traced; 3.4-6.0 s on 2026-12-13 | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 0.96-1.01 s (13:39; 1.3 s on 2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.71 s vs 3.06 s = 0.56 x (425 vs 367 MiB; 13:36, load 1.2; 0.70 x at 10:25) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.048-0.072 s (13:32; 0.049-0.050 s at 13:10) | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.36 s (13:32; 0.26 s at 13:10) | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | 1.80 s and 1.90 s (`bench_whole`, 13:41 and 13:06), 2.39 s and 2.61 s (`bench_preview`, 13:10 and 13:32), 494 MiB | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s (13:06, 13:41, 13:57); `bench_preview`: 2.39 s and 2.61 s (13:10, 13:32); 494 MiB | PASS |
 | preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 13:32 (and at 13:10): cube 1.73x (1.98x), cube --against 1.43x (1.36x), tangents of a 20k-triangle OBJ 1.82x (1.37x), panel.gltf 1.65x (1.85x), normals 512 1.43x (1.44x), Metal08 1.94x (1.45x), ibl 1.24x (1.11x). Each moves by up to 0.5x between runs (the six renders of `preview cube` took 0.32 s at 13:10 and 0.47 s at 13:32); none reached 2x | PASS |
-| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | 1.32 s and 1.24 s (`bench_whole`, 13:41 and 13:06), 1.08 s and 1.34 s (`bench_check`, 13:09 and 13:30), 332-333 MiB | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: 1.43 x and 1.49 x (`bench_whole`, medians of 5, 13:41 and 13:06), 1.46 x twice (`bench_check`, medians of 3, 13:09 and 13:30), 1.59 x (medians of 9 alternating runs, 13:15; single pairs 1.51-1.88 x); the shared assets: 1.63 x (13:41 and 13:06), 1.80 x (13:09), 1.77 x (13:30) | FAIL on the 64 small assets; the shared assets pass |
+| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s (13:06, 13:41, 13:57); `bench_check`: 1.08 s and 1.34 s (13:09, 13:30); 332-333 MiB | PASS |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: `bench_whole` 1.49 x, 1.43 x, 1.59 x (medians of 5, 13:06, 13:41, 13:57), `bench_check` 1.46 x twice (medians of 3, 13:09 and 13:30), 1.59 x (9 alternating pairs, 13:15; single pairs 1.51-1.88 x); the shared assets: 1.63 x, 1.80 x, 1.77 x, 1.63 x, 1.57 x (13:06-13:57) | FAIL on the 64 small assets in every run; the shared assets pass in four runs of five |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.65 s vs 4.20 s = 0.39 x (CPU 1.65 vs 7.95 s = 0.21 x) at 13:11; 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
@@ -73,8 +74,8 @@ The whole-process targets of issue 14 are measured together by
 not met.
 
 **cmft's pace** on its own workload: 0.534 s (median of 15 at 13:14) against
-cmft's quoted 0.41 s; 0.54 s and 0.69 s in `bench_whole`'s five runs at 13:41
-and 13:06. Where the
+cmft's quoted 0.41 s; 0.69 s, 0.54 s and 0.73 s in `bench_whole`'s runs of five
+at 13:06, 13:41 and 13:57. Where the
 time goes, stage by stage in one process (timestamps inside the command, six
 runs at 13:02 UTC, 0.50-0.67 s each): Python and click are up at 0.045 s; the
 command's modules (numpy 0.045 s of it, OpenImageIO 0.02 s) are imported by
@@ -97,8 +98,8 @@ RGB ones (4.2 against 3.0 ns per texel). Inner chunks of 8192 points are used
 only where one thread does all the lookups: on two threads the threads then
 queue for the GIL between short numpy operations.
 
-**`check --jobs 2` on 64 small assets**: 1.43-1.59 x `--jobs 1` in five
-measurements at 13:06-13:41. Timestamps inside the command (13:00): both
+**`check --jobs 2` on 64 small assets**: 1.43-1.59 x `--jobs 1` in six
+measurements at 13:06-13:57. Timestamps inside the command (13:00): both
 lanes start their first asset 0.19-0.35 s after the command starts (Python,
 click, numpy, OpenImageIO and the rules imported, the folder listed; the
 worker's fork server imports the same beside it), and then work 0.6-0.8 s
@@ -130,6 +131,14 @@ runs each); `bake-normals` of the 4096^2 16-bit PNG 0.92 -> 0.86 s (1.24 -> 1.05
 s of CPU); `check` of the 64 assets 1.40 -> 1.38 s with `--jobs 1` and 0.92 ->
 0.90 s with `--jobs 2`; `ibl` of the sample 1.61 s either way (1.98 -> 1.62 s of
 CPU).
+
+**Face coordinates by blocks.** A lat-long map's face coordinates are scaled
+from the canonical tables a block of rows at a time (`FaceCoordinates` in
+`envtool/core/cube/latlong_tables.py`), where six full-size `x` and `y` tables
+used to stay allocated through the resampling. The faces are byte-identical;
+cmft's workload peaks at 283-285 MiB instead of 290-295 MiB (three alternating
+runs at 13:50), and takes the same time (0.676 s against 0.693 s, 14
+alternating runs at 13:59 in a slow spell; 0.589 s against 0.565 s at 13:50).
 """
 
 
