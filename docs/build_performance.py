@@ -137,8 +137,8 @@ from the canonical tables a block of rows at a time (`FaceCoordinates` in
 `envtool/core/cube/latlong_tables.py`), where six full-size `x` and `y` tables
 used to stay allocated through the resampling. The faces are byte-identical;
 cmft's workload peaks at 283-285 MiB instead of 290-295 MiB (three alternating
-runs at 13:50), and takes the same time (0.676 s against 0.693 s, 14
-alternating runs at 13:59 in a slow spell; 0.589 s against 0.565 s at 13:50).
+runs at 13:50), and takes the same time (before -> after, 14 alternating runs
+each: 0.589 -> 0.565 s at 13:50, 0.676 -> 0.693 s at 13:59 in a slow spell).
 """
 
 
