@@ -113,8 +113,9 @@ def _exposure(x: np.ndarray, keep: list[int] | None = None) -> float:
 
 
 def _tone(x: np.ndarray, m: float) -> np.ndarray:
-    y = np.maximum(np.asarray(x, dtype=np.float64), 0.0) / m
-    return y / (1.0 + y)
+    y = np.maximum(x, 0.0, dtype=np.float64)  # (one pass, two temporaries in all)
+    y /= m
+    return np.divide(y, y + 1.0, out=y)
 
 
 def perceptual(faces: np.ndarray, *, alpha_channel: int | None = None) -> np.ndarray:
@@ -274,21 +275,39 @@ class _Toned:
         return _tone(part if self.keep is None else part[..., self.keep], self.m)
 
 
-def _band(p: _Toned, face: int, side: str, start: int, width: int, reverse: bool) -> np.ndarray:
-    # Mean of texel lines start..start+width-1 from ``side``, box-filtered along the side.
+def _side_strip(p: _Toned, face: int, side: str, lines: int) -> np.ndarray:
+    # The first ``lines`` texel lines of ``face`` from ``side``, toned: shape
+    # (lines, N, C), line 0 at the side, texels along the side in the face's order.
     n = p.shape[1]
-    if side in ("top", "bottom"):
-        sl = slice(start, start + width) if side == "top" else slice(n - start - width, n - start)
-        band = p[face, sl, :].mean(axis=0)
-    else:
-        sl = slice(start, start + width) if side == "left" else slice(n - start - width, n - start)
-        band = p[face, :, sl].mean(axis=1)
-    if reverse:
-        band = band[::-1]
-    if width > 1:
-        c = np.cumsum(np.concatenate([np.zeros_like(band[:1]), band]), axis=0)
-        band = (c[width:] - c[:-width]) / width
-    return band
+    if side == "top":
+        return p[face, :lines]
+    if side == "bottom":
+        return p[face, n - lines :][::-1]
+    if side == "left":
+        return p[face, :, :lines].transpose(1, 0, 2)
+    return p[face, :, n - lines :][:, ::-1].transpose(1, 0, 2)
+
+
+class _Bands:
+    # Bands of one face along one side of an edge, from its toned strip: the mean
+    # of lines start..start+width-1, box-filtered over ``width`` texels along the side.
+    def __init__(self, p: _Toned, face: int, side: str, widths: tuple[int, ...], reverse: bool):
+        n = p.shape[1]
+        cuts = sorted({c for w in widths for c in (0, w, 2 * w) if c <= n})
+        strip = _side_strip(p, face, side, cuts[-1])
+        if reverse:
+            strip = strip[:, ::-1]
+        # the sums of lines 0..c-1 for every cut c: one pass over the strip
+        parts = np.add.reduceat(strip, cuts[:-1], axis=0)
+        self._sums = dict(zip(cuts[1:], np.cumsum(parts, axis=0), strict=True))
+        self._sums[0] = 0.0
+
+    def band(self, start: int, width: int) -> np.ndarray:
+        band = (self._sums[start + width] - self._sums[start]) / width
+        if width > 1:
+            c = np.cumsum(np.concatenate([np.zeros_like(band[:1]), band]), axis=0)
+            band = (c[width:] - c[:-width]) / width
+        return band
 
 
 def band_width(size: int) -> int:
@@ -297,17 +316,22 @@ def band_width(size: int) -> int:
     return max(1, min(size // 4, max(2, round(size / 32))))
 
 
-def _edge_measure(p: _Toned, edge: CubeEdge, w: int) -> tuple[float, float]:
+def _edge_measures(p: _Toned, edge: CubeEdge, widths: tuple[int, ...]) -> list[tuple[float, float]]:
+    # (cross, inner) at each band width; both faces' strips are toned once
     n = p.shape[1]
-    a0 = _band(p, edge.face_a, edge.side_a, 0, w, False)
-    b0 = _band(p, edge.face_b, edge.side_b, 0, w, edge.reversed)
-    cross = float(np.abs(a0 - b0).mean())
-    if n < 2 * w:
-        return cross, 0.0
-    a1 = _band(p, edge.face_a, edge.side_a, w, w, False)
-    b1 = _band(p, edge.face_b, edge.side_b, w, w, edge.reversed)
-    inner = float((np.abs(a0 - a1).mean() + np.abs(b0 - b1).mean()) * 0.5)
-    return cross, inner
+    a = _Bands(p, edge.face_a, edge.side_a, widths, False)
+    b = _Bands(p, edge.face_b, edge.side_b, widths, edge.reversed)
+    measures = []
+    for w in widths:
+        a0, b0 = a.band(0, w), b.band(0, w)
+        cross = float(np.abs(a0 - b0).mean())
+        if n < 2 * w:
+            measures.append((cross, 0.0))
+            continue
+        a1, b1 = a.band(w, w), b.band(w, w)
+        inner = float((np.abs(a0 - a1).mean() + np.abs(b0 - b1).mean()) * 0.5)
+        measures.append((cross, inner))
+    return measures
 
 
 def _corner_measure(p: _Toned, corner: CubeCorner, b: int) -> tuple[float, float]:
@@ -400,7 +424,9 @@ def check_cube_seams(
     for name, value in (("threshold", threshold), ("corner threshold", corner_threshold)):
         if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value > 0):
             raise InvalidInputError(f"the seam {name} must be a positive number; got {value!r}")
-    bad = int(np.count_nonzero(~np.isfinite(f)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = np.sum(f)  # finite unless a texel is not, or the sum overflows
+    bad = 0 if np.isfinite(total) else int(np.count_nonzero(~np.isfinite(f)))
     if bad:
         raise InvalidInputError(
             f"the cube holds {bad} NaN or infinite values; the seam check needs finite texels "
@@ -412,7 +438,7 @@ def check_cube_seams(
     widths = band_widths(n)
     edge_reports = []
     for e in cube_edges():
-        cross, inner, score = _best_scale([_edge_measure(p, e, w) for w in widths])
+        cross, inner, score = _best_scale(_edge_measures(p, e, widths))
         score = 0.0 if trivial else score
         edge_reports.append(EdgeReport(e, cross, inner, score, bool(score <= threshold)))
     corner_reports = []
