@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +48,8 @@ __all__ = [
     "find_face_sets",
     "read_cube",
     "write_cube",
+    "FaceWriter",
+    "face_writer",
 ]
 
 #: ``"faces"`` (six files) or one of the single-image layouts.
@@ -270,23 +274,103 @@ def write_cube(
         target = os.fspath(spec)
         images.write_image(target, _layouts.pack_layout(f, layout), **options)
         return [target]
+    with face_writer(spec, **options) as writer:
+        for face in range(6):
+            writer.write(face, f[face])
+    return writer.paths
+
+
+class FaceWriter:
+    """The six faces of :func:`face_writer`, each encoded on a thread once handed over."""
+
+    def __init__(self, paths, temporaries, options, pool, start_after):
+        self.paths = paths
+        self._temporaries = temporaries
+        self._options = options
+        self._pool = pool
+        self._start_after = start_after
+        self._futures: dict[int, object] = {}
+        self._lock = threading.Lock()
+
+    def write(self, face: int, pixels: np.ndarray) -> None:
+        """Encode face ``face`` (0-5, face order) from ``pixels`` ``(N, N, C)``.
+
+        Safe to call from any thread; ``pixels`` must not change until the
+        writer's block ends.
+        """
+        with self._lock:
+            if face in self._futures:
+                raise ParameterError(f"face {face} of {self.paths[face]} was handed over twice")
+            self._futures[face] = self._pool.submit(self._encode, face, pixels)
+
+    def _encode(self, face: int, pixels: np.ndarray) -> None:
+        if self._start_after is not None:
+            self._start_after()
+        images.write_image(self._temporaries[face], pixels, **self._options)
+
+    def _wait(self) -> None:
+        # every face's outcome, the first failure raised (in face order)
+        for face in sorted(self._futures):
+            self._futures[face].result()
+
+
+@contextlib.contextmanager
+def face_writer(
+    spec: str | os.PathLike,
+    *,
+    threads: int | None = None,
+    start_after: Callable[[], None] | None = None,
+    **options,
+) -> Iterator[FaceWriter]:
+    """Write six face files as the faces become ready: all six, or none.
+
+    Parameters
+    ----------
+    spec : str or os.PathLike
+        As :func:`write_cube` with ``layout="faces"``.
+    threads : int, optional
+        Encoder threads (default: :func:`envtool.core._shared.parallel.worker_count`,
+        at most 6). The encoders (OpenImageIO, zlib) release the GIL.
+    start_after : callable, optional
+        Called on an encoder thread before each face is encoded: a conversion
+        whose source is still decoding passes a wait for the decoding to end,
+        so that the encoders take the core the decoder leaves, not one the
+        lookups need.
+    **options
+        Passed to :func:`envtool.io.images.write_image` for every face.
+
+    Yields
+    ------
+    FaceWriter
+        ``writer.write(face, pixels)`` hands a face over; ``writer.paths``
+        are the six files, in face order.
+
+    Notes
+    -----
+    Each face goes to a temporary file beside its target. When the block ends
+    without an error and every face has been written, the six are renamed into
+    place. If the block raises, a face fails to encode, or a face was never
+    handed over, the faces not yet started are dropped, nothing is renamed,
+    the temporary files are removed, and files already at the target paths
+    are left as they were.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from envtool.core._shared.parallel import worker_count
+
     paths = face_spec_paths(spec)
-    # all six or none: each face goes to a temporary file beside its target, and
-    # only when all six are written are they renamed into place, so a failure
-    # leaves the previous files (if any) as they were
+    workers = max(1, min(6, threads if threads is not None else worker_count()))
     with contextlib.ExitStack() as stack:
         temporaries = [stack.enter_context(atomic_path(path)) for path in paths]
-        # on threads: the encoders (OpenImageIO, zlib) and numpy release the GIL;
-        # the first failure is raised once every face has finished
-        from concurrent.futures import ThreadPoolExecutor
-
-        from envtool.core._shared.parallel import worker_count
-
-        with ThreadPoolExecutor(max_workers=min(6, worker_count())) as pool:
-            futures = [
-                pool.submit(images.write_image, temporary, f[face], **options)
-                for face, temporary in enumerate(temporaries)
-            ]
-        for future in futures:
-            future.result()
-    return paths
+        pool = stack.enter_context(ThreadPoolExecutor(max_workers=workers))
+        writer = FaceWriter(paths, temporaries, options, pool, start_after)
+        try:
+            yield writer
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+        writer._wait()
+        missing = [paths[face] for face in range(6) if face not in writer._futures]
+        if missing:
+            raise ParameterError(f"no pixels were handed over for {', '.join(missing)}")

@@ -302,6 +302,11 @@ class ImageStream:
         Everything :func:`read_image` returns; the rows of ``image.pixels``
         below those :meth:`wait_rows` has returned for may not be decoded yet.
 
+    decoded : threading.Event
+        Set once the decoding has ended, every row read or not: a thread
+        that is to start work only once the decoder's core is free waits on
+        it, without holding the stream (and its pixels).
+
     A caller that stops using a stream before :meth:`finish` calls
     :meth:`close` (or uses it in a ``with`` block), so that the decoding
     stops at the next strip.
@@ -314,6 +319,9 @@ class ImageStream:
         self._stop = False
         self._ready = threading.Condition()
         self._thread: threading.Thread | None = None
+        self.decoded = threading.Event()
+        if rows >= image.height:
+            self.decoded.set()
 
     def __enter__(self) -> ImageStream:
         return self
@@ -388,6 +396,7 @@ class ImageStream:
                 self._ready.notify_all()
         finally:
             image_input.close()
+            self.decoded.set()
 
 
 def _raised_anew(error: BaseException) -> BaseException:

@@ -20,12 +20,20 @@ _SIXTEEN_BIT = (".png", ".tif", ".tiff")
 
 def run(input: str, output: str, o, progress=None):
     """Convert ``input`` to ``output`` with the options ``o``; see ``convert``."""
-    # an image still decoding stops when the conversion fails or is interrupted
-    with contextlib.ExitStack() as open_streams:
-        return _run(input, output, o, progress, open_streams)
+    # an image still decoding stops when the conversion fails or is interrupted,
+    # then the faces being written early are dropped
+    with contextlib.ExitStack() as writing, contextlib.ExitStack() as open_streams:
+        return _run(input, output, o, progress, open_streams, writing)
 
 
-def _run(input: str, output: str, o, progress, open_streams: contextlib.ExitStack):
+def _run(
+    input: str,
+    output: str,
+    o,
+    progress,
+    open_streams: contextlib.ExitStack,
+    writing: contextlib.ExitStack,
+):
     from envtool.core.cube.seams import check_cube_seams
     from envtool.io import cubes, images
     from envtool.io.atomic import check_writable, refuse_overwriting_inputs
@@ -153,7 +161,25 @@ def _run(input: str, output: str, o, progress, open_streams: contextlib.ExitStac
             progress.advance(int(fraction * progress.total) - progress.done)
 
     rows_ready = None if stream is None else stream.wait_rows
-    result, filter_used = _resample(pixels, source, target, size, o, callback, rows_ready)
+    # Six face files from a source still decoding, stored as computed (no
+    # exposure, no tone curve): each face is encoded as soon as it is done, on
+    # the core the decoder leaves once it is done, beside the lookups.
+    early_writer = None
+    if stream is not None and target == "faces" and not container:
+        if not (o.exposure or low_dynamic_range):
+            early_writer = writing.enter_context(
+                cubes.face_writer(
+                    output,
+                    threads=1,
+                    start_after=stream.decoded.wait,
+                    alpha_channel=alpha,
+                    **write_options,
+                )
+            )
+    face_done = None if early_writer is None else early_writer.write
+    result, filter_used = _resample(
+        pixels, source, target, size, o, callback, rows_ready, face_done
+    )
     if stream is not None:
         stream.finish()  # every row was read: a truncated file fails here, before writing
         open_streams.pop_all()
@@ -176,7 +202,10 @@ def _run(input: str, output: str, o, progress, open_streams: contextlib.ExitStac
         pending_seam = None
         if target in CUBE_LAYOUTS and o.check:
             pending_seam = checker.submit(check_cube_seams, result, alpha_channel=alpha)
-        if container:
+        if early_writer is not None:
+            writing.close()  # the last faces are encoded, and the six renamed
+            written = early_writer.paths
+        elif container:
             levels = _write_container(output, result, o)
             written = [output]
         elif target in CUBE_LAYOUTS:
@@ -240,11 +269,15 @@ def _write_container(output: str, faces: np.ndarray, o) -> int:
     return len(chain)
 
 
-def _resample(pixels, source: str, target: str, size: int, o, callback, rows_ready=None):
+def _resample(
+    pixels, source: str, target: str, size: int, o, callback, rows_ready=None, face_done=None
+):
     """The resampled array and the name of the filter that ran (each stage's).
 
     ``rows_ready``: for a lat-long, sphere or angular ``pixels`` still being
-    decoded, :meth:`envtool.io.images.ImageStream.wait_rows`.
+    decoded, :meth:`envtool.io.images.ImageStream.wait_rows`. ``face_done``:
+    called with each face of a cube output once it is final
+    (:func:`envtool.core.cube.projections.projection_to_cube`).
     """
     from envtool.core.cube.resize import resize_cube
 
@@ -273,6 +306,7 @@ def _resample(pixels, source: str, target: str, size: int, o, callback, rows_rea
             convention=conv,
             progress=callback,
             rows_ready=rows_ready,
+            face_done=face_done,
         )
         return out, projections.choose_filter(filter_, ratio)[0]
     if rows_ready is not None:

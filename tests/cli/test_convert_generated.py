@@ -135,3 +135,30 @@ def test_dwab_exr_with_negatives_keeps_its_range(tmp_path):
     assert result.exit_code == 0, result.output
     strip = read(strip)
     assert strip.min() < 0 and np.isin(strip.min(), source)
+
+
+def test_faces_written_while_the_hdr_decodes_are_the_api_faces(tmp_path, monkeypatch):
+    # a Radiance source streams, and each face is encoded once it is done: the
+    # files are those of the API's resampling written in one go, on 1 or 2 threads
+    from envtool.io.cubes import write_cube
+
+    expected = P.projection_to_cube(read(SKY), "latlong", 64, filter="bilinear")
+    api = write_cube(tmp_path / "api_{face}.hdr", expected)
+    for threads in ("1", "2"):
+        monkeypatch.setenv("ENVTOOL_THREADS", threads)
+        out = tmp_path / f"cli{threads}_{{face}}.hdr"
+        result = run("convert", SKY, "-o", out, "--size", 64, "--filter", "bilinear", "-q")
+        assert result.exit_code == 0, result.output
+        for a, token in zip(api, C.FACE_TOKENS, strict=True):
+            assert (tmp_path / f"cli{threads}_{token}.hdr").read_bytes() == open(a, "rb").read()
+
+
+def test_a_truncated_hdr_leaves_no_face_behind(tmp_path):
+    data = SKY.read_bytes()
+    cut = tmp_path / "cut.hdr"
+    cut.write_bytes(data[: len(data) * 2 // 3])  # the faces above the cut are done first
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, ["convert", str(cut), "-o", str(out / "{face}.exr")])
+    assert result.exit_code != 0
+    assert "truncated or corrupt" in result.output and str(cut) in result.output
+    assert not out.exists() or list(out.iterdir()) == []  # no face, no temporary

@@ -216,3 +216,53 @@ def test_writes_are_deterministic(tmp_path):
     b = write_cube(tmp_path / "b_{face}.exr", cube)
     for x, y in zip(a, b, strict=True):
         assert Path(x).read_bytes() == Path(y).read_bytes()
+
+
+def test_face_writer_takes_the_faces_in_any_order_from_any_thread(tmp_path):
+    import threading
+
+    cube = random_cube(8)
+    expected = write_cube(tmp_path / "a_{face}.exr", cube)
+    started = []
+    with cubes.face_writer(
+        tmp_path / "b_{face}.exr", threads=2, start_after=lambda: started.append(1)
+    ) as writer:
+        handing = [
+            threading.Thread(target=writer.write, args=(f, cube[f])) for f in (3, 0, 5, 1, 4, 2)
+        ]
+        for thread in handing:
+            thread.start()
+        for thread in handing:
+            thread.join()
+        assert not list(tmp_path.glob("b_*"))  # renamed into place only when the block ends
+    assert len(started) == 6  # before every face
+    assert writer.paths == face_spec_paths(tmp_path / "b_{face}.exr")
+    for a, b in zip(expected, writer.paths, strict=True):
+        assert Path(a).read_bytes() == Path(b).read_bytes()
+
+
+def test_face_writer_missing_a_face_or_given_one_twice_writes_nothing(tmp_path):
+    cube = random_cube(4)
+    with pytest.raises(ParameterError, match="no pixels were handed over for .*nz.exr"):
+        with cubes.face_writer(tmp_path / "{face}.exr") as writer:
+            for face in range(5):
+                writer.write(face, cube[face])
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(ParameterError, match="handed over twice"):
+        with cubes.face_writer(tmp_path / "{face}.exr") as writer:
+            writer.write(0, cube[0])
+            writer.write(0, cube[0])
+    assert os.listdir(tmp_path) == []
+
+
+def test_face_writer_interrupted_keeps_the_previous_faces(tmp_path):
+    write_cube(tmp_path / "{face}.exr", random_cube(4), float_type="float")
+    before = {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)}
+    cube = random_cube(4) + 1
+    with pytest.raises(KeyboardInterrupt):
+        with cubes.face_writer(tmp_path / "{face}.exr", float_type="float") as writer:
+            for face in range(3):
+                writer.write(face, cube[face])
+            raise KeyboardInterrupt
+    after = {name: (tmp_path / name).read_bytes() for name in os.listdir(tmp_path)}
+    assert after == before  # the old six, byte for byte, and no temporaries

@@ -149,6 +149,7 @@ def test_other_files_are_read_whole_before_stream_image_returns(tmp_path, hdr_fi
     for path, colorspace in ((exr, "auto"), (hdr_file, "srgb")):
         stream = images.stream_image(path, colorspace=colorspace)
         assert stream._thread is None  # nothing left to decode
+        assert stream.decoded.is_set()
         np.testing.assert_array_equal(
             stream.finish().pixels, images.read_image(path, colorspace=colorspace).pixels
         )
@@ -203,3 +204,56 @@ def test_a_cube_from_rows_still_arriving_reads_no_row_before_it_waited(
         assert (
             len(asked) >= 6 and min(asked) < truth.shape[0] // 2
         )  # a block per face at least; +Y early
+
+
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_faces_handed_over_while_rows_arrive_are_final_and_come_in_row_order(threads, monkeypatch):
+    # face_done gets each face once, holding its final texels (a copy taken then
+    # equals the finished cube), +Y first and -Y last, every lookup on one thread
+    monkeypatch.setattr(projections, "_BLOCK_SAMPLES", 32 * 4)
+    monkeypatch.setenv("ENVTOOL_THREADS", threads)
+    truth = smooth_latlong(64).astype(np.float32)
+    expected = projections.latlong_to_cube(truth, 32, filter="bilinear")
+    image, rows_ready, asked = _filling(truth)
+    handed = []
+    lookup_threads = set()
+    real = projections.sampling.sample_pixels
+
+    def sample_pixels(*args, **kwargs):
+        lookup_threads.add(threading.get_ident())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(projections.sampling, "sample_pixels", sample_pixels)
+    faces = projections.projection_to_cube(
+        image,
+        "latlong",
+        32,
+        filter="bilinear",
+        rows_ready=rows_ready,
+        face_done=lambda f, face: handed.append((f, face.copy(), len(asked))),
+    )
+    np.testing.assert_array_equal(faces, expected)
+    assert sorted(f for f, _, _ in handed) == list(range(6))
+    for f, face, _ in handed:
+        np.testing.assert_array_equal(face, expected[f])
+    order = [f for f, _, _ in handed]
+    assert order[0] == 2 and order[-1] == 3  # +Y, then the sides, then -Y
+    waits = [w for _, _, w in handed]
+    assert waits == sorted(waits) and waits[0] < waits[-1]  # +Y before the rows -Y needs
+    assert len(lookup_threads) == 1
+
+
+def test_decoded_is_set_once_the_decoding_ends_well_or_badly(tmp_path, hdr_file):
+    stream, fake = _stream_on_cue()
+    assert not stream.decoded.is_set()
+    for cue in fake.cues:
+        cue.set()
+    assert stream.decoded.wait(5)
+    stream.finish()
+    data = hdr_file.read_bytes()
+    cut = tmp_path / "cut.hdr"
+    cut.write_bytes(data[: len(data) // 2])
+    broken = images.stream_image(cut)
+    assert broken.decoded.wait(5)  # set on the error too: nobody waits for ever
+    with pytest.raises(ImageIOError):
+        broken.finish()

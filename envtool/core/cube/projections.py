@@ -29,6 +29,7 @@ where it spans most (a cube face's centre, a lat-long map's equator):
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -142,6 +143,7 @@ def projection_to_cube(
     convention: str | conventions.LatLongConvention = conventions.DEFAULT_LATLONG_CONVENTION,
     progress: Progress = None,
     rows_ready: Callable[[int], None] | None = None,
+    face_done: Callable[[int, np.ndarray], None] | None = None,
 ) -> np.ndarray:
     """Resample a lat-long, sphere or angular map into six cube faces.
 
@@ -163,7 +165,14 @@ def projection_to_cube(
         point-sampled lat-long map is resampled block by block, each block
         after the rows it reads (the +Y face needs the top quarter, the side
         faces the middle half), so the blocks start while the rest is decoded;
-        anything else waits for the whole image first.
+        anything else waits for the whole image first. While the decoding
+        runs, one thread does the lookups (the decoder has the other core).
+    face_done : callable, optional
+        ``face_done(f, faces[f])`` once face ``f`` holds its final texels,
+        on the thread that finished it, so that a writer can start on it. A
+        streamed source's faces are then resampled one after another, in the
+        order the decoding makes their rows ready (+Y first, -Y last), all
+        on one thread: the writer takes the core the decoder leaves.
 
     Returns
     -------
@@ -193,13 +202,16 @@ def projection_to_cube(
     if projection == "latlong" and method == "area" and is_signed_permutation(conv.to_canonical):
         from envtool.core.cube.area import latlong_to_cube_area
 
-        return latlong_to_cube_area(
+        faces = latlong_to_cube_area(
             img,
             n,
             conv,
             canonical_to_world=lambda c: canonical_to_world(c, conv.to_canonical),
             progress=progress,
         )
+        for f in range(6) if face_done is not None else ():
+            face_done(f, faces[f])
+        return faces
     faces = np.empty((6, n, n, channels), np.float32)
     if projection == "latlong":
         tables = latlong_face_xy(fine, img.shape[:2], conv)
@@ -223,6 +235,7 @@ def projection_to_cube(
             faces[f, r0:r1] = np.einsum("aibjc,aibj->abc", block, weights[r0:r1])
 
     tasks = [(f, r0) for f in range(6) for r0 in range(0, n, rows_per_block)]
+    whole_source = None
     if streamed:
         # the rows each block reads: down to its lowest tap (the row below the
         # largest y, two below for bicubic's 4 x 4 taps); the blocks in that order
@@ -231,14 +244,41 @@ def projection_to_cube(
             (f, r0): float(tables[f].y(slice(r0, r0 + rows_per_block)).max()) for f, r0 in tasks
         }
         needs = {task: min(img.shape[0], int(np.floor(y)) + reach) for task, y in lowest.items()}
-        tasks.sort(key=needs.__getitem__)
-        sample_block = run_block
+        if face_done is None:
+            tasks.sort(key=needs.__getitem__)
+        else:
+            last_need = {f: max(needs[t] for t in tasks if t[0] == f) for f in range(6)}
+            tasks.sort(key=lambda t: (last_need[t[0]], t[0], needs[t]))
+        sample_streamed = run_block
 
         def run_block(f: int, r0: int) -> None:
             rows_ready(needs[f, r0])
-            sample_block(f, r0)
+            sample_streamed(f, r0)
 
-    parallel.run_parallel(run_block, tasks, progress)
+        def whole_source() -> None:
+            rows_ready(img.shape[0])
+
+    if face_done is not None:
+        blocks_left = [sum(1 for t in tasks if t[0] == f) for f in range(6)]
+        counting = threading.Lock()
+        sample_block = run_block
+
+        def run_block(f: int, r0: int) -> None:
+            sample_block(f, r0)
+            with counting:
+                blocks_left[f] -= 1
+                finished = blocks_left[f] == 0
+            if finished:
+                face_done(f, faces[f])
+
+    parallel.run_parallel(
+        run_block,
+        tasks,
+        progress,
+        extra_workers_wait=whole_source,
+        # the writer of the finished faces takes the core the decoder leaves
+        max_workers=1 if streamed and face_done is not None else None,
+    )
     return faces
 
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from envtool.core import conventions
 from envtool.core._shared.arrays import FLOAT32_MAX, as_rows, gather_rows
-from envtool.core._shared.parallel import worker_count
+from envtool.core._shared.parallel import sharing_threads
 
 #: option names, checked at run time (the CLI passes plain strings)
 Filter = str  # "nearest", "bilinear" or "bicubic"
@@ -69,7 +69,7 @@ CHUNK_ONE_THREAD = 1 << 13
 
 
 def _chunk() -> int:
-    return CHUNK_ONE_THREAD if worker_count() == 1 else CHUNK
+    return CHUNK_ONE_THREAD if sharing_threads() == 1 else CHUNK
 
 
 def _wrap_rows(yi: np.ndarray, xi: np.ndarray, height: int, width: int, boundary: str):
