@@ -2,8 +2,8 @@
 
 Each figure is the median of ``--repeat`` runs of ``python -m envtool check ...``
 in a fresh process (wall time; peak RSS and CPU seconds from ``wait4`` on the
-command and, adopted as a child subreaper, on the fork server and workers it
-leaves behind), runs of the compared variants alternating so that a change in
+command, which waits for the workers it forks, and, adopted as a child
+subreaper, on any process it leaves behind), runs of the compared variants alternating so that a change in
 the machine's load hits both.
 Writes ``docs/_perf_check.md``.
 
@@ -60,12 +60,14 @@ def make_assets(root: Path, count: int = 64) -> None:
             write_gltf(root / f"mesh{i:03d}.gltf", p, n, uv, t, f)
 
 
-def run_once(args: list[str]) -> tuple[float, float, float, float]:
-    """(wall s, peak RSS MiB of the largest process, CPU s of the command's own
-    process, CPU s of every process of the run)."""
+def run_once(args: list[str]) -> tuple[float, float, float]:
+    """(wall s, peak RSS MiB of the largest process, CPU s of every process of the run).
+
+    The command's own CPU is not told apart: its workers are forked from it
+    and waited for, so ``wait4`` counts theirs in it."""
     env = dict(os.environ, PYTHONPATH=str(HERE.parent))
     run = run_process([sys.executable, "-m", "envtool", "check", "-q", *args], env)
-    return run.wall, run.rss, run.own_cpu, run.cpu
+    return run.wall, run.rss, run.cpu
 
 
 def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
@@ -74,14 +76,14 @@ def medians(variants: dict[str, list[str]], repeat: int) -> dict[str, tuple]:
         for name, args in variants.items():
             runs[name].append(run_once(args))
     return {
-        name: tuple(statistics.median(r[k] for r in rs) for k in range(4))
+        name: tuple(statistics.median(r[k] for r in rs) for k in range(3))
         for name, rs in runs.items()
     }
 
 
 def small_assets_verdict(rows) -> str:
     """The sentence that opens the note on the small assets' speed-up, as measured."""
-    speedup = next(s for label, how, _, s in rows if label.startswith("64") and s)[0]
+    speedup = next(s for label, how, _, s in rows if label.startswith("64") and s)
     if speedup < 1.6:
         return f"Why the speed-up stays under 1.6x on the small assets ({speedup:.2f}x here):"
     return (
@@ -116,7 +118,7 @@ def main() -> None:
             {"1": [str(folder), "--jobs", "1"], "2": [str(folder), "--jobs", "2"]}, args.repeat
         )
         rows.append((label, "--jobs 1", m["1"], None))
-        rows.append((label, "--jobs 2", m["2"], (m["1"][0] / m["2"][0], m["1"][2] / m["2"][2])))
+        rows.append((label, "--jobs 2", m["2"], m["1"][0] / m["2"][0]))
     shutil.rmtree(work)
     load_after = os.getloadavg()[0]
     lines = [
@@ -130,42 +132,38 @@ def main() -> None:
         "(adopted as a child subreaper): peak RSS of the largest process, CPU = user + "
         "system seconds.",
         "",
-        "| input | run | wall (s) | CPU, command's process (s) | CPU, all processes (s) "
-        "| peak RSS (MiB) | speed-up: wall, command's CPU |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| input | run | wall (s) | CPU, all processes (s) | peak RSS (MiB) | speed-up (wall) |",
+        "|---|---|---:|---:|---:|---:|",
     ]
-    for label, how, (wall, rss, own, cpu), speedup in rows:
+    for label, how, (wall, rss, cpu), speedup in rows:
         lines.append(
-            f"| {label} | {how} | {wall:.2f} | {own:.2f} | {cpu:.2f} | {rss:.0f} | "
-            + (f"{speedup[0]:.2f}x, {speedup[1]:.2f}x |" if speedup else "- |")
+            f"| {label} | {how} | {wall:.2f} | {cpu:.2f} | {rss:.0f} | "
+            + (f"{speedup:.2f}x |" if speedup else "- |")
         )
     lines += [
         "",
         "Targets (issue 14): the ESO JPEG at most 2 s and 600 MiB; a folder of 60+ assets "
         "with `--jobs 2` at least 1.6x `--jobs 1` on 2 cores. With `--jobs 2` the command's "
         "own process checks a share of the assets (the cheapest, from the back of a "
-        "costliest-first queue) while one worker, forked from a fork server that imported "
-        "numpy, OpenImageIO and the rules once, takes the costliest from the front "
-        "(`envtool/local_workers.py`). The command's own CPU seconds are its lane of the "
-        "critical path: start-up (Python, imports: about 0.2 s), discovery, its share, the "
-        "report; on two free cores the wall time of `--jobs 2` approaches the longer of it "
-        "and the other lane (all processes' CPU minus the command's). With other jobs on the "
-        "two cores neither lane gets a core of its own, and the wall times are not those of "
-        "an idle machine; the load is given above. The extra CPU of `--jobs 2` is the fork "
-        "server's imports (0.12-0.16 s, started from the command line before the command's "
-        "own imports, so that they overlap), the resource tracker, the worker's own "
-        "first-use costs (OpenImageIO's plug-ins, first calls) and two processes sharing "
-        "the caches. Run from a tree without `.pyc` files (`PYTHONDONTWRITEBYTECODE`), "
-        "each process also compiles envtool's modules (about 0.1 s). "
-        f"{small_assets_verdict(rows)} both lanes of `--jobs 2` start their first asset "
-        "0.2-0.35 s after the command starts, a start-up that `--jobs 1` pays too and two "
-        "processes cannot share; `--jobs 1` is not one core's work either (its CPU seconds "
-        "exceed its wall seconds: OpenImageIO's decoding threads, the code lookups and "
-        "resamplers on envtool's threads); and since the CLI keeps freed memory for reuse "
-        "instead of faulting it in "
+        "costliest-first queue) while one worker takes the costliest from the front "
+        "(`envtool/local_workers.py`). The command has one thread when it has found the "
+        "assets, so it forks the worker from itself, with numpy, OpenImageIO and the rules "
+        "imported: both lanes start their first asset about 0.19 s after the command "
+        "starts, within 0.01 s of each other, and end within 0.03 s of each other "
+        "(timestamps inside the processes, 14:50 UTC; a fork server, a fresh interpreter "
+        "that imports the same, is used only by a caller with threads). With other jobs on the two cores neither lane gets a core of its own, "
+        "and the wall times are not those of an idle machine; the load is given above. The "
+        "extra CPU of `--jobs 2` is the worker's own first-use costs (OpenImageIO's "
+        "plug-ins, first calls) and two processes sharing the caches. Run from a tree "
+        "without `.pyc` files (`PYTHONDONTWRITEBYTECODE`), each process also compiles "
+        "envtool's modules (about 0.1 s). "
+        f"{small_assets_verdict(rows)} the start-up of about 0.2 s is paid by `--jobs 1` "
+        "too, and two processes cannot share it; `--jobs 1` is not one core's work either "
+        "(its CPU seconds exceed its wall seconds: OpenImageIO's decoding threads, the code "
+        "lookups and resamplers on envtool's threads); and since the CLI keeps freed memory "
+        "for reuse instead of faulting it in "
         "again (`envtool/_allocator.py`: 146,000 -> 20,000 page faults for the 64 assets), "
-        "each asset costs less while those fixed costs stay, so both runs got faster and "
-        "their ratio smaller. "
+        "each asset costs less while those fixed costs stay. "
         "The lat-long rules of an 8-bit file look its codes "
         "up in a table of sRGB-decoded, tone-mapped values in row blocks "
         "(`core/check/latlong.py`), so no decoded float copy of the image is made; "

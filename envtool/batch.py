@@ -20,10 +20,14 @@ Executors
 ``"local"`` with ``jobs=N``
     This process and a ``concurrent.futures.ProcessPoolExecutor`` of ``N - 1``
     processes: the pool takes the tasks from the front (the costliest), this
-    process from the back, so ``N`` processes work and none waits. The pool's
-    processes are forked from a fork server that has imported the task's
-    modules once (:func:`start_workers` starts it early); nothing of the
-    caller's state leaks into them. Windows, without a fork server, spawns them.
+    process from the back, so ``N`` processes work and none waits. Where this
+    process has one thread (the command-line tool), it imports the task's
+    modules and forks the pool from itself: the workers start at once, with
+    everything it has. Otherwise (a caller with threads, whose locks a fork
+    could carry locked into a child) they are forked from a fork server that
+    has imported the task's modules once (:func:`start_workers` starts it
+    early), and nothing of the caller's state leaks into them. Windows, without
+    either, spawns them.
 ``"dask"``
     ``distributed.Client(scheduler)`` on a running scheduler
     (``tcp://host:8786``), or, without an address, a ``LocalCluster`` of
@@ -247,8 +251,9 @@ def run_tasks(
         end (Graham's longest-processing-time-first rule). The results keep the
         order of ``tasks`` whatever the order of work.
     preload : sequence of str
-        Modules the local workers' fork server imports (besides ``func``'s
-        own), so that each worker starts without importing them again.
+        Modules imported before the local workers are forked (by this process,
+        or by their fork server), besides ``func``'s own, so that each worker
+        starts without importing them again.
 
     Returns
     -------

@@ -1,9 +1,13 @@
-"""Local worker processes of :func:`envtool.batch.run_tasks`: a fork server, a pool, a share.
+"""Local worker processes of :func:`envtool.batch.run_tasks`: a fork, a pool, a share.
 
 ``run_tasks(jobs=N)`` runs ``N`` processes that all work: the calling one and a
-``concurrent.futures.ProcessPoolExecutor`` of ``N - 1``, forked from a fork
-server (:mod:`multiprocessing.forkserver`) that has imported numpy,
-OpenImageIO and the task's modules once (:mod:`envtool._forkserver` first).
+``concurrent.futures.ProcessPoolExecutor`` of ``N - 1``. Where the calling
+process has one thread (the command-line tool, and most scripts that have not
+imported numpy yet), the pool is forked from it once it has imported the
+task's modules: each worker starts with everything the caller has, at once.
+Otherwise the workers are forked from a fork server
+(:mod:`multiprocessing.forkserver`) that has imported numpy, OpenImageIO and
+the task's modules once (:mod:`envtool._forkserver` first).
 """
 
 from __future__ import annotations
@@ -25,12 +29,15 @@ def start_workers(
     Its start (a fresh interpreter importing ``preload``, a few tenths of a
     second) then overlaps the caller's own work instead of delaying the first
     task. Does nothing where :func:`envtool.batch.run_tasks` would start no local
-    process.
+    process, or where it would fork the workers from the caller (the caller has
+    one thread: :func:`_can_fork_directly`).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 2:
         return
     if scheduler or executor != "local" or worker_count(jobs, jobs) == 1:
         return
+    if _can_fork_directly():
+        return  # the pool is forked from this process when the tasks are known
     context = _context(preload)
     if context.get_start_method() == "forkserver":
         from multiprocessing import forkserver
@@ -39,7 +46,7 @@ def start_workers(
 
 
 def _context(preload: Sequence[str]):
-    """The start method of local workers: a fork server where the OS has one.
+    """The start method of local workers for a caller with threads: a fork server.
 
     Forked from a server that has already imported numpy, OpenImageIO and the
     task's modules, a worker starts in milliseconds; spawned, it imports them
@@ -60,6 +67,43 @@ def _context(preload: Sequence[str]):
         modules = ["envtool._forkserver", "envtool.batch", "envtool.io.atomic", __name__, *preload]
         context.set_forkserver_preload(list(dict.fromkeys(modules)))
     return context
+
+
+def _can_fork_directly() -> bool:
+    """Whether the workers may be forked from this process itself.
+
+    A fork copies the caller's memory, so a worker starts in a millisecond with
+    every module the caller has imported, and neither a fork server nor its
+    resource tracker (two more interpreters, 0.15-0.2 s of CPU beside the
+    command's start) is needed. That is safe while the process has one thread:
+    no other thread can hold a lock (OpenImageIO's, OpenBLAS's, malloc's) that
+    would stay locked in the child. Linux tells the threads, native ones
+    included, in ``/proc/self/task``; elsewhere, and once a fork server is
+    running (it is reused), the answer is no.
+    """
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods():  # pragma: no cover
+        return False
+    from multiprocessing import forkserver
+
+    if forkserver._forkserver._forkserver_pid is not None:
+        return False
+    try:
+        return len(os.listdir("/proc/self/task")) == 1
+    except OSError:  # pragma: no cover - not Linux
+        return False
+
+
+def _forked_worker_init():
+    # a worker forked from the caller: the one-thread settings envtool._forkserver
+    # gives a fork server's workers (a user's own kept; numpy, if the caller has
+    # imported it, has no BLAS thread: the caller had one thread), then the rest
+    from envtool._blas import BLAS_THREAD_VARIABLES
+
+    for name in (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS"):
+        os.environ.setdefault(name, "1")
+    _worker_init()
 
 
 def _worker_init():
@@ -95,8 +139,10 @@ def _oiio_threads(count: int | None) -> int | None:
 def run_processes(func, tasks, workers, progress, cost, preload):
     """``workers - 1`` pool processes and this one, sharing one queue of chunks.
 
-    A feeder thread starts the pool (which waits for the fork server to have
-    imported its modules) and, once a pool process is up, keeps each with a
+    Where this process has one thread, it imports ``func``'s module and
+    ``preload`` and forks the pool now, before it starts a thread of its own.
+    A feeder thread starts the pool otherwise (which waits for the fork server
+    to have imported its modules) and, once a pool process is up, keeps each with a
     chunk running and one queued, taken from the front: the costliest. This
     thread meanwhile works through the queue from the back, the cheapest
     first, so it starts at once and never waits while there is work; the two
@@ -107,7 +153,25 @@ def run_processes(func, tasks, workers, progress, cost, preload):
 
     chunks = _plan(tasks, workers, cost)
     module = getattr(func, "__module__", None)
-    context = _context([*([module] if module else []), *preload])
+    modules = [*([module] if module else []), *preload]
+    from concurrent.futures import ProcessPoolExecutor
+
+    forked_pool = None
+    if _can_fork_directly():
+        import importlib
+        import multiprocessing
+
+        for name in modules:
+            importlib.import_module(name)
+        forked_pool = ProcessPoolExecutor(
+            max_workers=workers - 1,
+            mp_context=multiprocessing.get_context("fork"),
+            initializer=_forked_worker_init,
+        )
+        forked_pool.submit(os.getpid)  # the processes are forked here, on this thread
+        context = None
+    else:
+        context = _context(modules)
     queue = deque(range(len(chunks)))
     results: list = [None] * len(tasks)
     lock = threading.Lock()
@@ -123,10 +187,10 @@ def run_processes(func, tasks, workers, progress, cost, preload):
                 progress.advance(len(chunks[k]))
 
     def feed():
-        from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+        from concurrent.futures import FIRST_COMPLETED, wait
 
         try:
-            with ProcessPoolExecutor(
+            with forked_pool or ProcessPoolExecutor(
                 max_workers=workers - 1, mp_context=context, initializer=_worker_init
             ) as pool:
                 # no chunk is committed to the pool before a process of it is up:

@@ -144,7 +144,7 @@ def test_costliest_first_keeps_the_task_order_and_every_process_works():
     out = batch.run_tasks(sleep_and_report, tasks, jobs=2, cost=lambda t: cost[t])
     assert [x for x, _ in out] == tasks
     pids = {pid for _, pid in out}
-    # this process took a share, and the pool (forked from the server) the rest
+    # this process took a share, and the pool the rest
     assert os.getpid() in pids and len(pids) == 2
 
 
@@ -194,6 +194,11 @@ def threads_after_blas(n):
     return (len(os.listdir("/proc/self/task")), worker_count()), os.getpid()
 
 
+def threads_and_parent(n):
+    threads, pid = threads_after_blas(n)
+    return threads, pid, os.getppid()
+
+
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
 def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
     import json
@@ -203,14 +208,17 @@ def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
 
     from _paths import ROOT, TESTS
 
-    # a fresh process: this one's fork server was started by an earlier test
+    # a fresh process: this one's fork server was started by an earlier test;
+    # with a second thread, which a fork could leave holding a lock
     code = textwrap.dedent(
         f"""
-        import json, os, sys
+        import json, os, sys, threading
         sys.path.insert(0, {str(TESTS)!r})
         from multiprocessing import forkserver
         from envtool import batch
         from test_batch import threads_after_blas
+        done = threading.Event()
+        threading.Thread(target=done.wait, daemon=True).start()
         batch.start_workers(2, preload=("numpy", "OpenImageIO"))
         out = batch.run_tasks(threads_after_blas, [400] * 40, jobs=2)
         pid = forkserver._forkserver._forkserver_pid
@@ -229,6 +237,48 @@ def test_the_fork_server_is_single_threaded_and_so_are_its_workers():
     assert seen["server"] == 1  # ... and holds one thread: safe to fork
     # the workers' BLAS and envtool's resampler pools have one thread (envtool._forkserver)
     assert seen["workers"] == [[1, 1]]  # threads after a matmul, resampler threads
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="needs Linux /proc")
+def test_a_single_threaded_caller_forks_its_workers_itself():
+    import json
+    import subprocess
+    import sys
+    import textwrap
+
+    from _paths import ROOT, TESTS
+
+    # the command line's case: one thread, the task's modules imported before the
+    # fork; no fork server, no resource tracker: the workers are its children
+    code = textwrap.dedent(
+        f"""
+        import json, os, sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from multiprocessing import forkserver
+        from envtool import batch
+        from test_batch import threads_and_parent
+        batch.start_workers(2, preload=("OpenImageIO",))
+        assert forkserver._forkserver._forkserver_pid is None  # nothing started early
+        out = batch.run_tasks(threads_and_parent, [400] * 40, jobs=2, preload=("colorsys",))
+        me = os.getpid()
+        print(json.dumps({{
+            "server": forkserver._forkserver._forkserver_pid,
+            "preloaded": "colorsys" in sys.modules,
+            "workers": sorted({{n for n, worker, _ in out if worker != me}}),
+            "parents": sorted({{parent for _, worker, parent in out if worker != me}}),
+            "me": me,
+        }}))
+        """
+    )
+    # (numpy is imported with one BLAS thread, as the command line asks for)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OPENBLAS_NUM_THREADS="1")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout)
+    assert seen["server"] is None
+    assert seen["preloaded"]  # the preload was imported here, before the fork
+    assert seen["workers"] == [[1, 1]]  # one BLAS thread after a matmul, one resampler
+    assert seen["parents"] == [seen["me"]]  # forked from the caller itself
 
 
 PROBE = """
@@ -264,8 +314,11 @@ def test_the_fork_server_runs_its_exit_handlers_and_skips_the_teardown(tmp_path)
     probe = tmp_path / "probe.txt"
     code = textwrap.dedent(
         """
+        import threading
         from multiprocessing import forkserver
         from envtool import batch
+        done = threading.Event()  # a second thread: the workers come from a fork server
+        threading.Thread(target=done.wait, daemon=True).start()
         out = batch.run_tasks(abs, [-1] * 8, jobs=2, preload=("teardown_probe",))
         assert out == [1] * 8
         print(forkserver._forkserver._forkserver_pid)

@@ -62,11 +62,9 @@ class LazyGroup(click.Group):
     def resolve_command(self, ctx, args):
         from envtool._allocator import keep_freed_memory
         from envtool._blas import one_blas_thread
-        from envtool.cli.early_workers import start_early
 
         keep_freed_memory()  # before the command allocates anything large
         one_blas_thread()  # before the command imports numpy
-        start_early(args)  # a batch's workers start while the command imports
         return super().resolve_command(ctx, args)
 
     def make_context(self, info_name, args, parent=None, **extra):

@@ -18,13 +18,29 @@ import os
 from collections.abc import Sequence
 
 from envtool.errors import ParameterError
-from envtool.pipelines.check_preload import WORKER_MODULES
 from envtool.pipelines.check_report import AssetReport, CheckReport
 
 __all__ = ["check", "CheckReport", "AssetReport", "LAYOUTS", "COLORSPACES"]
 
 LAYOUTS = ("auto", "faces", "hcross", "vcross", "hstrip", "vstrip")
 COLORSPACES = ("auto", "srgb", "linear", "data")
+
+#: the readers and rules :func:`envtool.pipelines.check_assets.check_asset` uses:
+#: imported before the workers are forked (or by their fork server), once
+WORKER_MODULES = (
+    "envtool.pipelines.check_assets",
+    "envtool.io.images",
+    "envtool.io.cubes",
+    "envtool.io.headers",
+    "envtool.io.meshes",
+    "envtool.io.gltf.flatten",
+    "envtool.core.check.kinds",
+    "envtool.core.check.latlong",
+    "envtool.core.check.normals",
+    "envtool.core.check.cube",
+    "envtool.core.check.meshes",
+    "OpenImageIO",
+)
 
 
 def _choice(option: str, value: str, choices: tuple[str, ...]) -> str:
@@ -143,7 +159,8 @@ def check(
             raise ParameterError(
                 f"{spec}: --layout {layout} names a single image, but this is a {what}"
             )
-    # the workers' fork server imports the rules while this process finds the assets
+    # where the workers need a fork server, it imports the rules while this
+    # process finds the assets (a process with one thread forks them later)
     start_workers(jobs, executor=executor, scheduler=scheduler, preload=WORKER_MODULES)
     if junit is not None:
         from envtool.io.atomic import check_writable

@@ -108,8 +108,8 @@ def test_a_killed_worker_is_one_line_and_exit_1(tmp_path):
     killed = []
     deadline = time.monotonic() + 30
     while not killed and proc.poll() is None and time.monotonic() < deadline:
-        # the workers are the fork server's children: grandchildren of the command
-        for worker in [w for child in _children(proc.pid) for w in _children(child)]:
+        # the command has one thread when it forks its workers: they are its children
+        for worker in _children(proc.pid):
             os.kill(worker, signal.SIGKILL)
             killed.append(worker)
         time.sleep(0.01)
@@ -135,39 +135,3 @@ def test_no_worker_for_jobs_1_or_one_asset(monkeypatch, every_kind):
     assert run(every_kind / "rock0_n.png", every_kind / "rock1_n.png", "--jobs", "1").exit_code == 0
     assert started == []
     assert batch.worker_count(2, 1) == 1
-
-
-@pytest.mark.parametrize(
-    "args, jobs",
-    [
-        (["check", "--jobs", "2", "a/"], 2),
-        (["check", "a/", "--jobs=3"], 3),
-        (["check", "-j2", "a/"], 2),
-        (["check", "-j", "4", "--executor", "local", "a/"], 4),
-        (["check", "--jobs", "1", "a/"], None),
-        (["check", "a/"], None),
-        (["check", "--jobs", "two", "a/"], None),
-        (["check", "--jobs", "2", "--executor", "dask", "a/"], None),
-        (["check", "--jobs", "2", "--scheduler", "tcp://h:8786", "a/"], None),
-        (["check", "--", "--jobs", "2"], None),
-        (["convert", "--jobs", "2", "a.hdr"], None),
-        ([], None),
-    ],
-)
-def test_the_command_line_starts_the_fork_server_early(monkeypatch, args, jobs):
-    from envtool.cli import early_workers
-    from envtool.pipelines.check import WORKER_MODULES
-
-    calls = []
-    monkeypatch.setattr(batch, "start_workers", lambda n, **kw: calls.append((n, kw)))
-    early_workers.start_early(args)
-    assert calls == ([] if jobs is None else [(jobs, {"preload": WORKER_MODULES})])
-
-
-def test_the_check_preload_imports_no_numpy():
-    code = (
-        "import sys, envtool.pipelines.check_preload, envtool.cli.early_workers; "
-        "sys.exit('numpy' in sys.modules)"
-    )
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    assert subprocess.run([sys.executable, "-c", code], env=env).returncode == 0
