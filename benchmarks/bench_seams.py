@@ -21,12 +21,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
-from test_core_seams import (  # noqa: E402  (the tests' broken variants and lookups)
-    analytic_cube,
-    broken_variants,
-    latlong_lookup,
-    read_float,
-)
+sys.path.insert(0, str(ROOT / "tests" / "core" / "cube"))
+from _make import broken_variants  # noqa: E402  (the tests' broken variants and lookups)
+from test_seams import analytic_cube, latlong_lookup, read_float  # noqa: E402
 
 from envtool.core.cube.projections import latlong_to_cube  # noqa: E402
 from envtool.core.cube.seams import MIN_CONCLUSIVE_SIZE, check_cube_seams  # noqa: E402
