@@ -150,7 +150,7 @@ def main() -> None:
         "assets, so it forks the worker from itself, with numpy, OpenImageIO and the rules "
         "imported: both lanes start their first asset about 0.19 s after the command "
         "starts, within 0.01 s of each other, and end within 0.03 s of each other "
-        "(timestamps inside the processes, 14:50 UTC; a fork server, a fresh interpreter "
+        "(timestamps inside the processes, 14:38 UTC; a fork server, a fresh interpreter "
         "that imports the same, is used only by a caller with threads). With other jobs on the two cores neither lane gets a core of its own, "
         "and the wall times are not those of an idle machine; the load is given above. The "
         "extra CPU of `--jobs 2` is the worker's own first-use costs (OpenImageIO's "

@@ -30,10 +30,13 @@ matters) by the scripts in `benchmarks/`, one per command, each writing the
 section below it. Every section was rerun on 2026-12-16 between 13:06 and
 13:57 UTC, one script after another with nothing else running (load 0.7-1.5):
 *Lat-long to cube* and *`envtool ibl`* at 13:06-13:13, *Whole processes* at
-13:06, 13:41 and 13:57 (the section shows the last run, after the face-table
-change below),
-*`envtool check`* at 13:30, *`envtool preview`* at 13:32, the area filter,
-`bake-normals` and the tangents sections at 13:33-13:39. The same process
+13:06, 13:41 and 13:57, *`envtool check`* at 13:30, *`envtool preview`* at
+13:32, the area filter, `bake-normals` and the tangents sections at
+13:33-13:39. After the changes of 14:24-14:40 below (one lookup thread while a
+source decodes, the faces written as they are done, a cheaper seam check,
+`check --jobs` forking its workers from the command), *Whole processes* was
+rerun at 14:41 and *`envtool check`* at 14:42 and 14:47 (the sections show
+those runs). The same process
 varies by 10-30% from run to run on this machine, in CPU time as well as wall
 time, and by more in its slow spells, when touching fresh
 memory is slow: allocating and filling 300 MiB took 0.06-0.3 s in four runs
@@ -50,7 +53,7 @@ are best of 3 in one process.
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.176 s vs 0.972 s = 0.18 x (13:08; 0.16 x at 11:37, 0.19 x at 10:18) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
 | convert | whole process 4096x2048 -> 1024 under 600 MiB | 284 MiB (cmft's workload, *Whole processes* below; 292 MiB before the face tables were scaled by blocks) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.534 s, median of 15 runs on their own at 13:14 (0.84 s CPU; the fastest 0.49 s) = 1.30 x; `bench_whole` (medians of 5): 0.69 s at 13:06, 0.54 s at 13:41, 0.73 s at 13:57 in a slow spell (1.19 s CPU; 0.51-0.69 s with `--no-check`); 284-292 MiB. Before today's one-BLAS-thread change: 0.67-0.81 s (medians of 5, 11:38-11:57) | FAIL (time) |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.505 s, median of 15 runs on their own at 14:45 (0.77 s CPU; the fastest 0.47 s) = 1.23 x; `bench_whole` (medians of 5): 0.60 s at 14:41 (0.89 s CPU; 0.54 s with `--no-check`), 280 MiB. Before today's changes to the lookups' threads and the writing: 0.534 s (15 runs at 13:14), `bench_whole` 0.54-0.73 s (13:06-13:57) | FAIL (time) |
 | convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57); `bench_convert`: 0.45 x (13:09) | PASS |
 | convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s (medians of 5, 13:06, 13:41, 13:57), 444-445 MiB | PASS |
 | convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, three runs) | PASS |
@@ -65,50 +68,82 @@ are best of 3 in one process.
 | preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s (13:06, 13:41, 13:57); `bench_preview`: 2.39 s and 2.61 s (13:10, 13:32); 494 MiB | PASS |
 | preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 13:32 (and at 13:10): cube 1.73x (1.98x), cube --against 1.43x (1.36x), tangents of a 20k-triangle OBJ 1.82x (1.37x), panel.gltf 1.65x (1.85x), normals 512 1.43x (1.44x), Metal08 1.94x (1.45x), ibl 1.24x (1.11x). Each moves by up to 0.5x between runs (the six renders of `preview cube` took 0.32 s at 13:10 and 0.47 s at 13:32); none reached 2x | PASS |
 | check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s (13:06, 13:41, 13:57); `bench_check`: 1.08 s and 1.34 s (13:09, 13:30); 332-333 MiB | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | 64 generated: `bench_whole` 1.49 x, 1.43 x, 1.59 x (medians of 5, 13:06, 13:41, 13:57), `bench_check` 1.46 x twice (medians of 3, 13:09 and 13:30), 1.59 x (9 alternating pairs, 13:15; single pairs 1.51-1.88 x); the shared assets: 1.63 x, 1.80 x, 1.77 x, 1.63 x, 1.57 x (13:06-13:57) | FAIL on the 64 small assets in every run; the shared assets pass in four runs of five |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x (medians of 5, 14:41), `bench_check` 1.58 x and 1.78 x (medians of 3 at 14:42 and of 5 at 14:47), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x and 1.79 x. Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in four measurements of five on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.65 s vs 4.20 s = 0.39 x (CPU 1.65 vs 7.95 s = 0.21 x) at 13:11; 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 The whole-process targets of issue 14 are measured together by
-`benchmarks/bench_whole.py`: the section *Whole processes* right below. Two are
-not met.
+`benchmarks/bench_whole.py`: the section *Whole processes* right below. One is
+not met, and one is met in most runs but not all.
 
-**cmft's pace** on its own workload: 0.534 s (median of 15 at 13:14) against
-cmft's quoted 0.41 s; 0.69 s, 0.54 s and 0.73 s in `bench_whole`'s runs of five
-at 13:06, 13:41 and 13:57. Where the
-time goes, stage by stage in one process (timestamps inside the command, six
-runs at 13:02 UTC, 0.50-0.67 s each): Python and click are up at 0.045 s; the
-command's modules (numpy 0.045 s of it, OpenImageIO 0.02 s) are imported by
-0.125 s; the file is open and the first lookups wait for their rows at 0.15 s;
-the RGBE decode (0.15 s on a core of its own) and the bilinear lookups behind
-it (0.18-0.20 s of CPU for the six faces) end at 0.37-0.51 s; writing the six
-RGBE faces on two threads, beside the seam check, takes 0.11-0.15 s more. The
-interpreter's teardown is skipped (the process ends with `os._exit` once its
-exit handlers have run), and numpy's OpenBLAS runs no thread that spins (see
-*One BLAS thread* below). Start-up plus decode take 0.3 s; the rest is about
-0.5 s of CPU on two cores, so 0.41 s would need compiled lookups and encoders,
-not more numpy. Measured and left out: giving the decoder a core to itself
-until it is done (30 alternating runs each: 0.693 s against 0.671 s without, no
-gain), writing each face on a thread as soon as its last block is done (20
-alternating runs: 0.708 s against 0.632 s without: the writer takes the CPU the
-decoder and the lookups need), OpenImageIO's own `ImageBufAlgo.st_warp` as the
-resampler (0.12 s per 1024 face on two threads with the triangle filter, about
-four times envtool's lookups), and gathering 16-byte RGBA texels instead of 12-byte
-RGB ones (4.2 against 3.0 ns per texel). Inner chunks of 8192 points are used
-only where one thread does all the lookups: on two threads the threads then
-queue for the GIL between short numpy operations.
+**cmft's pace** on its own workload: 0.505 s (median of 15 runs on their own
+at 14:45, the fastest 0.47 s; 0.77 s of CPU) against cmft's quoted 0.41 s, 1.23
+x; 0.60 s in `bench_whole`'s five runs at 14:41 (0.51-0.60 s but one run of
+0.95 s). Where the time goes, stage by stage in one process (timestamps inside
+the command, 14:31 UTC, the fastest of three runs): Python, click and the
+command's modules (numpy 0.045 s of it) are imported by 0.09 s; OpenImageIO
+(0.02 s) is imported, the file open and its decoding started at 0.12 s; the face
+coordinates' tables are made by 0.15 s, and the first lookups wait 0.013-0.019
+s for their rows. The RGBE decode then has a core to itself until 0.25 s, and
+one thread does every lookup on the other, face after face (+Y, the four
+sides, -Y), 0.21-0.23 s of lookups, done at 0.40 s; the faces are encoded as
+they are done, on the core the decoder has left (20 ms each), and the seam
+check (45 ms) and the last face's encoding end at 0.45 s. The interpreter's
+teardown is skipped (the process ends with `os._exit` once its exit handlers
+have run), and numpy's OpenBLAS runs no thread that spins (see *One BLAS
+thread* below). From the decode's start, both cores are busy: the decode and
+the six encodings take about 0.25 s on one, the lookups and the seam check
+about 0.29 s on the other, after a start-up of 0.12 s that a compiled tool
+does not have. Meeting
+0.41 s needs compiled lookups and encoders, not more numpy. Measured and left
+out: two lookup threads beside the decoder (three busy threads on two cores:
+the decode took 0.26-0.45 s instead of 0.15 s, and two threads did the
+lookups no faster than one, 0.19-0.33 s against 0.20-0.24 s, at 1.6 times the
+CPU); writing each face as soon as it is done while the decoder still runs
+(20 alternating runs: 0.708 s against 0.632 s without: the writer took the CPU
+the decoder and the lookups needed); OpenImageIO's own
+`ImageBufAlgo.st_warp` as the resampler (0.12 s per 1024 face on two threads
+with the triangle filter, about four times envtool's lookups); gathering
+16-byte RGBA texels instead of 12-byte RGB ones (4.2 against 3.0 ns per
+texel), or two neighbouring texels at once as one 24-byte item (the same time
+per item as two 12-byte ones). Inner chunks of 8192 points are used where one
+thread does the lookups, 65536 where several share them (short numpy
+operations make the threads queue for the GIL).
 
-**`check --jobs 2` on 64 small assets**: 1.43-1.59 x `--jobs 1` in six
-measurements at 13:06-13:57. Timestamps inside the command (13:00): both
-lanes start their first asset 0.19-0.35 s after the command starts (Python,
-click, numpy, OpenImageIO and the rules imported, the folder listed; the
-worker's fork server imports the same beside it), and then work 0.6-0.8 s
-each and end within 0.03 s of each other. `--jobs 1` spends its first 0.15-0.2
-s the same way and then about 1.3-1.6 s on the assets, partly on a second
-core already (its CPU seconds exceed its wall seconds by 3-5%): a fixed 0.2-0.25
-s that two processes cannot share puts the ratio at about 1.6 x for this
-folder, and faster checks lower it. The fork server's imports add about 0.1-0.2
-s of CPU, overlapped by the command's own imports.
+**One lookup thread while the source decodes.** A Radiance lat-long map is
+decoded on a thread of its own while it is resampled. The lookups used to run
+on two threads beside it, and the six faces were written after the last
+lookup. Now, while the decoder runs, one worker does the lookups
+(`run_parallel(extra_workers_wait=...)` in `envtool/core/_shared/parallel.py`
+holds the others until the decoding has ended); for six face files stored
+without exposure or tone curve, the faces are resampled one after another in
+the order their rows arrive and each is handed to a writer
+(`envtool/io/cubes.face_writer`: all six or none, as before) that starts once
+the decoding has ended, on the core the decoder leaves. The faces are
+byte-identical. Alternating fresh processes, main before -> after: 0.585 ->
+0.542 s (16 runs each, 14:45 UTC; 0.906 -> 0.758 s of CPU), 0.604 -> 0.525 s
+(12 runs, 14:22), 0.706 -> 0.661 s (16 runs at 14:21, in a slower spell); 283
+-> 280 MiB. The seam check now tones each face side's lines once for all three
+band widths and tells the cube finite by one sum: 62 -> 45 ms for a 1024 cube
+(medians of 10 calls), the same scores to 3e-14.
+
+**`check --jobs 2` forks its workers from the command.** The worker of `--jobs
+2` came from a fork server: a fresh interpreter, with multiprocessing's
+resource tracker a third one, that imported numpy, OpenImageIO and the rules
+again (0.15-0.2 s of CPU), so the worker's lane started its first asset
+0.06-0.09 s after the command's. A process with one thread can fork safely (no
+other thread holds a lock the child would inherit locked); the command has one
+when it has found the assets (Linux lists a process's threads, native ones
+included, in `/proc/self/task`), so it now forks the worker from itself, with
+every module imported (`envtool/local_workers.py`; a caller with threads, such
+as a Python program with its own, still gets the fork server). Both lanes now
+start within 0.01 s of each other, about 0.19 s in, and end within 0.03 s
+(timestamps inside the processes, 14:38). Alternating runs of the 64
+generated assets, 9 each at 14:36: `--jobs 2` 0.915 -> 0.848 s, 1.51 x ->
+1.64 x `--jobs 1`, with the CPU of every process 1.66 -> 1.46 s, that of
+`--jobs 1`; the shared assets (4 each): 1.64 x -> 1.79 x. What is left of the
+gap to 2 x is the start-up of about 0.2 s that `--jobs 1` pays too and two
+processes cannot share, and two processes sharing the caches and memory.
 
 **Memory kept for reuse.** The command-line tool (not the Python API) sets
 glibc's allocator to keep freed memory instead of faulting it in again
