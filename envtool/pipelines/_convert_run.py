@@ -165,17 +165,17 @@ def _run(
     # exposure, no tone curve): each face is encoded as soon as it is done, on
     # the core the decoder leaves once it is done, beside the lookups.
     early_writer = None
-    if stream is not None and target == "faces" and not container:
-        if not (o.exposure or low_dynamic_range):
-            early_writer = writing.enter_context(
-                cubes.face_writer(
-                    output,
-                    threads=1,
-                    start_after=stream.decoded.wait,
-                    alpha_channel=alpha,
-                    **write_options,
-                )
+    stored_as_computed = not (o.exposure or low_dynamic_range)
+    if stream is not None and target == "faces" and not container and stored_as_computed:
+        early_writer = writing.enter_context(
+            cubes.face_writer(
+                output,
+                threads=1,
+                start_after=stream.decoded.wait,
+                alpha_channel=alpha,
+                **write_options,
             )
+        )
     face_done = None if early_writer is None else early_writer.write
     result, filter_used = _resample(
         pixels, source, target, size, o, callback, rows_ready, face_done
