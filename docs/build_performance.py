@@ -35,8 +35,10 @@ section below it. Every section was rerun on 2026-12-16 between 13:06 and
 13:33-13:39. After the changes of 14:24-14:40 below (one lookup thread while a
 source decodes, the faces written as they are done, a cheaper seam check,
 `check --jobs` forking its workers from the command), *Whole processes* was
-rerun at 14:41 and *`envtool check`* at 14:42 and 14:47 (the sections show
-those runs). The same process
+rerun at 14:41, *`envtool check`* at 14:42 and 14:47, *Lat-long to cube* at
+14:59, the area filter at 15:00, *`envtool preview`* at 15:01 and *`envtool
+ibl`* at 15:02 (the sections show those runs; every error figure came out as
+before). The same process
 varies by 10-30% from run to run on this machine, in CPU time as well as wall
 time, and by more in its slow spells, when touching fresh
 memory is slow: allocating and filling 300 MiB took 0.06-0.3 s in four runs
@@ -50,11 +52,11 @@ are best of 3 in one process.
 
 | command | target | measured | |
 |---|---|---|---|
-| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.176 s vs 0.972 s = 0.18 x (13:08; 0.16 x at 11:37, 0.19 x at 10:18) | PASS |
+| convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.173 s vs 0.903 s = 0.19 x (14:59; 0.18 x at 13:08, 0.16 x at 11:37) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
-| convert | whole process 4096x2048 -> 1024 under 600 MiB | 280 MiB (cmft's workload, *Whole processes* below, 14:41; 284 MiB at 13:57, 292 MiB before the face tables were scaled by blocks) | PASS |
+| convert | whole process 4096x2048 -> 1024 under 600 MiB | 280 MiB (cmft's workload, *Whole processes* below, 14:41; 284 MiB at 13:57, 292 MiB before the face tables were scaled by blocks); 277 MiB for the float EXR in `bench_convert` (14:59) | PASS |
 | convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.505 s, median of 15 runs on their own at 14:45 (0.77 s CPU; the fastest 0.47 s) = 1.23 x; `bench_whole` (medians of 5): 0.60 s at 14:41 (0.89 s CPU; 0.54 s with `--no-check`), 280 MiB. Before today's changes to the lookups' threads and the writing: 0.534 s (15 runs at 13:14), `bench_whole` 0.54-0.73 s (13:06-13:57) | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57), 0.44 x (14:41); `bench_convert`: 0.45 x (13:09) | PASS |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57), 0.44 x (14:41); `bench_convert`: 0.45 x (13:09), 0.46 x (14:59) | PASS |
 | convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s, 2.36 s (medians of 5, 13:06, 13:41, 13:57, 14:41), 443-445 MiB | PASS |
 | convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, four runs) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.31 s; sobel 0.36, scharr 0.36, prewitt 0.35 s (13:35, load 1.4; 0.23-0.28 s at 10:23) | PASS |
@@ -63,13 +65,13 @@ are best of 3 in one process.
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.80 s plain, 4.04 s mirrored (best of 2, 13:39), 1.07 GiB traced; 3.4-6.0 s on 2026-12-13 | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 0.96-1.01 s (13:39; 1.3 s on 2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.71 s vs 3.06 s = 0.56 x (425 vs 367 MiB; 13:36, load 1.2; 0.70 x at 10:25) | PASS |
-| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.048-0.072 s (13:32; 0.049-0.050 s at 13:10) | PASS |
-| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.36 s (13:32; 0.26 s at 13:10) | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s (13:06, 13:41, 13:57, 14:41); `bench_preview`: 2.39 s and 2.61 s (13:10, 13:32); 493-494 MiB | PASS |
-| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 13:32 (and at 13:10): cube 1.73x (1.98x), cube --against 1.43x (1.36x), tangents of a 20k-triangle OBJ 1.82x (1.37x), panel.gltf 1.65x (1.85x), normals 512 1.43x (1.44x), Metal08 1.94x (1.45x), ibl 1.24x (1.11x). Each moves by up to 0.5x between runs (the six renders of `preview cube` took 0.32 s at 13:10 and 0.47 s at 13:32); none reached 2x | PASS |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.051-0.056 s (15:01; 0.048-0.072 s at 13:32) | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.26 s (15:01; 0.36 s at 13:32) | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s (13:06, 13:41, 13:57, 14:41); `bench_preview`: 2.39 s, 2.61 s, 2.55 s (13:10, 13:32, 15:01); 493-494 MiB | PASS |
+| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 15:01 (13:32; 13:10): cube 1.79x (1.73x; 1.98x), cube --against 1.54x (1.43x; 1.36x), tangents of a 20k-triangle OBJ 1.99x (1.82x; 1.37x), panel.gltf 1.79x (1.65x; 1.85x), normals 512 1.94x (1.43x; 1.44x), Metal08 1.82x (1.94x; 1.45x), ibl 1.07x (1.24x; 1.11x). Each moves by up to 0.5x between runs; none reached 2x, the OBJ's tangents came within 0.01x of it at 15:01 | PASS |
 | check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s, 1.15 s (13:06, 13:41, 13:57, 14:41); `bench_check`: 1.08 s, 1.34 s, 1.17 s, 1.24 s (13:09, 13:30, 14:42, 14:47); 331-333 MiB | PASS |
 | check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x (medians of 5, 14:41), `bench_check` 1.58 x and 1.78 x (medians of 3 at 14:42 and of 5 at 14:47), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x and 1.79 x. Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in four measurements of five on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
-| ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.65 s vs 4.20 s = 0.39 x (CPU 1.65 vs 7.95 s = 0.21 x) at 13:11; 0.67 % vs 2.54 % mean error | PASS |
+| ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.50 s vs 4.12 s = 0.36 x (CPU 1.51 vs 7.90 s = 0.19 x) at 15:02; 1.65 s vs 4.20 s = 0.39 x at 13:11; 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 The whole-process targets of issue 14 are measured together by
