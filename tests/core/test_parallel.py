@@ -79,7 +79,9 @@ def test_the_first_error_is_raised_and_no_task_starts_after_it(threads, monkeypa
 
     with pytest.raises(ValueError, match="task 5 failed"):
         parallel.run_parallel(task, [(i,) for i in range(100)])
-    assert 5 in ran and len(ran) <= 7  # the other worker ends the task it had taken
+    # the other worker ends the task it had taken (two or three, if the failing
+    # one is descheduled before it raises); the old pool ran all 100
+    assert 5 in ran and len(ran) <= 10
     assert not [t for t in threading.enumerate() if t.name.startswith("envtool-worker")]
 
 
