@@ -52,6 +52,19 @@ def test_the_median_of_nothing_is_nan():
     assert np.isnan(median(np.zeros(0, np.float32)))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_finite_samples_whose_sum_overflows_count_as_finite(dtype):
+    # a float32 array's own sum overflows here, silently; the float64 sum then
+    # tells the samples are finite, and the exact count finds the one infinity
+    values = np.full(1000, 3e38, dtype)
+    values[::2] = -3e38 if dtype == np.float64 else 3e38
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert count_nonfinite(values) == 0
+        values[7] = np.inf
+        assert count_nonfinite(values) == 1
+
+
 def test_counting_infinities_of_both_signs_warns_of_nothing():
     values = np.array([1.0, np.inf, -np.inf, np.nan], np.float32)
     with warnings.catch_warnings():

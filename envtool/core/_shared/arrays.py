@@ -52,9 +52,13 @@ def count_nonfinite(values) -> int:
     a = np.asarray(values)
     if not np.issubdtype(a.dtype, np.floating):
         return 0
-    # one float64 sum is finite exactly when every sample is (no float32 sum overflows
-    # it); +inf beside -inf makes it NaN, which numpy would warn about
-    with np.errstate(invalid="ignore"):
+    # A sum is finite only if every sample is. A float32 array is summed in float32
+    # first (twice as fast); if that overflows, the float64 sum decides (no float32
+    # sum overflows it). +inf beside -inf makes a sum NaN, which numpy would warn
+    # about, as it would about the overflow.
+    with np.errstate(over="ignore", invalid="ignore"):
+        if a.dtype == np.float32 and np.isfinite(a.sum()):
+            return 0
         if np.isfinite(a.sum(dtype=np.float64)):
             return 0
     return int(a.size - np.count_nonzero(np.isfinite(a)))

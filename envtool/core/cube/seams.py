@@ -65,7 +65,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envtool.core._shared.arrays import median
+from envtool.core._shared.arrays import count_nonfinite, median
 from envtool.core.conventions import FACE_NAMES
 from envtool.core.cube.topology import CubeCorner, CubeEdge, cube_corners, cube_edges
 from envtool.errors import InvalidInputError
@@ -424,9 +424,7 @@ def check_cube_seams(
     for name, value in (("threshold", threshold), ("corner threshold", corner_threshold)):
         if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value > 0):
             raise InvalidInputError(f"the seam {name} must be a positive number; got {value!r}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = np.sum(f)  # finite unless a texel is not, or the sum overflows
-    bad = 0 if np.isfinite(total) else int(np.count_nonzero(~np.isfinite(f)))
+    bad = count_nonfinite(f)
     if bad:
         raise InvalidInputError(
             f"the cube holds {bad} NaN or infinite values; the seam check needs finite texels "
