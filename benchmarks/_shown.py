@@ -11,11 +11,12 @@ bench_preview.py beside the same command's whole-process time.
 
 from __future__ import annotations
 
-import os
 import sys
 
-# the same one OpenBLAS thread every envtool command sets for itself (envtool/_blas.py)
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from envtool._blas import one_blas_thread
+
+# the one BLAS thread every envtool command asks for, before numpy is imported
+one_blas_thread()
 
 import functools  # noqa: E402
 import importlib  # noqa: E402

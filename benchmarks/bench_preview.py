@@ -37,8 +37,10 @@ import tempfile
 import time
 from pathlib import Path
 
-# the renders are timed here under the one OpenBLAS thread envtool's commands set
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from envtool._blas import one_blas_thread
+
+# the renders are timed here under the one BLAS thread envtool's commands ask for
+one_blas_thread()
 
 import numpy as np  # noqa: E402
 from _machine import cpu_model  # noqa: E402  # benchmarks/ is on sys.path when run as a script
