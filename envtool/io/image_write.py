@@ -220,8 +220,12 @@ def _float_storage(values: np.ndarray, kind: str, bits: int):
         return storage, "half"
     if kind == "hdr":
         # RGBE holds neither negatives, NaN nor inf, and nothing from 2**127 up:
-        # make that explicit instead of letting the encoder produce garbage
-        # (two passes: fmax turns NaN, -inf and negatives into 0, fmin saturates)
+        # make that explicit instead of letting the encoder produce garbage.
+        # Most images need nothing: two reductions (NaN fails both tests) cost
+        # a third of the cleaning copy and allocate nothing.
+        if values.min() >= 0.0 and values.max() <= RGBE_MAX:
+            return values, "float"
+        # fmax turns NaN, -inf and negatives into 0, fmin saturates
         clean = np.fmax(values, np.float32(0.0))
         return np.fmin(clean, np.float32(RGBE_MAX), out=clean), "float"
     return np.ascontiguousarray(values, dtype=np.float32), "float"
