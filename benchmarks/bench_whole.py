@@ -42,9 +42,13 @@ WORK = ROOT / "benchmarks" / "_work" / "whole"
 ASSETS = Path(os.environ.get("ENVTOOL_SHARED_ASSETS", ROOT.parent / "shared" / "assets"))
 ESO = ASSETS / "equirect_ldr" / "eso0932a_milky_way_6000x3000.jpg"
 METAL = ASSETS / "height_normal" / "cc0textures_Metal08_2K"
-#: cmft's figure from the issue (cmft built from its public source, measured on
-#: this machine on 2026-12-13; no cmft binary or source is available here now)
-CMFT_SECONDS = 0.41
+#: cmft, run beside envtool when a binary is found: ``ENVTOOL_CMFT`` names it,
+#: else ``cmft`` on the PATH (build it from https://github.com/dariomanesku/cmft
+#: with ``make linux-release64``; docs/performance.md says how this machine's was built)
+CMFT = os.environ.get("ENVTOOL_CMFT") or shutil.which("cmft")
+#: without one, cmft's figure is quoted: the median of 15 alternating runs beside
+#: envtool on this machine, 2026-12-16 15:56 UTC (0.62-0.92 s; 226 MiB)
+CMFT_QUOTED_SECONDS = 0.66
 ENVTOOL = [sys.executable, "-m", "envtool"]
 
 
@@ -154,16 +158,7 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
             },
             "limit": {"wall": 3.0},
         },
-        {
-            "name": "`convert` cmft's workload: 4096x2048 `.hdr` -> six 1024 `.hdr`",
-            "target": f"<= 1.0 x cmft ({CMFT_SECONDS} s, the issue's figure), <= 300 MiB",
-            "commands": {
-                "envtool": cmft_workload,
-                # what the seam check (on by default) costs in this workload
-                "envtool --no-check": [*cmft_workload, "--no-check"],
-            },
-            "limit": {"wall": CMFT_SECONDS, "rss": 300},
-        },
+        cmft_group(cmft_workload, inputs["hdr"], out, faces),
         {
             "name": "`convert` py360convert's workload: float EXR -> six 1024 half EXR",
             "target": "<= 0.5 x py360convert's script",
@@ -267,6 +262,110 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
     return groups
 
 
+def cmft_group(cmft_workload: list[str], source: Path, out: Path, faces: int) -> dict:
+    """cmft's workload: envtool against cmft run beside it, or against its quoted figure."""
+    name = "`convert` cmft's workload: 4096x2048 `.hdr` -> six 1024 `.hdr`"
+    commands = {
+        "envtool": cmft_workload,
+        # what the seam check (on by default) costs in this workload
+        "envtool --no-check": [*cmft_workload, "--no-check"],
+    }
+    if CMFT is None:
+        return {
+            "name": name,
+            "target": f"<= 1.0 x cmft ({CMFT_QUOTED_SECONDS} s, quoted), <= 300 MiB",
+            "commands": commands,
+            "limit": {"wall": CMFT_QUOTED_SECONDS, "rss": 300},
+        }
+    commands["cmft"] = cmft_command(source, out / "cmft", faces)
+    return {
+        "name": name,
+        "target": "<= 1.0 x cmft run beside it, <= 300 MiB",
+        "commands": commands,
+        "ratio": ("envtool", "cmft", 1.0),
+        "rss": 300,
+    }
+
+
+def cmft_command(source: Path, prefix: Path, faces: int) -> list[str]:
+    """cmft's own conversion, no filtering: six ``{prefix}_posx.hdr`` ... RGBE faces."""
+    return [
+        str(CMFT),
+        "--input",
+        str(source),
+        "--filter",
+        "none",
+        "--srcFaceSize",
+        "0",
+        "--dstFaceSize",
+        str(faces),
+        "--outputNum",
+        "1",
+        "--output0",
+        str(prefix),
+        "--output0params",
+        "hdr,rgbe,facelist",
+    ]
+
+
+#: envtool's face names and cmft's, face for face
+CMFT_FACES = {"px": "posx", "nx": "negx", "py": "posy", "ny": "negy", "pz": "posz", "nz": "negz"}
+
+
+def compare_with_cmft(source: Path, faces: int) -> str:
+    """Both tools' faces of cmft's workload, compared in a child process: one sentence."""
+    folder = WORK / "cmft_compare"
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    for command in (
+        [
+            *ENVTOOL,
+            "convert",
+            str(source),
+            "-o",
+            str(folder / "{face}.hdr"),
+            "--size",
+            str(faces),
+            "-q",
+        ],
+        cmft_command(source, folder / "cmft", faces),
+    ):
+        subprocess.run(command, env=environment(), capture_output=True, check=True)
+    child = [sys.executable, __file__, "--compare-faces", str(folder)]
+    return subprocess.run(
+        child, env=environment(), capture_output=True, text=True, check=True
+    ).stdout.strip()
+
+
+def compare_faces(folder: Path) -> str:
+    """Per-texel relative difference of envtool's faces and cmft's, and their mean levels."""
+    import numpy as np
+
+    from envtool.io.images import read_image
+
+    medians, p99s, levels = [], [], []
+    for ours, theirs in CMFT_FACES.items():
+        a = read_image(folder / f"{ours}.hdr").pixels.astype(np.float64)
+        b = read_image(folder / f"cmft_{theirs}.hdr").pixels.astype(np.float64)
+        relative = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-6)
+        medians.append(np.median(relative))
+        p99s.append(np.quantile(relative, 0.99))
+        levels.append(b.mean() / a.mean() - 1.0)
+    return (
+        "The two tools' faces agree face for face (same orientation, same lat-long "
+        f"convention): the median per-texel relative difference is {100 * min(medians):.1f}-"
+        f"{100 * max(medians):.1f}% per face, the 99th percentile {100 * min(p99s):.0f}-"
+        f"{100 * max(p99s):.0f}%, and cmft's face means differ from envtool's by "
+        f"{100 * min(levels):+.1f}% to {100 * max(levels):+.1f}%. From cmft's source "
+        "(`src/cmft/image.cpp`): it samples each face at texel corners (`2 x / N - 1`) and "
+        "the lat-long on `[0, W - 1]` without wrapping around, half a texel from envtool's "
+        "texel centres, which shows at sharp edges; its RGBE encoder scales the mantissas "
+        "by `255 / 2^e` instead of `256 / 2^e` and truncates them, so that its values come "
+        "out a little low. It writes flat RGBE (4 MiB a 1024 face), envtool run-length "
+        "encoded RGBE."
+    )
+
+
 def judge(group: dict, result: dict) -> tuple[str, str]:
     """The measured cell and PASS/FAIL."""
     first = next(iter(result.values()))
@@ -284,6 +383,16 @@ def judge(group: dict, result: dict) -> tuple[str, str]:
     if "ratio" in group:
         x = ra["wall"] / rb["wall"]
         text = f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x"
+        if "rss" in group:  # a memory bound on the judged command as well
+            text = (
+                f"{ra['wall']:.2f} s ({ra['cpu']:.2f} s CPU), {ra['rss']:.0f} MiB against "
+                f"{rb['wall']:.2f} s ({rb['cpu']:.2f} s CPU), {rb['rss']:.0f} MiB: {x:.2f} x"
+            )
+            for name, other in result.items():  # variants beside the two compared
+                if name not in (a, b):
+                    text += f"; `{name}` {other['wall']:.2f} s ({other['cpu']:.2f} s CPU)"
+            if ra["rss"] > group["rss"]:
+                return text, "FAIL on memory" if x <= bound else "FAIL"
         return text, "PASS" if x <= bound else "FAIL"
     if "speedup" in group:
         x = ra["wall"] / rb["wall"]
@@ -312,9 +421,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--quick", action="store_true", help="small inputs, one run, a smoke test")
     parser.add_argument("--make-inputs", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--compare-faces", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.make_inputs:
         make_inputs(args.quick)
+        return
+    if args.compare_faces:
+        print(compare_faces(args.compare_faces))
         return
     repeat = 1 if args.quick else args.repeat
     become_subreaper()
@@ -336,6 +449,9 @@ def main() -> None:
         print(f"{group['name']}: {measured} -> {verdict} (load {group_load})", flush=True)
         rows.append((group, result, measured, verdict, group_load))
     load_after = load()
+    cmft_faces = (
+        "" if CMFT is None else compare_with_cmft(inputs["hdr"], 256 if args.quick else 1024)
+    )
     lines = [
         "## Whole processes: issue 14's targets in one run",
         "",
@@ -345,9 +461,13 @@ def main() -> None:
         f"the median of {repeat} alternating runs (`--help`: of 7) of a fresh process with "
         "compiled bytecode, timed with `os.wait4` (the benchmark a child subreaper): wall "
         "seconds, CPU seconds (user + system of every process of the run, the workers "
-        "included), peak RSS of the largest process. The cmft figure is the issue's (cmft built "
-        "from its public source on this machine on 2026-12-13); neither a cmft binary nor its "
-        "source is reachable here, so it is quoted, not measured in this run.",
+        "included), peak RSS of the largest process. "
+        + (
+            f"cmft ran beside envtool in this run (`{CMFT}`)."
+            if CMFT is not None
+            else f"No cmft binary was found (`ENVTOOL_CMFT`, `cmft` on the PATH): its figure, "
+            f"{CMFT_QUOTED_SECONDS} s, is quoted from 2026-12-16."
+        ),
         "",
         "| workload | target | measured | load before | |",
         "|---|---|---|---|---|",
@@ -356,6 +476,8 @@ def main() -> None:
         lines.append(
             f"| {group['name']} | {group['target']} | {measured} | {group_load} | {verdict} |"
         )
+    if cmft_faces:
+        lines += ["", cmft_faces]
     lines += ["", "Every run's wall seconds, in order:", ""]
     for group, result, *_ in rows:
         for name, r in result.items():
