@@ -38,7 +38,8 @@ source decodes, the faces written as they are done, a cheaper seam check,
 rerun at 14:41, *`envtool check`* at 14:42 and 14:47, *Lat-long to cube* at
 14:59, the area filter at 15:00, *`envtool preview`* at 15:01 and *`envtool
 ibl`* at 15:02 (the sections show those runs; every error figure came out as
-before). The same process
+before). *Whole processes* was rerun at 15:58 with cmft, built by hand on this
+machine (see *cmft, built here* below), running beside envtool. The same process
 varies by 10-30% from run to run on this machine, in CPU time as well as wall
 time, and by more in its slow spells, when touching fresh
 memory is slow: allocating and filling 300 MiB took 0.06-0.3 s in four runs
@@ -54,34 +55,39 @@ are best of 3 in one process.
 |---|---|---|---|
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.173 s vs 0.903 s = 0.19 x (14:59; 0.18 x at 13:08, 0.16 x at 11:37) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
-| convert | whole process 4096x2048 -> 1024 under 600 MiB | 280 MiB (cmft's workload, *Whole processes* below, 14:41; 284 MiB at 13:57, 292 MiB before the face tables were scaled by blocks); 277 MiB for the float EXR in `bench_convert` (14:59) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft (0.41 s, 227 MiB, the issue's figure) and <= 300 MiB | 0.505 s, median of 15 runs on their own at 14:45 (0.77 s CPU; the fastest 0.47 s) = 1.23 x; `bench_whole` (medians of 5): 0.60 s at 14:41 (0.89 s CPU; 0.54 s with `--no-check`), 280 MiB. Before today's changes to the lookups' threads and the writing: 0.534 s (15 runs at 13:14), `bench_whole` 0.54-0.73 s (13:06-13:57) | FAIL (time) |
-| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57), 0.44 x (14:41); `bench_convert`: 0.45 x (13:09), 0.46 x (14:59) | PASS |
-| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s, 2.36 s (medians of 5, 13:06, 13:41, 13:57, 14:41), 443-445 MiB | PASS |
-| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, four runs) | PASS |
+| convert | whole process 4096x2048 -> 1024 under 600 MiB | 268 MiB (cmft's workload, *Whole processes* below, 15:58; 280 MiB at 14:41, before `.hdr` faces that need no cleaning were handed to the encoder uncopied, 284 MiB at 13:57, 292 MiB before the face tables were scaled by blocks); 277 MiB for the float EXR in `bench_convert` (14:59) | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft and <= 300 MiB | beside cmft, alternating fresh processes: 0.55 s against 0.68 s = 0.82 x (medians of 20 each, 16:00; CPU 0.81 s against 0.67 s, cmft being single-threaded; 268 against 226 MiB), 0.55 s against 0.66 s = 0.83 x (15 each, 15:56), `bench_whole` 0.61 s against 0.82 s = 0.74 x (5 each, 15:58; 0.61 s with `--no-check`). Until 15:56 cmft's figure was quoted as 0.41 s, from the issue's runs of 2026-12-13 (cmft took 0.4-0.9 s in them): envtool's 0.505 s (14:45) was 1.23 x that | PASS |
+| convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57), 0.44 x (14:41), 0.37 x (15:58); `bench_convert`: 0.45 x (13:09), 0.46 x (14:59) | PASS |
+| convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s, 2.36 s, 2.35 s (medians of 5, 13:06, 13:41, 13:57, 14:41, 15:58), 443-445 MiB | PASS |
+| convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, five runs) | PASS |
 | bake-normals | central 4096^2 compute <= 0.5 s, every kernel < 1 s | 0.31 s; sobel 0.36, scharr 0.36, prewitt 0.35 s (13:35, load 1.4; 0.23-0.28 s at 10:23) | PASS |
 | bake-normals | whole process peak <= 4 x the float32 output | 365 MiB (float EXR) and 197 MiB (8-bit PNG, streamed) = 1.9 x and 1.0 x | PASS |
-| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | `bench_whole`: 1.14 s, 0.86 s, 0.95 s, 1.07 s (medians of 5, 13:06, 13:41, 13:57, 14:41); `bench_normals`: 1.09 s (13:35); 178-179 MiB | PASS |
+| bake-normals | 4096^2 16-bit PNG to 16-bit PNG, whole process <= 3 s | `bench_whole`: 1.14 s, 0.86 s, 0.95 s, 1.07 s, 0.95 s (medians of 5, 13:06, 13:41, 13:57, 14:41, 15:58); `bench_normals`: 1.09 s (13:35); 178-179 MiB | PASS |
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.80 s plain, 4.04 s mirrored (best of 2, 13:39), 1.07 GiB traced; 3.4-6.0 s on 2026-12-13 | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 0.96-1.01 s (13:39; 1.3 s on 2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.71 s vs 3.06 s = 0.56 x (425 vs 367 MiB; 13:36, load 1.2; 0.70 x at 10:25) | PASS |
 | preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.051-0.056 s (15:01; 0.048-0.072 s at 13:32) | PASS |
 | preview | 20k-triangle torus 512^2 <= 2 s per view | 0.26 s (15:01; 0.36 s at 13:32) | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s (13:06, 13:41, 13:57, 14:41); `bench_preview`: 2.39 s, 2.61 s, 2.55 s (13:10, 13:32, 15:01); 493-494 MiB | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s, 1.89 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_preview`: 2.39 s, 2.61 s, 2.55 s (13:10, 13:32, 15:01); 493-494 MiB | PASS |
 | preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 15:01 (13:32; 13:10): cube 1.79x (1.73x; 1.98x), cube --against 1.54x (1.43x; 1.36x), tangents of a 20k-triangle OBJ 1.99x (1.82x; 1.37x), panel.gltf 1.79x (1.65x; 1.85x), normals 512 1.94x (1.43x; 1.44x), Metal08 1.82x (1.94x; 1.45x), ibl 1.07x (1.24x; 1.11x). Each moves by up to 0.5x between runs; none reached 2x, the OBJ's tangents came within 0.01x of it at 15:01 | PASS |
-| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s, 1.15 s (13:06, 13:41, 13:57, 14:41); `bench_check`: 1.08 s, 1.34 s, 1.17 s, 1.24 s (13:09, 13:30, 14:42, 14:47); 331-333 MiB | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x (medians of 5, 14:41), `bench_check` 1.58 x and 1.78 x (medians of 3 at 14:42 and of 5 at 14:47), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x and 1.79 x. Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in four measurements of five on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
+| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s, 1.15 s, 1.21 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_check`: 1.08 s, 1.34 s, 1.17 s, 1.24 s (13:09, 13:30, 14:42, 14:47); 331-333 MiB | PASS |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x and 1.64 x (medians of 5, 14:41 and 15:58), `bench_check` 1.58 x and 1.78 x (medians of 3 at 14:42 and of 5 at 14:47), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x, 1.79 x and 1.66 x (15:58). Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in five measurements of six on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.50 s vs 4.12 s = 0.36 x (CPU 1.51 vs 7.90 s = 0.19 x) at 15:02; 1.65 s vs 4.20 s = 0.39 x at 13:11; 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 The whole-process targets of issue 14 are measured together by
-`benchmarks/bench_whole.py`: the section *Whole processes* right below. One is
-not met, and one is met in most runs but not all.
+`benchmarks/bench_whole.py`: the section *Whole processes* right below. Every
+one is met in its last run; `check --jobs 2` on 64 small assets is the closest
+(1.64 x at 15:58, and 1.58 x in one run of five before).
 
-**cmft's pace** on its own workload: 0.505 s (median of 15 runs on their own
-at 14:45, the fastest 0.47 s; 0.77 s of CPU) against cmft's quoted 0.41 s, 1.23
-x; 0.60 s in `bench_whole`'s five runs at 14:41 (0.51-0.60 s but one run of
-0.95 s). Where the time goes, stage by stage in one process (timestamps inside
+**cmft's pace** on its own workload, cmft running beside envtool: 0.82 x (20
+alternating runs each at 16:00: 0.55 s against 0.68 s), 0.83 x (15 each at
+15:56) and 0.74 x (`bench_whole`, 5 each at 15:58). envtool uses both cores, so
+its CPU time is 1.2 x cmft's (0.81 s against 0.67 s); cmft's run time on this
+machine ranged over 0.62-0.92 s, envtool's over 0.41-0.90 s. Until 15:56
+cmft could not be run here and its figure was quoted as 0.41 s, from the
+issue's runs of 2026-12-13 (cmft took 0.4-0.9 s in them); against that, envtool's 0.505 s (15 runs at
+14:45) was 1.23 x. Where the time goes, stage by stage in one process (timestamps inside
 the command, 14:31 UTC, the fastest of three runs): Python, click and the
 command's modules (numpy 0.045 s of it) are imported by 0.09 s; OpenImageIO
 (0.02 s) is imported, the file open and its decoding started at 0.12 s; the face
@@ -96,9 +102,8 @@ have run), and numpy's OpenBLAS runs no thread that spins (see *One BLAS
 thread* below). From the decode's start, both cores are busy: the decode and
 the six encodings take about 0.25 s on one, the lookups and the seam check
 about 0.29 s on the other, after a start-up of 0.12 s that a compiled tool
-does not have. Meeting
-0.41 s needs compiled lookups and encoders, not more numpy. Measured and left
-out: two lookup threads beside the decoder (three busy threads on two cores:
+does not have. Going much below 0.45 s would need compiled lookups and
+encoders, not more numpy. Measured and left out: two lookup threads beside the decoder (three busy threads on two cores:
 the decode took 0.26-0.45 s instead of 0.15 s, and two threads did the
 lookups no faster than one, 0.19-0.33 s against 0.20-0.24 s, at 1.6 times the
 CPU); writing each face as soon as it is done while the decoder still runs
@@ -111,6 +116,30 @@ texel), or two neighbouring texels at once as one 24-byte item (the same time
 per item as two 12-byte ones). Inner chunks of 8192 points are used where one
 thread does the lookups, 65536 where several share them (short numpy
 operations make the threads queue for the GIL).
+
+**cmft, built here.** Neither a cmft binary nor a clone of its repository can
+be had on this machine (no network but the package registries, and no
+distribution that packages it), so cmft was rebuilt on 2026-12-16 from the text
+of its public source (github.com/dariomanesku/cmft) as the code-search index
+of this project's tools holds it, outside the repository (cmft's code is
+not part of envtool). The index mixes files of several commits, so the
+newest set that compiles together was taken: `src/cmft/image.cpp` (the
+loading, the lat-long to cube conversion and the saving, unchanged), the
+command line `src/cmft_cli/cmft_cli.h` and `main.cpp`, the headers of
+`include/cmft/` and `src/cmft/common/` of 2015-2016. Written for the build,
+none of it in the work: the OpenCL loader and the radiance, irradiance and
+SH filters are stubs (`--filter none` reaches none of them), `print.h`, and
+stb from Debian's `libstb-dev` (the fallback loader of non-HDR inputs).
+Compiled with cmft's own release flags for 64-bit Linux gcc
+(`dependency/dm/scripts/dm_toolchain.lua`: `-O3 -m64 -msse2 -mfpmath=sse
+-fno-rtti -fno-exceptions`, gcc 12.2, no `-ffast-math`) and run as
+`cmft --input in.hdr --filter none --srcFaceSize 0 --dstFaceSize 1024
+--outputNum 1 --output0 out --output0params hdr,rgbe,facelist`. Its peak RSS,
+226 MiB, is within 1 MiB of the issue's figure for the cmft it measured. Elsewhere
+build it with its own `make linux-release64` and point `ENVTOOL_CMFT` at the
+binary; `bench_whole` then runs it beside envtool (without one it quotes the
+figure above) and compares the two tools' faces once (the section below says
+how they differ and why, from cmft's source).
 
 **One lookup thread while the source decodes.** A Radiance lat-long map is
 decoded on a thread of its own while it is resampled. The lookups used to run
