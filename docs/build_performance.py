@@ -39,7 +39,8 @@ rerun at 14:41, *`envtool check`* at 14:42 and 14:47, *Lat-long to cube* at
 14:59, the area filter at 15:00, *`envtool preview`* at 15:01 and *`envtool
 ibl`* at 15:02 (the sections show those runs; every error figure came out as
 before). *Whole processes* was rerun at 15:58 with cmft, built by hand on this
-machine (see *cmft, built here* below), running beside envtool. The same process
+machine (see *cmft, built here* below), running beside envtool, then *`envtool
+check`* at 16:07 and *`envtool preview`* at 16:08. The same process
 varies by 10-30% from run to run on this machine, in CPU time as well as wall
 time, and by more in its slow spells, when touching fresh
 memory is slow: allocating and filling 300 MiB took 0.06-0.3 s in four runs
@@ -66,19 +67,19 @@ are best of 3 in one process.
 | tangents | MikkTSpace 1M triangles <= 10 s and <= 2 GiB | 3.80 s plain, 4.04 s mirrored (best of 2, 13:39), 1.07 GiB traced; 3.4-6.0 s on 2026-12-13 | PASS |
 | tangents | Lengyel 1M triangles <= 2 s | 0.96-1.01 s (13:39; 1.3 s on 2026-12-13) | PASS |
 | tangents | whole scene, 328k-triangle icosphere GLB <= 1.0 x gltf-transform 4.5.1 `tangents` | 1.71 s vs 3.06 s = 0.56 x (425 vs 367 MiB; 13:36, load 1.2; 0.70 x at 10:25) | PASS |
-| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.051-0.056 s (15:01; 0.048-0.072 s at 13:32) | PASS |
-| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.26 s (15:01; 0.36 s at 13:32) | PASS |
-| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s, 1.89 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_preview`: 2.39 s, 2.61 s, 2.55 s (13:10, 13:32, 15:01); 493-494 MiB | PASS |
-| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 15:01 (13:32; 13:10): cube 1.79x (1.73x; 1.98x), cube --against 1.54x (1.43x; 1.36x), tangents of a 20k-triangle OBJ 1.99x (1.82x; 1.37x), panel.gltf 1.79x (1.65x; 1.85x), normals 512 1.94x (1.43x; 1.44x), Metal08 1.82x (1.94x; 1.45x), ibl 1.07x (1.24x; 1.11x). Each moves by up to 0.5x between runs; none reached 2x, the OBJ's tangents came within 0.01x of it at 15:01 | PASS |
-| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s, 1.15 s, 1.21 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_check`: 1.08 s, 1.34 s, 1.17 s, 1.24 s (13:09, 13:30, 14:42, 14:47); 331-333 MiB | PASS |
-| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x and 1.64 x (medians of 5, 14:41 and 15:58), `bench_check` 1.58 x and 1.78 x (medians of 3 at 14:42 and of 5 at 14:47), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x, 1.79 x and 1.66 x (15:58). Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in five measurements of six on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
+| preview | skybox + mirror sphere 512^2 <= 0.5 s per view | 0.068-0.070 s (16:08, load 1.3; 0.051-0.056 s at 15:01, 0.048-0.072 s at 13:32) | PASS |
+| preview | 20k-triangle torus 512^2 <= 2 s per view | 0.35 s (16:08; 0.26 s at 15:01, 0.36 s at 13:32) | PASS |
+| preview | `preview normals` of a 2K pair <= 6 s, 700 MiB whole process | `bench_whole`: 1.90 s, 1.80 s, 2.06 s, 1.95 s, 1.89 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_preview`: 2.39 s, 2.61 s, 2.55 s, 2.38 s (13:10, 13:32, 15:01, 16:08); 493-494 MiB | PASS |
+| preview | every preview <= 2x the renders it shows (views and FLIP maps, timed inside fresh processes) | medians of 3 at 16:08 (15:01; 13:32; 13:10): cube 1.65x (1.79x; 1.73x; 1.98x), cube --against 1.61x (1.54x; 1.43x; 1.36x), tangents of a 20k-triangle OBJ 1.76x (1.99x; 1.82x; 1.37x), panel.gltf 1.59x (1.79x; 1.65x; 1.85x), normals 512 1.51x (1.94x; 1.43x; 1.44x), Metal08 1.98x (1.82x; 1.94x; 1.45x), ibl 1.04x (1.07x; 1.24x; 1.11x). Each moves by up to 0.5x between runs; none reached 2x, though the OBJ's tangents (15:01) and the Metal08 pair (16:08) came within 0.02x of it | PASS |
+| check | the ESO 6000x3000 JPEG <= 2 s, 600 MiB | `bench_whole`: 1.24 s, 1.32 s, 1.15 s, 1.15 s, 1.21 s (13:06, 13:41, 13:57, 14:41, 15:58); `bench_check`: 1.08 s, 1.34 s, 1.17 s, 1.24 s, 1.19 s (13:09, 13:30, 14:42, 14:47, 16:07); 331-333 MiB | PASS |
+| check | a folder of 60+ assets: `--jobs 2` >= 1.6 x `--jobs 1` on 2 cores | since the workers are forked from the command (14:40): 64 generated assets `bench_whole` 1.65 x and 1.64 x (medians of 5, 14:41 and 15:58), `bench_check` 1.58 x, 1.78 x and 1.62 x (medians of 3 at 14:42, of 5 at 14:47 and 16:07), 1.64 x (9 alternating pairs at 14:36; single pairs 1.27-1.90 x); the shared assets 1.68 x, 1.73 x, 1.81 x, 1.79 x, 1.66 x (15:58) and 1.71 x (16:07). Before, from a fork server: 1.43-1.59 x on the 64 assets in six measurements (13:06-13:57) | PASS in six measurements of seven on the 64 small assets (1.58 x in the other), and on the shared assets in every one |
 | ibl | default quality, 1024x512 HDR -> 256^2, <= 0.5 x cmgen's wall time, lower error | 1.50 s vs 4.12 s = 0.36 x (CPU 1.51 vs 7.90 s = 0.19 x) at 15:02; 1.65 s vs 4.20 s = 0.39 x at 13:11; 0.67 % vs 2.54 % mean error | PASS |
 | ibl | level 0 <= 1 %, r >= 0.3 <= 3 %, edges <= 1.7 x, irradiance and SH <= 1 %, table <= 0.01 | 0.39 %, 1.99 %, 1.13 x, 0.01 %, 0.001 %, 0.0092 | PASS |
 
 The whole-process targets of issue 14 are measured together by
 `benchmarks/bench_whole.py`: the section *Whole processes* right below. Every
 one is met in its last run; `check --jobs 2` on 64 small assets is the closest
-(1.64 x at 15:58, and 1.58 x in one run of five before).
+(1.64 x at 15:58 and 1.62 x at 16:07; 1.58 x in one run of seven).
 
 **cmft's pace** on its own workload, cmft running beside envtool: 0.82 x (20
 alternating runs each at 16:00: 0.55 s against 0.68 s), 0.83 x (15 each at
