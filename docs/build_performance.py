@@ -57,7 +57,7 @@ are best of 3 in one process.
 | convert | bilinear 4096x2048 -> 1024 compute <= 0.35 x py360convert bilinear | 0.173 s vs 0.903 s = 0.19 x (14:59; 0.18 x at 13:08, 0.16 x at 11:37) | PASS |
 | convert | default filter, 4096x2048 -> 128: RMSE <= 1/5 of py360convert bilinear, and below its bicubic | 0.0010 vs 0.112 (bilinear), 0.117 (bicubic) | PASS |
 | convert | whole process 4096x2048 -> 1024 under 600 MiB | 268 MiB (cmft's workload, *Whole processes* below, 15:58; 280 MiB at 14:41, before `.hdr` faces that need no cleaning were handed to the encoder uncopied, 284 MiB at 13:57, 292 MiB before the face tables were scaled by blocks); 277 MiB for the float EXR in `bench_convert` (14:59) | PASS |
-| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft and <= 300 MiB | beside cmft, alternating fresh processes: 0.55 s against 0.68 s = 0.82 x (medians of 20 each, 16:00; CPU 0.81 s against 0.67 s, cmft being single-threaded; 268 against 226 MiB), 0.55 s against 0.66 s = 0.83 x (15 each, 15:56), `bench_whole` 0.61 s against 0.82 s = 0.74 x (5 each, 15:58; 0.61 s with `--no-check`). Until 15:56 cmft's figure was quoted as 0.41 s, from the issue's runs of 2026-12-13 (cmft took 0.4-0.9 s in them): envtool's 0.505 s (14:45) was 1.23 x that | PASS |
+| convert | cmft's workload (.hdr in, six 1024 .hdr out) <= 1.0 x cmft and <= 300 MiB | beside cmft, alternating fresh processes: 0.55 s against 0.68 s = 0.82 x (medians of 20 each, 16:00; CPU 0.81 s against 0.67 s, cmft being single-threaded; 268 against 226 MiB), 0.55 s against 0.66 s = 0.83 x (15 each, 15:56), `bench_whole` 0.61 s against 0.82 s = 0.74 x (5 each, 15:58; 0.61 s with `--no-check`); installed by the Quick start's `pip install .`, 0.46 s against 0.64 s = 0.72 x (16 each, 16:12). Until 15:56 cmft's figure was quoted as 0.41 s, from the issue's runs of 2026-12-13 (cmft took 0.4-0.9 s in them): envtool's 0.505 s (14:45) was 1.23 x that | PASS |
 | convert | py360convert's workload (float EXR in, half EXR faces) <= 0.5 x its script | `bench_whole`: 0.42 x (13:06), 0.40 x (13:41), 0.44 x (13:57), 0.44 x (14:41), 0.37 x (15:58); `bench_convert`: 0.45 x (13:09), 0.46 x (14:59) | PASS |
 | convert | ESO 6000x3000 JPEG -> 1024 PNG faces <= 4 s, 700 MiB | 2.68 s, 2.51 s, 2.09 s, 2.36 s, 2.35 s (medians of 5, 13:06, 13:41, 13:57, 14:41, 15:58), 443-445 MiB | PASS |
 | convert | `envtool --help` <= 0.15 s above `python -c pass` | 0.02-0.03 s above (medians of 7, five runs) | PASS |
@@ -83,7 +83,10 @@ one is met in its last run; `check --jobs 2` on 64 small assets is the closest
 
 **cmft's pace** on its own workload, cmft running beside envtool: 0.82 x (20
 alternating runs each at 16:00: 0.55 s against 0.68 s), 0.83 x (15 each at
-15:56) and 0.74 x (`bench_whole`, 5 each at 15:58). envtool uses both cores, so
+15:56) and 0.74 x (`bench_whole`, 5 each at 15:58), with envtool run from this
+checkout (`python -m envtool`, an editable install). Installed as the Quick start
+installs it (`pip install .` in a fresh clone, its `envtool` script): 0.72 x (16
+each at 16:12: 0.46 s against 0.64 s). envtool uses both cores, so
 its CPU time is 1.2 x cmft's (0.81 s against 0.67 s); cmft's run time on this
 machine ranged over 0.62-0.92 s, envtool's over 0.41-0.90 s. Until 15:56
 cmft could not be run here and its figure was quoted as 0.41 s, from the
