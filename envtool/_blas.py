@@ -22,13 +22,30 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["BLAS_THREAD_VARIABLES", "one_blas_thread"]
+__all__ = [
+    "BLAS_THREAD_VARIABLES",
+    "WORKER_THREAD_VARIABLES",
+    "one_blas_thread",
+    "one_thread_per_worker",
+]
 
 #: what OpenBLAS (numpy's wheels) and MKL (conda's numpy) read for their thread count
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: the same, GNU OpenMP's, and envtool's own pools' (:mod:`envtool.core._shared.parallel`)
+WORKER_THREAD_VARIABLES = (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS")
 
 
 def one_blas_thread() -> None:
     """Ask BLAS for one thread, where the user has not said; effective before numpy's import."""
     for name in BLAS_THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+
+
+def one_thread_per_worker() -> None:
+    """Ask BLAS, OpenMP and envtool's pools for one thread each, where the user has not said.
+
+    For a batch's worker processes (forked from a fork server or from the
+    command): the processes are the parallelism.
+    """
+    for name in WORKER_THREAD_VARIABLES:
         os.environ.setdefault(name, "1")

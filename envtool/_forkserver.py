@@ -33,11 +33,10 @@ import atexit
 import os
 
 from envtool._allocator import keep_freed_memory
-from envtool._blas import BLAS_THREAD_VARIABLES
+from envtool._blas import one_thread_per_worker
 from envtool._streams import flush_standard_streams
 
-for _name in (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS"):
-    os.environ.setdefault(_name, "1")
+one_thread_per_worker()
 keep_freed_memory()
 
 _SERVER = os.getpid()

@@ -99,10 +99,9 @@ def _forked_worker_init():
     # a worker forked from the caller: the one-thread settings envtool._forkserver
     # gives a fork server's workers (a user's own kept; numpy, if the caller has
     # imported it, has no BLAS thread: the caller had one thread), then the rest
-    from envtool._blas import BLAS_THREAD_VARIABLES
+    from envtool._blas import one_thread_per_worker
 
-    for name in (*BLAS_THREAD_VARIABLES, "OMP_NUM_THREADS", "ENVTOOL_THREADS"):
-        os.environ.setdefault(name, "1")
+    one_thread_per_worker()
     _worker_init()
 
 
