@@ -128,16 +128,7 @@ def workloads(inputs: dict, quick: bool) -> list[dict]:
         shutil.rmtree(out, ignore_errors=True)
         out.mkdir(parents=True)
 
-    cmft_workload = [
-        *ENVTOOL,
-        "convert",
-        str(inputs["hdr"]),
-        "-o",
-        str(out / "{face}.hdr"),
-        "--size",
-        str(faces),
-        "-q",
-    ]
+    cmft_workload = envtool_faces_command(inputs["hdr"], out, faces)
     groups = [
         {
             "name": "`bake-normals` 4096^2 16-bit PNG -> 16-bit PNG",
@@ -287,6 +278,20 @@ def cmft_group(cmft_workload: list[str], source: Path, out: Path, faces: int) ->
     }
 
 
+def envtool_faces_command(source: Path, folder: Path, faces: int) -> list[str]:
+    """envtool on cmft's workload: six ``{face}.hdr`` faces in ``folder``."""
+    return [
+        *ENVTOOL,
+        "convert",
+        str(source),
+        "-o",
+        str(folder / "{face}.hdr"),
+        "--size",
+        str(faces),
+        "-q",
+    ]
+
+
 def cmft_command(source: Path, prefix: Path, faces: int) -> list[str]:
     """cmft's own conversion, no filtering: six ``{prefix}_posx.hdr`` ... RGBE faces."""
     return [
@@ -318,16 +323,7 @@ def compare_with_cmft(source: Path, faces: int) -> str:
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     for command in (
-        [
-            *ENVTOOL,
-            "convert",
-            str(source),
-            "-o",
-            str(folder / "{face}.hdr"),
-            "--size",
-            str(faces),
-            "-q",
-        ],
+        envtool_faces_command(source, folder, faces),
         cmft_command(source, folder / "cmft", faces),
     ):
         subprocess.run(command, env=environment(), capture_output=True, check=True)
@@ -382,8 +378,9 @@ def judge(group: dict, result: dict) -> tuple[str, str]:
     ra, rb = result[a], result[b]
     if "ratio" in group:
         x = ra["wall"] / rb["wall"]
-        text = f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x"
-        if "rss" in group:  # a memory bound on the judged command as well
+        if "rss" not in group:
+            text = f"{ra['wall']:.2f} s against {rb['wall']:.2f} s: {x:.2f} x"
+        else:  # a memory bound on the judged command as well
             text = (
                 f"{ra['wall']:.2f} s ({ra['cpu']:.2f} s CPU), {ra['rss']:.0f} MiB against "
                 f"{rb['wall']:.2f} s ({rb['cpu']:.2f} s CPU), {rb['rss']:.0f} MiB: {x:.2f} x"
